@@ -1,0 +1,192 @@
+"""Folded states: rigid placement of every tile from the fold angles (paper §3.1, DESIGN §2).
+
+Fix a root tile, walk the dual graph, compose one rotation per hinge crossed: crossing hinge u→v
+into the tile on its left rotates that tile by +ρ about the directed line u→v (valley > 0 lifts
+the neighbour towards +z, FOLD's ``edges_foldAngle`` rule). The state is valid iff every interior
+vertex closes: ``Π_k Rot(d_k, ρ_k) = I`` over its hinges in counter-clockwise order, d_k the flat
+outgoing directions (equivalent to the paper's ``Π Rx(ρ_k) Rz(θ_k) = I``). The residual is the
+full Frobenius norm ``‖F − I‖``: the skew part alone vanishes for a rotation by π.
+
+Everything is vectorised over tiles: the BFS tree is computed once per (sheet, root) and the
+tree transforms are composed by pointer jumping, O(F log depth) numpy work and no Python loop
+over tiles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import breadth_first_order
+
+from .design import Design
+from .errors import DesignError
+from .sheet import Sheet
+
+#: Closure tolerance for a design to be valid (the samples close to ~1e-15).
+CLOSURE_TOL = 1e-9
+
+
+def rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    """Rodrigues: (..., 3, 3) rotations by ``angles`` (radians) about unit ``axes`` (..., 3)."""
+    x, y, z = axes[..., 0], axes[..., 1], axes[..., 2]
+    c, s = np.cos(angles), np.sin(angles)
+    C = 1.0 - c
+    R = np.empty(axes.shape[:-1] + (3, 3))
+    R[..., 0, 0] = c + x * x * C
+    R[..., 0, 1] = x * y * C - z * s
+    R[..., 0, 2] = x * z * C + y * s
+    R[..., 1, 0] = y * x * C + z * s
+    R[..., 1, 1] = c + y * y * C
+    R[..., 1, 2] = y * z * C - x * s
+    R[..., 2, 0] = z * x * C - y * s
+    R[..., 2, 1] = z * y * C + x * s
+    R[..., 2, 2] = c + z * z * C
+    return R
+
+
+@dataclass(frozen=True)
+class SpanningTree:
+    """BFS tree of the dual graph: tile order, each tile's parent tile and the hinge crossed."""
+
+    root: int
+    order: np.ndarray
+    parent: np.ndarray  # (F,), root's parent is itself
+    hinge: np.ndarray  # (F,), -1 for the root
+    left: np.ndarray  # (F,) bool: the tile is on the left of its hinge's u→v
+
+
+@lru_cache(maxsize=32)
+def spanning_tree(sheet: Sheet, root: int) -> SpanningTree:
+    ef = sheet.edges_faces
+    h = sheet.hinges
+    a, b = ef[h, 0], ef[h, 1]
+    F = sheet.num_faces
+    # Edge weights carry hinge index + 1 so the tree edge can be recovered from the matrix.
+    g = sp.coo_matrix(
+        (np.concatenate([h + 1, h + 1]), (np.concatenate([a, b]), np.concatenate([b, a]))), shape=(F, F)
+    ).tocsr()
+    order, pred = breadth_first_order(g, root, directed=False, return_predecessors=True)
+    parent = np.where(pred < 0, np.arange(F), pred)
+    hinge = np.full(F, -1, dtype=np.int64)
+    nonroot = pred >= 0
+    hinge[nonroot] = np.asarray(g[np.flatnonzero(nonroot), pred[nonroot]]).ravel() - 1
+    left = np.zeros(F, dtype=bool)
+    left[nonroot] = ef[hinge[nonroot], 0] == np.flatnonzero(nonroot)
+    return SpanningTree(root, order, parent, hinge, left)
+
+
+def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tuple[np.ndarray, np.ndarray]:
+    """World transform ``x ↦ R x + t`` of every tile (flat coordinates, z = 0) → 3-D.
+
+    ``fold_angles_rad`` is (E,) radians. Returns ``R`` (F, 3, 3) and ``t`` (F, 3).
+    """
+    tree = spanning_tree(sheet, root)
+    F = sheet.num_faces
+    R = np.broadcast_to(np.eye(3), (F, 3, 3)).copy()
+    t = np.zeros((F, 3))
+    nonroot = tree.hinge >= 0
+    e = tree.hinge[nonroot]
+    ev = sheet.edges_vertices[e]
+    c = sheet.vertices_coords
+    p = np.zeros((len(e), 3))
+    p[:, :2] = c[ev[:, 0]]
+    d = np.zeros((len(e), 3))
+    d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    phi = np.where(tree.left[nonroot], 1.0, -1.0) * fold_angles_rad[e]
+    Rl = rotations(d, phi)
+    R[nonroot] = Rl
+    t[nonroot] = p - np.einsum("nij,nj->ni", Rl, p)
+    # Pointer jumping: (R, t)[f] maps tile f's frame into anc[f]'s; compose until anc = root.
+    anc = tree.parent.copy()
+    while (anc != root).any():
+        Ra, ta = R[anc], t[anc]
+        t = np.einsum("nij,nj->ni", Ra, t) + ta
+        R = Ra @ R
+        R[root], t[root] = np.eye(3), 0.0
+        anc = anc[anc]
+    return R, t
+
+
+def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
+    """Full closure residual ``‖Π_k Rot(d_k, ρ_k) − I‖_F`` for each interior vertex."""
+    edges, d2, _ = sheet.interior_star
+    if len(edges) == 0:
+        return np.zeros(0)
+    rho = np.where(edges >= 0, fold_angles_rad[np.maximum(edges, 0)], 0.0)
+    d = np.concatenate([d2, np.zeros(d2.shape[:-1] + (1,))], axis=-1)
+    Rk = rotations(d, rho)
+    F = Rk[:, 0]
+    for k in range(1, Rk.shape[1]):
+        F = F @ Rk[:, k]
+    return np.linalg.norm(F - np.eye(3), axis=(1, 2))
+
+
+@dataclass(frozen=True, eq=False)
+class FoldedState:
+    """A placement of every tile in 3-D, and how well it closes.
+
+    ``tile_rotations`` (F, 3, 3) and ``tile_translations`` (F, 3) map each tile's flat coordinates
+    into space; ``faces_coords`` (F, 3, 3) are the tiles' corners; ``vertices_coords`` (V, 3)
+    takes each vertex from one incident tile; ``closure`` (Vi,) is the per-interior-vertex
+    residual and ``vertex_spread`` (V,) the largest disagreement among a vertex's tiles.
+    """
+
+    design: Design
+    tile_rotations: np.ndarray
+    tile_translations: np.ndarray
+    faces_coords: np.ndarray
+    vertices_coords: np.ndarray
+    closure: np.ndarray
+    vertex_spread: np.ndarray
+
+    @property
+    def max_closure(self) -> float:
+        return float(self.closure.max(initial=0.0))
+
+    @property
+    def is_valid(self) -> bool:
+        return self.max_closure <= CLOSURE_TOL
+
+    def worst_vertex(self) -> tuple[int, int]:
+        s = self.design.sheet
+        v = s.interior_vertices[int(np.argmax(self.closure))]
+        i, j = s.vertices_coords[v]
+        return int(i), int(j)
+
+
+def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: int | None = None) -> FoldedState:
+    """Fold ``design`` (or the same sheet at other ``fold_angles``, degrees) — paper §3.1."""
+    sheet = design.sheet
+    angles = design.fold_angles if fold_angles is None else np.asarray(fold_angles, float)
+    rad = np.deg2rad(angles)
+    root = design.root_tile if root is None else root
+    R, t = tile_transforms(sheet, rad, root)
+    fv = sheet.faces_vertices
+    flat = np.zeros((sheet.num_vertices, 3))
+    flat[:, :2] = sheet.vertices_coords
+    faces_coords = np.einsum("fij,fkj->fki", R, flat[fv]) + t[:, None, :]
+    V = sheet.num_vertices
+    verts = np.zeros((V, 3))
+    verts[fv.ravel()] = faces_coords.reshape(-1, 3)
+    spread = np.zeros(V)
+    np.maximum.at(spread, fv.ravel(), np.linalg.norm(faces_coords.reshape(-1, 3) - verts[fv.ravel()], axis=1))
+    closure = vertex_closure(sheet, rad)
+    return FoldedState(design, R, t, faces_coords, verts, closure, spread)
+
+
+def validate_closure(design: Design, tol: float = CLOSURE_TOL) -> FoldedState:
+    """The folded state, or DesignError naming the vertex that does not close."""
+    state = folded_state(design)
+    if not state.is_valid:
+        i, j = state.worst_vertex()
+        bad = int((state.closure > tol).sum())
+        raise DesignError(
+            f"fold angles do not close at vertex ({i},{j}) (residual {state.max_closure:.3g} > {tol:g}; "
+            f"{bad} vertex{'es' if bad > 1 else ''} fail)",
+            design.name,
+        )
+    return state
