@@ -1,0 +1,213 @@
+"""Design JSON, schema ``selffold.design/1`` (DESIGN §4).
+
+``{"schema": "selffold.design/1", "name": "tray", "sheet": {"nx": 4, "ny": 4},
+"creases": [{"from": [1, 1], "to": [3, 1], "angle": 90}, …], "description": "…"}``
+
+Reading is strict and every error says where: the file name, the JSON ``line:column`` of a syntax
+error, the key path (``creases[3].angle``) of a wrong value. Writing merges collinear unit hinges
+of equal angle back into long creases, so a file stays short and reads back to the same design.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections import defaultdict
+
+import numpy as np
+
+from ..design import Design, unit_hinges
+from ..errors import DesignError, FormatError, SelffoldError
+from ..sheet import sheet_for
+
+SCHEMA = "selffold.design/1"
+_KNOWN_KEYS = {"schema", "name", "sheet", "creases", "description"}
+
+
+def _reject_constant(token: str):
+    # json.loads accepts NaN/Infinity by default; they are not JSON and not fold angles.
+    raise ValueError(f"{token} is not a valid JSON number")
+
+
+def _no_duplicates(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise ValueError(f"duplicate key {k!r}")
+        out[k] = v
+    return out
+
+
+def parse_json(text: str, filename: str) -> object:
+    """``json.loads`` that refuses NaN/Infinity and duplicate keys, errors at ``file:line:col``."""
+    try:
+        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+    except json.JSONDecodeError as e:
+        raise FormatError(f"invalid JSON: {e.msg}", f"{filename}:{e.lineno}:{e.colno}") from None
+    except ValueError as e:  # raised by the hooks above; json gives no position for them
+        raise FormatError(f"invalid JSON: {e}", filename) from None
+    except RecursionError:
+        raise FormatError("invalid JSON: nested too deeply", filename) from None
+
+
+def _is_number(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool)
+
+
+def _int(x, where: str, what: str) -> int:
+    if _is_number(x) and math.isfinite(x) and float(x).is_integer():
+        return int(x)
+    raise FormatError(f"{what} must be an integer, got {json.dumps(x)}", where)
+
+
+def _point(p, where: str) -> tuple[int, int]:
+    if not isinstance(p, list) or len(p) != 2:
+        raise FormatError(f"expected a lattice point [i, j], got {json.dumps(p)}", where)
+    return _int(p[0], where, "lattice coordinate"), _int(p[1], where, "lattice coordinate")
+
+
+def read_design_json(text: str, filename: str = "<design>") -> Design:
+    """Parse a ``selffold.design/1`` document into a :class:`Design`.
+
+    Raises :class:`FormatError` for syntax, schema and type problems and :class:`DesignError`
+    for creases that are not on the sheet's hinges; both name the file and the key path.
+    """
+    doc = parse_json(text, filename)
+    if not isinstance(doc, dict):
+        raise FormatError(f"expected a JSON object at the top level, got {type(doc).__name__}", filename)
+    schema = doc.get("schema")
+    if schema is None:
+        raise FormatError(f'missing "schema" (expected "{SCHEMA}")', filename)
+    if schema != SCHEMA:
+        if isinstance(schema, str) and schema.startswith("selffold.design/"):
+            raise FormatError(
+                f"unsupported schema version {schema!r}; this version of selffold reads {SCHEMA!r}", filename
+            )
+        raise FormatError(f"schema is {json.dumps(schema)}, expected {SCHEMA!r}", filename)
+    unknown = sorted(set(doc) - _KNOWN_KEYS)
+    if unknown:
+        raise FormatError(f"unknown key {unknown[0]!r} (allowed: {', '.join(sorted(_KNOWN_KEYS))})", filename)
+    for key in ("name", "sheet", "creases"):
+        if key not in doc:
+            raise FormatError(f"missing required key {key!r}", filename)
+    name = doc["name"]
+    if not isinstance(name, str) or not name.strip():
+        raise FormatError(f"name must be a non-empty string, got {json.dumps(name)}", f"{filename}: name")
+    description = doc.get("description", "")
+    if not isinstance(description, str):
+        raise FormatError("description must be a string", f"{filename}: description")
+    sheet_doc = doc["sheet"]
+    if not isinstance(sheet_doc, dict):
+        raise FormatError('sheet must be an object {"nx": …, "ny": …}', f"{filename}: sheet")
+    dims = []
+    for key in ("nx", "ny"):
+        if key not in sheet_doc:
+            raise FormatError(f"missing required key {key!r}", f"{filename}: sheet")
+        dims.append(_int(sheet_doc[key], f"{filename}: sheet.{key}", f"sheet.{key}"))
+    extra = sorted(set(sheet_doc) - {"nx", "ny"})
+    if extra:
+        raise FormatError(f"unknown key {extra[0]!r} (allowed: nx, ny)", f"{filename}: sheet")
+    try:
+        sheet = sheet_for(*dims)
+    except SelffoldError as e:
+        raise type(e)(e.message, f"{filename}: sheet") from None
+    creases = doc["creases"]
+    if not isinstance(creases, list):
+        raise FormatError("creases must be a list", f"{filename}: creases")
+
+    angles = np.zeros(sheet.num_edges)
+    owner = np.full(sheet.num_edges, -1)
+    for k, c in enumerate(creases):
+        loc = f"{filename}: creases[{k}]"
+        if not isinstance(c, dict):
+            raise FormatError('expected an object {"from", "to", "angle"}', loc)
+        for key in ("from", "to", "angle"):
+            if key not in c:
+                raise FormatError(f"missing required key {key!r}", loc)
+        extra = sorted(set(c) - {"from", "to", "angle"})
+        if extra:
+            raise FormatError(f"unknown key {extra[0]!r} (allowed: from, to, angle)", loc)
+        p, q = _point(c["from"], f"{loc}.from"), _point(c["to"], f"{loc}.to")
+        a = c["angle"]
+        if not _is_number(a) or not math.isfinite(a):
+            raise FormatError(f"angle must be a number of degrees, got {json.dumps(a)}", f"{loc}.angle")
+        a = float(a)
+        if not -180.0 <= a <= 180.0:
+            raise DesignError(f"fold angle {a:g} is outside [-180, 180]", f"{loc}.angle")
+        loc = f"{loc} ({p[0]},{p[1]})-({q[0]},{q[1]})"
+        for e in unit_hinges(sheet, p, q, loc):
+            if owner[e] >= 0 and angles[e] != a:
+                raise DesignError(
+                    f"{sheet.edge_label(e)} is given angle {angles[e]:g} by creases[{owner[e]}] and {a:g} here",
+                    loc,
+                )
+            angles[e], owner[e] = a, k
+    return Design(name=name, sheet=sheet, fold_angles=angles, description=description)
+
+
+def long_creases(design: Design) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+    """The design's creases merged into maximal straight runs of one angle, in a stable order.
+
+    Each unit hinge lies on one lattice line (direction d, offset); along that line consecutive
+    hinges with the same angle join. Returns ``[((i0, j0), (i1, j1), angle), …]``.
+    """
+    s = design.sheet
+    c = s.vertices_coords
+    lines: dict[tuple, list[tuple[int, int, float]]] = defaultdict(list)
+    for e in design.creases:
+        u, v = s.edges_vertices[e]
+        p, q = c[u], c[v]  # sorted: p < q lexicographically
+        d = tuple(int(x) for x in q - p)
+        # Offset: the cross product p × d identifies the line; position: p · d.
+        key = (d, int(p[0] * d[1] - p[1] * d[0]))
+        lines[key].append((int(p @ d), int(e), float(design.fold_angles[e])))
+    out = []
+    for (d, _), items in lines.items():
+        items.sort()
+        run_start = None
+        for k, (t, e, a) in enumerate(items):
+            if run_start is None:
+                run_start, run_angle, last_t, last_e = e, a, t, e
+            elif t == last_t + (d[0] ** 2 + d[1] ** 2) and a == run_angle:
+                last_t, last_e = t, e
+            else:
+                out.append((run_start, last_e, run_angle))
+                run_start, run_angle, last_t, last_e = e, a, t, e
+        if run_start is not None:
+            out.append((run_start, last_e, run_angle))
+    result = []
+    for e0, e1, a in out:
+        p = tuple(int(x) for x in c[s.edges_vertices[e0, 0]])
+        q = tuple(int(x) for x in c[s.edges_vertices[e1, 1]])
+        result.append((p, q, a))
+    result.sort()
+    return result
+
+
+def _number(a: float):
+    return int(a) if float(a).is_integer() else float(a)  # repr of a float round-trips exactly
+
+
+def design_to_dict(design: Design) -> dict:
+    doc = {
+        "schema": SCHEMA,
+        "name": design.name,
+        "sheet": {"nx": design.sheet.nx, "ny": design.sheet.ny},
+        "creases": [{"from": list(p), "to": list(q), "angle": _number(a)} for p, q, a in long_creases(design)],
+    }
+    if design.description:
+        doc["description"] = design.description
+    return doc
+
+
+def write_design_json(design: Design) -> str:
+    """Serialise a design as ``selffold.design/1``, one crease per line."""
+    doc = design_to_dict(design)
+    head = {k: v for k, v in doc.items() if k != "creases"}
+    lines = ["{"]
+    for k, v in head.items():
+        lines.append(f"  {json.dumps(k)}: {json.dumps(v, ensure_ascii=False)},")
+    body = [f"    {json.dumps(c)}" for c in doc["creases"]]
+    lines.append('  "creases": [' + ("\n" + ",\n".join(body) + "\n  ]" if body else "]"))
+    lines.append("}")
+    return "\n".join(lines) + "\n"
