@@ -117,12 +117,18 @@ def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
     if len(edges) == 0:
         return np.zeros(0)
     rho = np.where(edges >= 0, fold_angles_rad[np.maximum(edges, 0)], 0.0)
-    d = np.concatenate([d2, np.zeros(d2.shape[:-1] + (1,))], axis=-1)
-    Rk = rotations(d, rho)
+    # A vertex with no folded hinge closes exactly; only the others need the product.
+    active = np.flatnonzero((rho != 0).any(axis=1))
+    out = np.zeros(len(edges))
+    if len(active) == 0:
+        return out
+    d = np.concatenate([d2[active], np.zeros((len(active), d2.shape[1], 1))], axis=-1)
+    Rk = rotations(d, rho[active])
     F = Rk[:, 0]
     for k in range(1, Rk.shape[1]):
         F = F @ Rk[:, k]
-    return np.linalg.norm(F - np.eye(3), axis=(1, 2))
+    out[active] = np.linalg.norm(F - np.eye(3), axis=(1, 2))
+    return out
 
 
 @dataclass(frozen=True, eq=False)

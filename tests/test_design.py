@@ -1,0 +1,84 @@
+import numpy as np
+import pytest
+
+from planner.design import Crease, Design, snap_to_actuator_angle
+from planner.errors import DesignError
+from planner.sheet import ORIENTATIONS, compose_orientations
+
+
+def test_long_creases_split_into_unit_hinges():
+    d = Design.from_creases("x", 8, 8, [Crease((0, 4), (8, 4), 90), Crease((0, 0), (8, 8), -180)])
+    assert len(d.creases) == 16
+    s = d.sheet
+    for k in range(8):
+        assert d.fold_angles[s.edge_at((k, 4), (k + 1, 4))] == 90
+        assert d.fold_angles[s.edge_at((k, k), (k + 1, k + 1))] == -180
+
+
+def test_reversed_endpoints_name_the_same_hinges():
+    a = Design.from_creases("a", 4, 4, [Crease((4, 2), (0, 2), 90)])
+    b = Design.from_creases("b", 4, 4, [Crease((0, 2), (4, 2), 90)])
+    assert np.array_equal(a.fold_angles, b.fold_angles)
+
+
+@pytest.mark.parametrize(
+    "crease,needle",
+    [
+        (Crease((0, 1), (2, 0), 90), "neither along a grid line nor a 45° diagonal"),
+        (Crease((1, 0), (0, 1), 90), "square (0,0) carries the other diagonal"),
+        (Crease((0, 0), (4, 0), 90), "boundary"),
+        (Crease((0, 2), (5, 2), 90), "off the 4×4 sheet"),
+        (Crease((0.5, 2), (4, 2), 90), "not a lattice point"),
+        (Crease((0, 2), (4, 2), 190), "outside [-180, 180]"),
+        (Crease((0, 2), (4, 2), float("nan")), "outside [-180, 180]"),
+        (Crease((0, 2), (4, 2), "ninety"), "not a number"),
+        (Crease((1, 1), (1, 1), 90), "zero length"),
+    ],
+)
+def test_bad_creases_say_what_and_where(crease, needle):
+    with pytest.raises(DesignError) as err:
+        Design.from_creases("x", 4, 4, [Crease((0, 1), (4, 1), 90), crease], where="x.json")
+    msg = str(err.value)
+    assert needle in msg
+    assert msg.startswith("x.json: crease 1 (")
+
+
+def test_inconsistent_overlapping_creases_are_refused():
+    with pytest.raises(DesignError, match=r"hinge \(2,2\)-\(3,2\).*inconsistent"):
+        Design.from_creases("x", 4, 4, [Crease((0, 2), (4, 2), 90), Crease((2, 2), (3, 2), -90)])
+    same = Design.from_creases("x", 4, 4, [Crease((0, 2), (4, 2), 90), Crease((2, 2), (3, 2), 90)])
+    assert len(same.creases) == 4
+
+
+def test_large_sheets_are_accepted_and_absurd_ones_refused():
+    d = Design.from_creases("big", 128, 128, [Crease((0, 64), (128, 64), 90)])
+    assert len(d.creases) == 128
+    with pytest.raises(DesignError, match="larger than"):
+        Design.from_creases("huge", 100000, 4, [])
+
+
+def test_orientations_act_as_a_group_on_designs():
+    d = Design.from_creases("x", 4, 4, [Crease((0, 1), (4, 1), 90), Crease((1, 1), (2, 2), -180)])
+    for a in ORIENTATIONS:
+        for b in ORIENTATIONS:
+            ab = d.oriented(b).oriented(a)
+            assert np.array_equal(ab.fold_angles, d.oriented(compose_orientations(a, b)).fold_angles)
+    r = d.oriented("r90")
+    # r90 maps (i, j) -> (4 - j, i): the horizontal line y = 1 becomes the vertical line x = 3
+    assert all(r.fold_angles[r.sheet.edge_at((3, k), (3, k + 1))] == 90 for k in range(4))
+    # mirrors keep signs
+    m = d.oriented("mx")
+    assert sorted(m.fold_angles[m.creases]) == sorted(d.fold_angles[d.creases])
+
+
+def test_refined_design_keeps_angles_on_every_sub_hinge():
+    d = Design.from_creases("x", 2, 2, [Crease((0, 1), (2, 1), 90), Crease((1, 1), (2, 2), -180)])
+    f = d.refined(3)
+    assert (f.sheet.nx, f.sheet.ny) == (6, 6)
+    assert len(f.creases) == 3 * len(d.creases)
+    assert all(f.fold_angles[f.sheet.edge_at((k, 3), (k + 1, 3))] == 90 for k in range(6))
+    assert all(f.fold_angles[f.sheet.edge_at((3 + k, 3 + k), (4 + k, 4 + k))] == -180 for k in range(3))
+
+
+def test_snap_to_actuator_angle():
+    assert list(snap_to_actuator_angle([0, 44, 46, 135, -135, 179, -91, 20])) == [0, 0, 90, 180, -180, 180, -90, 0]

@@ -1,0 +1,120 @@
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.optimize import least_squares
+
+from helpers import line_fold, single_vertex, tray4
+from planner.design import Crease, Design
+from planner.errors import DesignError
+from planner.folded_state import folded_state, validate_closure
+from planner.sheet import Sheet
+
+
+@pytest.mark.parametrize("branch", ["inside", "outside"])
+def test_tray_reference_closes_on_both_branches(branch):
+    state = folded_state(tray4(branch))
+    assert state.max_closure < 1e-12
+    assert state.vertex_spread.max() < 1e-12
+
+
+def test_tray_inside_branch_puts_sheet_corner_at_a_wall_top_midpoint():
+    state = folded_state(tray4("inside"))
+    s = state.design.sheet
+    # base [1,3]² stays at z = 0; walls stand 1 high; (0,0) lands on the middle of the wall y = 1.
+    assert np.allclose(state.vertices_coords[s.vertex_index(0, 0)], [2, 1, 1], atol=1e-12)
+    base = [s.vertex_index(i, j) for i in (1, 2, 3) for j in (1, 2, 3)]
+    assert np.allclose(state.vertices_coords[base, 2], 0, atol=1e-12)
+    wall_tops = [s.vertex_index(i, 0) for i in (1, 2, 3)]
+    assert np.allclose(state.vertices_coords[wall_tops], [[1, 1, 1], [2, 1, 1], [3, 1, 1]], atol=1e-12)
+
+
+@pytest.mark.parametrize("branch,guess", [("inside", (108.7, -120.0)), ("outside", (-26.9, 120.0))])
+def test_tray_at_walls_60_degrees_matches_the_reference_branches(branch, guess):
+    def residual(x):
+        return folded_state(tray4(wall=60, corner=(x[0], x[1], x[0]))).closure
+
+    sol = least_squares(residual, guess, xtol=1e-15, ftol=1e-15, gtol=1e-15)
+    assert residual(sol.x).max() < 1e-6
+    assert np.allclose(sol.x, guess, atol=0.05)
+
+
+def test_line_fold_matches_closed_form():
+    for rho in (-180, -120, -45, 30, 90, 180):
+        d = line_fold(4, 4, (2, 0), (2, 4), rho)
+        state = folded_state(d)
+        s = d.sheet
+        r = np.deg2rad(rho)
+        # the root tile lies right of the directed line (2,0)→(2,4); the left half turns by +ρ about +y
+        assert np.allclose(state.vertices_coords[s.vertex_index(0, 0)], [2 - 2 * np.cos(r), 0, 2 * np.sin(r)], atol=1e-12)
+        assert np.allclose(state.vertices_coords[s.vertex_index(4, 3)], [4, 3, 0], atol=1e-12)
+        assert state.max_closure < 1e-12
+
+
+P = np.sqrt(2) - 1  # DESIGN §3: box-pleat p = -q = √2 − 1 for α = 45°, β = 90°
+
+
+def _degree4(r1, r2, r3, r4):
+    # creases at 0°, 45°, 135°, 270° around (1,1): sectors α=45, β=90, π−α, π−β; c1 at 0°
+    return single_vertex({(2, 1): r1, (2, 2): r2, (0, 2): r3, (1, 0): r4})
+
+
+@given(st.floats(-179.0, 179.0))
+@settings(max_examples=60, deadline=None)
+def test_degree4_mode_I_closes(r1):
+    r2 = np.rad2deg(2 * np.arctan(-P * np.tan(np.deg2rad(r1) / 2)))
+    assert folded_state(_degree4(r1, r2, r1, -r2)).max_closure < 1e-12
+
+
+@given(st.floats(-179.0, 179.0))
+@settings(max_examples=60, deadline=None)
+def test_degree4_mode_II_closes(r1):
+    q = -P
+    r2 = np.rad2deg(2 * np.arctan(np.tan(np.deg2rad(r1) / 2) / q))
+    assert folded_state(_degree4(r1, r2, -r1, r2)).max_closure < 1e-12
+
+
+def test_degree4_reference_state_and_wrong_signs():
+    assert folded_state(_degree4(90, -45, 90, 45)).max_closure < 1e-12
+    # flipping one sign breaks closure: the residual measures the full rotation, not its skew part
+    assert folded_state(_degree4(90, 45, 90, 45)).max_closure > 0.1
+
+
+def test_full_residual_sees_a_rotation_by_pi():
+    # one valley at 180° alone on a degree-8 vertex is a rotation by π: skew part 0, full residual 2√2
+    d = single_vertex({(2, 1): 180})
+    assert folded_state(d).max_closure == pytest.approx(2 * np.sqrt(2))
+
+
+@given(st.integers(0, 1_000_000))
+@settings(max_examples=20, deadline=None)
+def test_shape_does_not_depend_on_the_root_tile(seed):
+    rng = np.random.default_rng(seed)
+    rho = rng.uniform(-180, 180)
+    d = line_fold(6, 4, (0, 2), (6, 2), rho)
+    a = folded_state(d, root=0).vertices_coords
+    b = folded_state(d, root=int(rng.integers(d.sheet.num_faces))).vertices_coords
+    da = np.linalg.norm(a[:, None] - a[None], axis=-1)
+    db = np.linalg.norm(b[:, None] - b[None], axis=-1)
+    assert np.allclose(da, db, atol=1e-9)
+
+
+def test_tiles_stay_rigid():
+    state = folded_state(tray4("inside"))
+    fc = state.faces_coords
+    flat = np.concatenate([state.design.sheet.vertices_coords[state.design.sheet.faces_vertices], np.zeros((32, 3, 1))], -1)
+    for a, b in [(0, 1), (1, 2), (2, 0)]:
+        assert np.allclose(np.linalg.norm(fc[:, a] - fc[:, b], axis=1), np.linalg.norm(flat[:, a] - flat[:, b], axis=1))
+
+
+def test_invalid_design_names_the_vertex():
+    d = Design.from_creases("bad", 4, 4, [Crease((0, 2), (2, 2), 90)])  # crease stops inside the sheet
+    with pytest.raises(DesignError, match=r"vertex \(2,2\)"):
+        validate_closure(d)
+
+
+def test_large_sheet_folds():
+    s = Sheet(128, 128)
+    d = line_fold(128, 128, (0, 64), (128, 64), 90)
+    state = folded_state(d)
+    assert state.max_closure < 1e-12
+    assert np.allclose(state.vertices_coords[s.vertex_index(0, 0)], [0, 64, 64], atol=1e-9)
