@@ -8,8 +8,8 @@ outgoing directions (equivalent to the paper's ``Π Rx(ρ_k) Rz(θ_k) = I``). Th
 full Frobenius norm ``‖F − I‖``: the skew part alone vanishes for a rotation by π.
 
 Everything is vectorised over tiles: the BFS tree is computed once per (sheet, root) and the
-tree transforms are composed by pointer jumping, O(F log depth) numpy work and no Python loop
-over tiles.
+tree transforms are composed one BFS level at a time (O(F) work in O(depth) numpy calls, no
+Python loop over tiles).
 """
 
 from __future__ import annotations
@@ -49,13 +49,17 @@ def rotations(axes: np.ndarray, angles: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class SpanningTree:
-    """BFS tree of the dual graph: tile order, each tile's parent tile and the hinge crossed."""
+    """BFS tree of the dual graph: each tile's parent tile, the hinge crossed, and BFS levels.
+
+    ``levels`` lists the tiles at depth 1, 2, … so transforms can be composed one level at a
+    time (each tile touched once).
+    """
 
     root: int
-    order: np.ndarray
     parent: np.ndarray  # (F,), root's parent is itself
     hinge: np.ndarray  # (F,), -1 for the root
     left: np.ndarray  # (F,) bool: the tile is on the left of its hinge's u→v
+    levels: tuple[np.ndarray, ...]
 
 
 @lru_cache(maxsize=32)
@@ -75,7 +79,13 @@ def spanning_tree(sheet: Sheet, root: int) -> SpanningTree:
     hinge[nonroot] = np.asarray(g[np.flatnonzero(nonroot), pred[nonroot]]).ravel() - 1
     left = np.zeros(F, dtype=bool)
     left[nonroot] = ef[hinge[nonroot], 0] == np.flatnonzero(nonroot)
-    return SpanningTree(root, order, parent, hinge, left)
+    depth = np.zeros(F, dtype=np.int64)
+    for f in order[1:]:  # BFS order: a parent's depth is known before its children's
+        depth[f] = depth[parent[f]] + 1
+    by_depth = np.argsort(depth, kind="stable")
+    cuts = np.searchsorted(depth[by_depth], np.arange(1, depth.max() + 2))
+    levels = tuple(by_depth[cuts[k] : cuts[k + 1]] for k in range(len(cuts) - 1))
+    return SpanningTree(root, parent, hinge, left, levels)
 
 
 def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tuple[np.ndarray, np.ndarray]:
@@ -85,8 +95,9 @@ def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tup
     """
     tree = spanning_tree(sheet, root)
     F = sheet.num_faces
-    R = np.broadcast_to(np.eye(3), (F, 3, 3)).copy()
-    t = np.zeros((F, 3))
+    R = np.empty((F, 3, 3))
+    t = np.empty((F, 3))
+    R[root], t[root] = np.eye(3), 0.0
     nonroot = tree.hinge >= 0
     e = tree.hinge[nonroot]
     ev = sheet.edges_vertices[e]
@@ -97,17 +108,20 @@ def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tup
     d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     phi = np.where(tree.left[nonroot], 1.0, -1.0) * fold_angles_rad[e]
-    Rl = rotations(d, phi)
-    R[nonroot] = Rl
-    t[nonroot] = p - np.einsum("nij,nj->ni", Rl, p)
-    # Pointer jumping: (R, t)[f] maps tile f's frame into anc[f]'s; compose until anc = root.
-    anc = tree.parent.copy()
-    while (anc != root).any():
-        Ra, ta = R[anc], t[anc]
-        t = np.einsum("nij,nj->ni", Ra, t) + ta
-        R = Ra @ R
-        R[root], t[root] = np.eye(3), 0.0
-        anc = anc[anc]
+    # Local transforms; uncreased tree hinges (most of them) are the identity.
+    Rl = np.broadcast_to(np.eye(3), (F, 3, 3)).copy()
+    tl = np.zeros((F, 3))
+    moving = phi != 0
+    rows = np.flatnonzero(nonroot)[moving]
+    Rm = rotations(d[moving], phi[moving])
+    Rl[rows] = Rm
+    tl[rows] = p[moving] - (Rm @ p[moving][:, :, None])[:, :, 0]
+    # Compose parent ∘ local one BFS level at a time: every tile is touched once.
+    parent = tree.parent
+    for level in tree.levels:
+        Rp = R[parent[level]]
+        R[level] = Rp @ Rl[level]
+        t[level] = (Rp @ tl[level][:, :, None])[:, :, 0] + t[parent[level]]
     return R, t
 
 
@@ -174,12 +188,11 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     fv = sheet.faces_vertices
     flat = np.zeros((sheet.num_vertices, 3))
     flat[:, :2] = sheet.vertices_coords
-    faces_coords = np.einsum("fij,fkj->fki", R, flat[fv]) + t[:, None, :]
-    V = sheet.num_vertices
-    verts = np.zeros((V, 3))
-    verts[fv.ravel()] = faces_coords.reshape(-1, 3)
-    spread = np.zeros(V)
-    np.maximum.at(spread, fv.ravel(), np.linalg.norm(faces_coords.reshape(-1, 3) - verts[fv.ravel()], axis=1))
+    faces_coords = flat[fv] @ R.transpose(0, 2, 1) + t[:, None, :]
+    corners = faces_coords.reshape(-1, 3)
+    verts = corners[sheet.vertices_corners[:, 0]]
+    dist = np.append(np.linalg.norm(corners - verts[fv.ravel()], axis=1), 0.0)
+    spread = dist[sheet.vertices_corners].max(axis=1)
     closure = vertex_closure(sheet, rad)
     return FoldedState(design, R, t, faces_coords, verts, closure, spread)
 

@@ -249,6 +249,22 @@ class Sheet:
         return [e[starts[k] : starts[k + 1]] for k in range(self.num_vertices)]
 
     @cached_property
+    def vertices_corners(self) -> np.ndarray:
+        """(V, 8) tile corners at each vertex, as flat indices ``3 f + k`` into faces_vertices.
+
+        Padding is ``3 F`` (one past the end), so an array of per-corner values with one extra
+        element appended can be gathered and reduced per vertex without a Python loop.
+        """
+        fv = self.faces_vertices.ravel()
+        order = np.argsort(fv, kind="stable")
+        counts = np.bincount(fv, minlength=self.num_vertices)
+        starts = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        slot = np.arange(len(fv)) - np.repeat(starts, counts)
+        out = np.full((self.num_vertices, 8), len(fv), dtype=np.int64)
+        out[fv[order], slot] = order
+        return out
+
+    @cached_property
     def interior_vertices(self) -> np.ndarray:
         return np.flatnonzero(~self.vertices_is_boundary)
 

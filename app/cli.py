@@ -1,0 +1,277 @@
+"""The ``selffold`` command line (DESIGN §5).
+
+Every command takes designs as file paths (JSON, FOLD, SVG) or sample names. Exit status: 0 on
+success, 2 on bad input with one line on stderr saying what and where (never a traceback) — bad
+input includes a well-formed request the planner proves impossible (no threading exists, no
+penetration-free motion reaches the signs given). Anything else is a bug and stays loud.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from planner.errors import SelffoldError
+
+
+class CliError(Exception):
+    """Bad usage or an unreadable/unwritable path: exit 2."""
+
+
+def _load(ref: str):
+    from planner.formats import load_design
+
+    return load_design(ref)
+
+
+def _write(path: Path, data: str | bytes) -> None:
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(data, str):
+            path.write_text(data, encoding="utf-8")
+        else:
+            path.write_bytes(data)
+    except OSError as e:
+        raise CliError(f"{path}: cannot write: {e.strerror or e}") from None
+
+
+class _Progress:
+    """A terminal progress bar (tqdm) fed with fractions 0..1 and an optional stage name."""
+
+    def __init__(self, desc: str, enabled: bool = True):
+        from tqdm import tqdm
+
+        self.bar = tqdm(total=1000, desc=desc, disable=not enabled, leave=False, file=sys.stderr,
+                        bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
+        self.done = 0
+
+    def __call__(self, *args):
+        fraction = args[-1]
+        if len(args) > 1:
+            self.bar.set_description_str(str(args[0]))
+        n = int(max(0.0, min(1.0, float(fraction))) * 1000)
+        if n > self.done:
+            self.bar.update(n - self.done)
+            self.done = n
+
+    def close(self):
+        self.bar.close()
+
+
+# ------------------------------------------------------------------ commands
+def cmd_samples(args) -> int:
+    from planner.samples import load_sample, sample_names
+
+    for name in sample_names():
+        d = load_sample(name)
+        first = (d.description or "").split(". ")[0].strip().rstrip(".")
+        print(f"{name:10s} {d.sheet.nx:>3d} × {d.sheet.ny:<3d} {len(d.creases):4d} creases  {first}")
+    return 0
+
+
+def cmd_validate(args) -> int:
+    import numpy as np
+
+    from planner.design import ACTUATOR_ANGLES
+    from planner.folded_state import CLOSURE_TOL, folded_state
+
+    d = _load(args.design)
+    state = folded_state(d)
+    print(f"{d.name}: {d.sheet.nx} × {d.sheet.ny} sheet, {len(d.creases)} creased hinges")
+    ok = True
+    if state.is_valid:
+        print(f"  closure: ok (max residual {state.max_closure:.2e} ≤ {CLOSURE_TOL:g})")
+    else:
+        i, j = state.worst_vertex()
+        print(f"  closure: FAILS at vertex ({i},{j}) (residual {state.max_closure:.3g})")
+        ok = False
+    angles = d.fold_angles[d.creases]
+    off = [e for e, a in zip(d.creases, angles) if not np.isclose(a, ACTUATOR_ANGLES).any()]
+    if off:
+        print(f"  actuator angles: {len(off)} creases not at 0/±90/±180, e.g. {d.sheet.edge_label(off[0])} "
+              f"at {d.fold_angles[off[0]]:g}° (the discrete planner rounds them)")
+    else:
+        print("  actuator angles: ok (every crease at ±90 or ±180)")
+    try:
+        from planner.collision import penetrating_pairs
+    except ImportError:  # pragma: no cover - the collision module ships with the planner
+        penetrating_pairs = None
+    if penetrating_pairs is not None and state.is_valid:
+        pairs = penetrating_pairs(d.sheet, state.faces_coords)
+        if len(pairs):
+            f, g = pairs[0]
+            print(f"  penetration: FAILS, {len(pairs)} tile pairs cross, e.g. tiles {_tile(d, f)} and {_tile(d, g)}")
+            ok = False
+        else:
+            print("  penetration: ok (no two tiles cross in the folded state)")
+    if not ok:
+        raise SelffoldError("design is not a valid folded state", d.name)
+    return 0
+
+
+def _tile(d, f) -> str:
+    c = d.sheet.vertices_coords[d.sheet.faces_vertices[f]]
+    return "[" + " ".join(f"({i},{j})" for i, j in sorted(map(tuple, c.tolist()))) + "]"
+
+
+def cmd_fold(args) -> int:
+    from planner.folded_state import validate_closure
+    from planner.formats.fold import write_fold
+
+    d = _load(args.design)
+    state = validate_closure(d)
+    out = Path(args.output)
+    _write(out, write_fold(d, state))
+    print(f"{out}: folded state of {d.name} (max closure residual {state.max_closure:.1e})")
+    return 0
+
+
+def cmd_motion(args) -> int:
+    from planner.continuous import continuous_plan
+    from planner.folded_state import validate_closure
+    from planner.formats.fold import write_motion_fold
+
+    d = _load(args.design)
+    validate_closure(d)
+    bar = _Progress(f"unfolding {d.name}", enabled=not args.quiet)
+    try:
+        motion = continuous_plan(d, progress=bar)
+    finally:
+        bar.close()
+    out = Path(args.output)
+    _write(out, write_motion_fold(motion))
+    info = motion.info
+    print(f"{out}: {motion.num_samples} frames, max closure {motion.closure.max():.1e}"
+          + (f", {info['steps']} steps" if "steps" in info else "")
+          + (f", {info['wall_time']:.2f} s" if "wall_time" in info else ""))
+    return 0
+
+
+def cmd_convert(args) -> int:
+    from planner.folded_state import folded_state
+    from planner.formats.design_json import write_design_json
+    from planner.formats.fold import write_fold
+    from planner.formats.svg import write_svg
+
+    d = _load(args.design)
+    out = Path(args.output)
+    ext = out.suffix.lower()
+    writers = {
+        ".json": lambda: write_design_json(d),
+        ".fold": lambda: write_fold(d, folded_state(d)),
+        ".svg": lambda: write_svg(d),
+    }
+    if ext not in writers:
+        raise CliError(f"{out}: unknown output format {ext or '(none)'}; use .json, .fold or .svg")
+    _write(out, writers[ext]())
+    print(f"{out}: {d.name} written")
+    return 0
+
+
+def cmd_plan(args) -> int:
+    from planner.pipeline import plan, write_outputs
+
+    designs = [_load(ref) for ref in args.designs]
+    bar = _Progress("planning", enabled=not args.quiet)
+    try:
+        result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, progress=bar)
+    finally:
+        bar.close()
+    paths = write_outputs(result, Path(args.output))
+    m = result.metrics
+    print(f"{args.output}: {len(paths)} files; " + ", ".join(f"{k} {v}" for k, v in m.items()))
+    if args.report:
+        print(_report_table(result))
+    return 0
+
+
+def _report_table(result) -> str:
+    """The paper's Table V: best and worst orientation per objective."""
+    rep = result.report or {}
+    lines = [f"{'objective':<22s} {'best':>6s} {'worst':>6s}  orientations (best)"]
+    for key, row in rep.items():
+        if not isinstance(row, dict):
+            continue
+        best, worst = row.get("best"), row.get("worst")
+        orient = row.get("best_orientations", row.get("orientations", ""))
+        if isinstance(orient, (list, tuple)):
+            orient = " ".join(map(str, orient))
+        lines.append(f"{key:<22s} {best!s:>6s} {worst!s:>6s}  {orient}")
+    return "\n".join(lines)
+
+
+def cmd_serve(args) -> int:
+    from app.server import serve
+
+    data = Path(args.data) if args.data else None
+    serve(host=args.host, port=args.port, viewer_port=args.viewer_port, data_dir=data)
+    return 0
+
+
+# -------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="selffold", description="Plan self-folding sheets (An et al., Robotica 2011).")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    s = sub.add_parser("samples", help="list the bundled sample designs")
+    s.set_defaults(func=cmd_samples)
+
+    s = sub.add_parser("validate", help="check a design: closure, actuator angles, penetration")
+    s.add_argument("design", help="design file (.json, .fold, .svg) or sample name")
+    s.set_defaults(func=cmd_validate)
+
+    s = sub.add_parser("fold", help="write the folded state of a design as FOLD")
+    s.add_argument("design")
+    s.add_argument("-o", "--output", required=True, help="output .fold file")
+    s.set_defaults(func=cmd_fold)
+
+    s = sub.add_parser("motion", help="plan a rigid folding motion from flat and write it as a FOLD animation")
+    s.add_argument("design")
+    s.add_argument("-o", "--output", required=True, help="output .fold file")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_motion)
+
+    s = sub.add_parser("convert", help="convert a design between JSON, FOLD and SVG (by output extension)")
+    s.add_argument("design")
+    s.add_argument("-o", "--output", required=True)
+    s.set_defaults(func=cmd_convert)
+
+    s = sub.add_parser("plan", help="plan one sheet, its groups and actuators for several designs")
+    s.add_argument("designs", nargs="+", metavar="DESIGN")
+    s.add_argument("--model", choices=["edge", "thread"], default="edge")
+    s.add_argument("--objective", choices=["actuators", "groups", "biedges", "none"], default="actuators")
+    s.add_argument("--epsilon", type=float, default=None, metavar="DEG",
+                   help="tolerance of the step functions in degrees (default: the planner's)")
+    s.add_argument("-o", "--output", required=True, metavar="DIR")
+    s.add_argument("--report", action="store_true", help="print the best/worst orientation table (paper Table V)")
+    s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.set_defaults(func=cmd_plan)
+
+    s = sub.add_parser("serve", help="run the web app (REST API + 3-D viewer)")
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8000)
+    s.add_argument("--viewer-port", type=int, default=8080)
+    s.add_argument("--data", default=None, metavar="DIR", help="data directory (default: the user data dir)")
+    s.set_defaults(func=cmd_serve)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "epsilon", None) is None and args.command == "plan":
+        from planner.pipeline import DEFAULT_EPSILON
+
+        args.epsilon = DEFAULT_EPSILON
+    try:
+        return args.func(args)
+    except (SelffoldError, CliError) as e:
+        print(f"selffold: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("selffold: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
