@@ -1,0 +1,801 @@
+"""FOLD import and export (DESIGN §4; spec: ``../shared/external/fold-spec/spec.md``).
+
+Import turns a FOLD crease pattern into a :class:`Design` by finding the coarsest box-pleat grid
+that carries it: the boundary (``"B"`` edges) must be an axis-aligned rectangle, which becomes
+the sheet; every crease must run at 0°, 45°, 90° or 135° and end on a lattice point of the grid
+``nx × ny`` with unit ``u = width / nx = height / ny``; and every diagonal must lie on the
+alternating-diagonal pattern (its lattice points have even ``i + j``, DESIGN §1). The smallest
+such ``nx`` is found for all candidates at once (vectorised over ``nx = 1 … MAX_SIDE``), with a
+tolerance that absorbs the rounding noise of real files (3 decimals, float32). Collinear pieces
+of one crease (split by a T-junction, or by a vertex of an edge that is not on the grid) are merged
+before fitting, and each FOLD edge is mapped to the unit hinges it covers.
+
+Edges that do not fold (``"F"``, ``"U"``, angle 0) take part in the fit when they are on a grid
+(so a file written by :func:`write_fold`, which lists every hinge, reads back at its own
+resolution); when they are not, the fit is redone with the folding creases and the boundary only.
+``"J"`` (join) edges are ignored, ``"C"`` (cut) edges are refused.
+
+Export: frame 0 is the crease pattern (2-D lattice coordinates, every edge of the sheet,
+``edges_assignment``, ``edges_foldAngle``, ``faces_vertices``), followed by ``foldedForm`` frames
+that inherit it and override ``vertices_coords`` (3-D) and ``edges_foldAngle``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import PurePath
+
+import numpy as np
+
+from ..design import Design
+from ..errors import DesignError, FormatError
+from ..sheet import MAX_SIDE, Sheet, sheet_for
+from .design_json import parse_json
+
+#: Absolute coordinate noise tolerated (file units): coordinates written to 3 decimals.
+DECIMAL_NOISE = 5.001e-4
+#: Relative coordinate noise tolerated (of the sheet size): float32 and accumulated relative paths.
+RELATIVE_NOISE = 1e-5
+#: Never accept a grid point further than this fraction of a grid unit from a coordinate.
+MAX_UNIT_FRACTION = 0.05
+
+_BOUNDARY, _EDGE = 0, 1
+
+
+# --------------------------------------------------------------------------------------------
+# Grid fitting, shared with the SVG reader
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class GridFit:
+    """Where a drawing sits on a box-pleat grid.
+
+    File point ``p`` is lattice point ``(p - origin) / unit``. ``segment_hinges[k]`` lists the
+    sheet edges covered by input segment ``k`` (empty for segments that were left out).
+    """
+
+    sheet: Sheet
+    origin: np.ndarray  # (2,) file coordinates of lattice point (0, 0)
+    unit: float
+    tolerance: float
+    segment_hinges: list
+    used: np.ndarray  # (N,) bool: segment took part in the fit
+
+    def to_lattice(self, points: np.ndarray) -> np.ndarray:
+        return (np.asarray(points, float) - self.origin) / self.unit
+
+
+def _direction_class(d: np.ndarray, tol: float) -> np.ndarray:
+    """0 horizontal, 1 vertical, 2 along (1, 1), 3 along (1, -1), -1 none; ``d`` (N, 2)."""
+    ax, ay = np.abs(d[:, 0]), np.abs(d[:, 1])
+    out = np.full(len(d), -1)
+    out[ay <= tol] = 0
+    out[(ax <= tol) & (out < 0)] = 1
+    diag = (np.abs(ax - ay) <= 2 * tol) & (out < 0)
+    out[diag & (d[:, 0] * d[:, 1] > 0)] = 2
+    out[diag & (d[:, 0] * d[:, 1] < 0)] = 3
+    return out
+
+
+_AXES = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, -1.0]])
+_NORMALS = np.array([[0.0, 1.0], [1.0, 0.0], [1.0, -1.0], [1.0, 1.0]])
+
+
+def _merge_collinear(P, Q, cls, angle, tol):
+    """Merge touching collinear pieces of equal angle into maximal segments.
+
+    Returns (P, Q, cls, index of one source segment) of the merged segments.
+    """
+    d = _AXES[cls]
+    t0, t1 = (P * d).sum(1) / (d * d).sum(1), (Q * d).sum(1) / (d * d).sum(1)
+    lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
+    offset = (P * _NORMALS[cls]).sum(1)
+    # Group by (class, angle, line offset within tolerance), then sweep along the line.
+    order = np.lexsort((lo, np.round(offset / (4 * tol + 1e-300)), angle, cls))
+    outP, outQ, outC, outS = [], [], [], []
+    cur = None
+    for k in order:
+        key = (cls[k], angle[k])
+        if (
+            cur is not None
+            and cur[0] == key
+            and abs(offset[k] - cur[1]) <= 2 * tol
+            and lo[k] <= cur[3] + 2 * tol
+        ):
+            cur[3] = max(cur[3], hi[k])
+            continue
+        if cur is not None:
+            outP.append(cur[4] + cur[2] * _AXES[cur[0][0]])
+            outQ.append(cur[4] + cur[3] * _AXES[cur[0][0]])
+            outC.append(cur[0][0])
+            outS.append(cur[5])
+        base = P[k] - t0[k] * d[k]  # point of the line at parameter 0
+        cur = [key, offset[k], lo[k], hi[k], base, k]
+    if cur is not None:
+        outP.append(cur[4] + cur[2] * _AXES[cur[0][0]])
+        outQ.append(cur[4] + cur[3] * _AXES[cur[0][0]])
+        outC.append(cur[0][0])
+        outS.append(cur[5])
+    return np.array(outP).reshape(-1, 2), np.array(outQ).reshape(-1, 2), np.array(outC, int), np.array(outS, int)
+
+
+def _angle_text(d: np.ndarray) -> str:
+    a = math.degrees(math.atan2(d[1], d[0])) % 180.0
+    return f"{a:.4g}°"
+
+
+class _FitFailure(Exception):
+    def __init__(self, message, where):
+        self.message, self.where = message, where
+
+
+def _boundary_rectangle(P, Q, kind, labels, tol_rel):
+    """The axis-aligned rectangle (x0, y0, x1, y1) bounded by the boundary segments."""
+    b = kind == _BOUNDARY
+    pts = np.concatenate([P, Q]) if not b.any() else np.concatenate([P[b], Q[b]])
+    x0, y0 = pts.min(0)
+    x1, y1 = pts.max(0)
+    L = max(x1 - x0, y1 - y0)
+    if not L > 0:
+        raise _FitFailure("the drawing has no extent (all points coincide)", None)
+    tol = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L))
+    if b.any():
+        # Every boundary segment lies on one side of the rectangle, and together they cover it.
+        cover = {s: [] for s in ("bottom", "top", "left", "right")}
+        for k in np.flatnonzero(b):
+            (px, py), (qx, qy) = P[k], Q[k]
+            if abs(py - y0) <= tol and abs(qy - y0) <= tol:
+                cover["bottom"].append(sorted((px, qx)))
+            elif abs(py - y1) <= tol and abs(qy - y1) <= tol:
+                cover["top"].append(sorted((px, qx)))
+            elif abs(px - x0) <= tol and abs(qx - x0) <= tol:
+                cover["left"].append(sorted((py, qy)))
+            elif abs(px - x1) <= tol and abs(qx - x1) <= tol:
+                cover["right"].append(sorted((py, qy)))
+            else:
+                raise _FitFailure(
+                    f"boundary {labels(k)} from {_fmt(P[k])} to {_fmt(Q[k])} is not on the sides of the "
+                    f"sheet's bounding rectangle: the sheet must be an axis-aligned rectangle "
+                    f"(no holes, cuts or other outlines)",
+                    None,
+                )
+        for side, ivs in cover.items():
+            a, b_ = (x0, x1) if side in ("bottom", "top") else (y0, y1)
+            reach = a
+            for s, e in sorted(ivs):
+                if s > reach + tol:
+                    break
+                reach = max(reach, e)
+            if reach < b_ - tol:
+                raise _FitFailure(
+                    f"the boundary does not close: the {side} side of the rectangle "
+                    f"{_fmt((x0, y0))}–{_fmt((x1, y1))} is not covered beyond {reach:.6g}",
+                    None,
+                )
+    if x1 - x0 <= tol or y1 - y0 <= tol:
+        raise _FitFailure("the sheet rectangle has zero width or height", None)
+    return x0, y0, x1, y1, tol
+
+
+def _fmt(p) -> str:
+    return "(" + ", ".join(f"{float(v):.6g}" for v in p) + ")"
+
+
+def _fit(P, Q, angle, kind, labels, use):
+    """One fitting attempt on the segments selected by ``use``; raises _FitFailure."""
+    P, Q, angle, kind = P[use], Q[use], angle[use], kind[use]
+    idx = np.flatnonzero(use)
+    lab = lambda k: labels(idx[k])  # noqa: E731
+    x0, y0, x1, y1, tol = _boundary_rectangle(P, Q, kind, lab, None)
+    W, H = x1 - x0, y1 - y0
+    origin = np.array([x0, y0])
+    p, q = P - origin, Q - origin
+    inner = kind != _BOUNDARY
+    # Every non-boundary segment lies inside the rectangle.
+    for name, pts in (("starts", p), ("ends", q)):
+        bad = inner & ((pts < -tol).any(1) | (pts[:, 0] > W + tol) | (pts[:, 1] > H + tol))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise _FitFailure(
+                f"{lab(k)} {name} at {_fmt(pts[k] + origin)}, outside the sheet rectangle "
+                f"{_fmt((x0, y0))}–{_fmt((x1, y1))}",
+                None,
+            )
+    cls = _direction_class(q - p, tol)
+    off = inner & (cls < 0)
+    if off.any():
+        angles = sorted({_angle_text(q[k] - p[k]) for k in np.flatnonzero(off)}, key=lambda s: float(s[:-1]))
+        k = int(np.flatnonzero(off)[0])
+        shown = ", ".join(angles[:4]) + (", …" if len(angles) > 4 else "")
+        raise _FitFailure(
+            f"creases at {shown} are not on any box-pleat grid (a box-pleat grid only has creases at "
+            f"0°, 45°, 90° and 135°; e.g. {lab(k)} from {_fmt(P[k])} to {_fmt(Q[k])})",
+            None,
+        )
+    mp, mq, mc, msrc = _merge_collinear(p[inner], q[inner], cls[inner], angle[inner], tol)
+    src = np.flatnonzero(inner)[msrc]
+    pts = np.concatenate([mp, mq])
+    diag = np.concatenate([mc >= 2, mc >= 2])
+    owner = np.concatenate([src, src])
+
+    n = np.arange(1, MAX_SIDE + 1, dtype=float)
+    u = W / n
+    tol_n = np.minimum(tol, MAX_UNIT_FRACTION * u)
+    m = np.round(H / u)
+    ok = (np.abs(H / u - m) * u <= tol_n) & (m >= 1) & (m <= MAX_SIDE)
+    if not ok.any():
+        raise _FitFailure(
+            f"the sheet rectangle {W:.6g} × {H:.6g} is not a whole number of squares on any grid of at "
+            f"most {MAX_SIDE} × {MAX_SIDE}",
+            None,
+        )
+    best_bad, best = None, None
+    for chunk in np.array_split(np.flatnonzero(ok), max(1, len(pts) * int(ok.sum()) // 4_000_000 + 1)):
+        r = pts[None, :, :] / u[chunk, None, None]
+        ri = np.round(r)
+        fits = (np.abs(r - ri) * u[chunk, None, None] <= tol_n[chunk, None, None]).all(-1)
+        parity = ~diag[None, :] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+        good = fits & parity
+        allgood = good.all(1)
+        if allgood.any():
+            best = int(chunk[np.argmax(allgood)])
+            break
+        nbad = (~fits).sum(1)
+        c = int(np.argmin(nbad))
+        if best_bad is None or nbad[c] < best_bad[0]:
+            best_bad = (nbad[c], int(chunk[c]), fits[c], good[c])
+    if best is None:
+        nb, c, fits_c, good_c = best_bad
+        if nb == 0:  # cannot happen: at twice a fitting grid every diagonal has even parity
+            k = int(np.flatnonzero(~good_c)[0])
+            raise _FitFailure(f"{labels(idx[owner[k]])} does not lie on the alternating diagonals", None)
+        k = int(np.flatnonzero(~fits_c)[0])
+        pt = pts[k] + origin
+        raise _FitFailure(
+            f"the creases do not lie on any box-pleat grid of at most {MAX_SIDE} squares across the "
+            f"{W:.6g} × {H:.6g} sheet (e.g. {lab(owner[k])} ends at {_fmt(pt)}, "
+            f"{pts[k][0] / W:.4g} of the width and {pts[k][1] / H:.4g} of the height from the corner)",
+            None,
+        )
+    nx, ny, unit = best + 1, int(m[best]), float(u[best])
+    return nx, ny, origin, unit, float(tol_n[best])
+
+
+def fit_box_pleat_grid(
+    P: np.ndarray,
+    Q: np.ndarray,
+    angles: np.ndarray,
+    is_boundary: np.ndarray,
+    labels,
+    where: str,
+) -> GridFit:
+    """Find the coarsest box-pleat grid carrying segments ``P[k]→Q[k]`` (2-D, y up).
+
+    ``angles`` are fold angles (0 for flat edges and the boundary); ``labels(k)`` names segment k
+    for messages (e.g. ``"edge 12"``). Tries every segment first, then only the folding ones and
+    the boundary. Raises :class:`FormatError` naming ``where`` when no grid fits.
+    """
+    P, Q = np.asarray(P, float).reshape(-1, 2), np.asarray(Q, float).reshape(-1, 2)
+    angles = np.asarray(angles, float)
+    kind = np.where(np.asarray(is_boundary, bool), _BOUNDARY, _EDGE)
+    if not len(P):
+        raise FormatError("no edges to import", where)
+    if not np.isfinite(P).all() or not np.isfinite(Q).all():
+        raise FormatError("coordinates must be finite numbers", where)
+    L = np.ptp(np.concatenate([P, Q]), axis=0).max()
+    length = np.linalg.norm(Q - P, axis=1)
+    nonzero = length > RELATIVE_NOISE * L
+    use = nonzero
+    try:
+        nx, ny, origin, unit, tol = _fit(P, Q, angles, kind, labels, use)
+    except _FitFailure as first:
+        # Flat edges off every grid (e.g. a simulator's triangulation) do not fold: retry without.
+        use = nonzero & ((kind == _BOUNDARY) | (angles != 0))
+        if (use == nonzero).all():
+            raise FormatError(first.message, where) from None
+        try:
+            nx, ny, origin, unit, tol = _fit(P, Q, angles, kind, labels, use)
+        except _FitFailure as second:
+            raise FormatError(second.message, where) from None
+    sheet = sheet_for(nx, ny)
+    lp, lq = (P - origin) / unit, (Q - origin) / unit
+    hinges = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit)
+    return GridFit(sheet, origin, unit, tol, hinges, use)
+
+
+def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarray, tol: float) -> list:
+    """For each segment (lattice coordinates), the sheet edges it covers.
+
+    A unit edge is covered when a probe point on it (at 0.382 of its length, away from crossings)
+    lies on the segment; pieces of a split hinge therefore all map to that one hinge.
+    """
+    out = [np.zeros(0, dtype=np.int64) for _ in range(len(lp))]
+    d = lq - lp
+    cls = _direction_class(d, max(tol, 1e-9) * 4)
+    for k in np.flatnonzero(use):
+        c = cls[k]
+        if c < 0:
+            continue
+        a = _AXES[c]
+        # Lattice line through the segment as base + t·a, t integer at lattice points.
+        x, y = lp[k]
+        base = {0: (0.0, round(y)), 1: (round(x), 0.0), 2: (0.0, round(y - x)), 3: (0.0, round(y + x))}[c]
+        line = np.array(base, dtype=float)
+        ti = 1 if c == 1 else 0
+        lo, hi = sorted((float(lp[k][ti]), float(lq[k][ti])))
+        steps = np.arange(math.floor(lo - 1e-9), math.ceil(hi + 1e-9))
+        probe = steps + 0.382
+        inside = (probe >= lo - tol) & (probe <= hi + tol)
+        s = steps[inside]
+        if not len(s):
+            continue
+        a_pts = line[None, :] + s[:, None] * a[None, :]
+        b_pts = a_pts + a[None, :]
+        ai, bi = np.round(a_pts).astype(np.int64), np.round(b_pts).astype(np.int64)
+        on = (
+            (ai >= 0).all(1) & (bi >= 0).all(1) & (ai[:, 0] <= sheet.nx) & (bi[:, 0] <= sheet.nx)
+            & (ai[:, 1] <= sheet.ny) & (bi[:, 1] <= sheet.ny)
+        )
+        e = np.full(len(ai), -1)
+        e[on] = sheet.edge_indices(
+            sheet.vertex_index(ai[on, 0], ai[on, 1]), sheet.vertex_index(bi[on, 0], bi[on, 1])
+        )
+        out[k] = e
+    return out
+
+
+def design_from_fit(fit: GridFit, angles: np.ndarray, labels, name: str, description: str, where: str) -> Design:
+    """Assign each segment's angle to the hinges it covers; errors name the segment."""
+    sheet = fit.sheet
+    a = np.zeros(sheet.num_edges)
+    owner = np.full(sheet.num_edges, -1)
+    for k, hs in enumerate(fit.segment_hinges):
+        if not len(hs):
+            continue
+        if (hs < 0).any():
+            raise DesignError(
+                f"{labels(k)} runs along a diagonal that is not a hinge of the {sheet.nx}×{sheet.ny} "
+                f"box-pleat grid",
+                where,
+            )
+        ang = float(angles[k])
+        if not -180.0 <= ang <= 180.0:
+            raise DesignError(f"{labels(k)} has fold angle {ang:g}, outside [-180, 180]", where)
+        bnd = hs[~sheet.edges_is_hinge[hs]]
+        if len(bnd) and ang != 0:
+            raise DesignError(f"{labels(k)} lies on the sheet boundary but has fold angle {ang:g}", where)
+        for e in hs:
+            if owner[e] >= 0 and a[e] != ang:
+                raise DesignError(
+                    f"{sheet.edge_label(e)} is covered by {labels(owner[e])} (angle {a[e]:g}) and "
+                    f"{labels(k)} (angle {ang:g}): inconsistent angles",
+                    where,
+                )
+            if owner[e] < 0 or ang != 0:
+                a[e], owner[e] = ang, k
+    a[~sheet.edges_is_hinge] = 0.0
+    return Design(name=name, sheet=sheet, fold_angles=a, description=description)
+
+
+# --------------------------------------------------------------------------------------------
+# FOLD documents: frames and the crease-pattern frame
+# --------------------------------------------------------------------------------------------
+def fold_frames(doc: dict, where: str) -> list[dict]:
+    """All frames of a FOLD document with ``frame_inherit`` resolved (frame 0 = key frame)."""
+    raw = [{k: v for k, v in doc.items() if not k.startswith("file_")}]
+    extra = doc.get("file_frames", [])
+    if not isinstance(extra, list) or not all(isinstance(f, dict) for f in extra):
+        raise FormatError("file_frames must be a list of objects", where)
+    raw += extra
+    resolved: dict[int, dict] = {0: raw[0]}
+
+    def resolve(i: int, seen: tuple) -> dict:
+        if i in resolved:
+            return resolved[i]
+        f = raw[i]
+        parent = f.get("frame_parent", 0 if f.get("frame_inherit") else None)
+        if f.get("frame_inherit") and parent is not None:
+            if not isinstance(parent, int) or isinstance(parent, bool) or not 0 <= parent < len(raw):
+                raise FormatError(f"frame {i}: frame_parent {parent!r} is not a frame of this file", where)
+            if parent in seen:
+                raise FormatError(f"frame {i}: frame_parent forms a cycle", where)
+            merged = dict(resolve(parent, seen + (i,)))
+            merged.update(f)
+        else:
+            merged = dict(f)
+        resolved[i] = merged
+        return merged
+
+    return [resolve(i, ()) for i in range(len(raw))]
+
+
+def _array(frame: dict, key: str, where: str, dtype=float, width=None, required=True):
+    if key not in frame:
+        if required:
+            raise FormatError(f"missing {key}", where)
+        return None
+    value = frame[key]
+    if not isinstance(value, list):
+        raise FormatError(f"{key} must be a list", where)
+    if width is not None:
+        for k, row in enumerate(value):
+            if not isinstance(row, list) or len(row) not in width or not all(_is_num(x) for x in row):
+                raise FormatError(f"{key}[{k}] must be a list of {'/'.join(map(str, width))} numbers, got {json.dumps(row)[:60]}", where)
+        if len({len(r) for r in value}) > 1:
+            raise FormatError(f"{key} mixes rows of different lengths", where)
+    try:
+        return np.array(value, dtype=dtype)
+    except (TypeError, ValueError):
+        raise FormatError(f"{key} has entries of the wrong type", where) from None
+
+
+def _is_num(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def _planar_2d(coords: np.ndarray, faces: list | None, tol: float):
+    """2-D coordinates of a planar vertex set (3-D → its plane, oriented so faces are ccw)."""
+    if coords.shape[1] == 2:
+        return coords
+    c = coords - coords.mean(0)
+    if np.abs(c[:, 2]).max(initial=0) <= tol:
+        return coords[:, :2]
+    _, s, vt = np.linalg.svd(c, full_matrices=False)
+    normal = vt[2]
+    if np.abs(c @ normal).max() > tol:
+        return None
+    if faces:
+        newell = np.zeros(3)
+        for f in faces:
+            p = coords[f]
+            newell += np.cross(p, np.roll(p, -1, axis=0)).sum(0)
+        if newell @ normal < 0:
+            normal = -normal
+    # First in-plane axis: the world axis closest to the plane, projected.
+    axis = np.eye(3)[np.argmin(np.abs(np.eye(3) @ normal))]
+    e1 = axis - (axis @ normal) * normal
+    e1 /= np.linalg.norm(e1)
+    e2 = np.cross(normal, e1)
+    return np.stack([coords @ e1, coords @ e2], axis=1)
+
+
+def _is_unfolded(xy: np.ndarray, faces: list | None, tol: float) -> bool:
+    """Faces tile their bounding box without overlap: the embedding is a crease pattern."""
+    if not faces:
+        return True
+    area = 0.0
+    for f in faces:
+        p = xy[f]
+        a = 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+        if a <= 0:
+            return False
+        area += a
+    span = np.ptp(xy, axis=0)
+    return abs(area - span[0] * span[1]) <= 1e-3 * span[0] * span[1]
+
+
+@dataclass(frozen=True, eq=False)
+class FoldImport:
+    """A FOLD file read onto a box-pleat grid.
+
+    ``frame`` is the crease-pattern frame used; ``vertices_lattice`` (V, 2) are the file's
+    vertices in lattice coordinates (floats, integers where on the grid); ``edges_hinges[k]``
+    the sheet edges covered by file edge k.
+    """
+
+    design: Design
+    frame: int
+    frames: list
+    fit: GridFit
+    vertices_lattice: np.ndarray
+    edges_hinges: list = field(repr=False)
+
+
+def _crease_pattern_frame(frames: list[dict], where: str) -> tuple[int, np.ndarray]:
+    reasons = []
+    marked = [i for i, f in enumerate(frames) if "creasePattern" in (f.get("frame_classes") or [])]
+    order = marked + [i for i in range(len(frames)) if i not in marked]
+    for i in order:
+        f = frames[i]
+        fw = f"{where}: frame {i}"
+        if "vertices_coords" not in f or "edges_vertices" not in f:
+            reasons.append(f"frame {i} has no {'vertices_coords' if 'vertices_coords' not in f else 'edges_vertices'}")
+            continue
+        coords = _array(f, "vertices_coords", fw, width=(2, 3))
+        if coords.ndim != 2 or len(coords) == 0:
+            reasons.append(f"frame {i} has no vertices")
+            continue
+        faces = f.get("faces_vertices")
+        faces = _check_faces(faces, len(coords), fw) if faces is not None else None
+        L = float(np.ptp(coords, axis=0).max())
+        xy = _planar_2d(coords, faces, max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L)))
+        if xy is None:
+            reasons.append(f"frame {i} is a 3-D folded form (its vertices are not in one plane)")
+            continue
+        if i not in marked and not _is_unfolded(xy, faces, 0):
+            reasons.append(f"frame {i} is a flat-folded form (its faces overlap or are flipped)")
+            continue
+        return i, xy
+    raise FormatError(
+        "no crease pattern to import: " + "; ".join(reasons) + " — export the crease pattern "
+        "(frame_classes [\"creasePattern\"]) from your editor",
+        where,
+    )
+
+
+def _check_faces(faces, nv: int, where: str):
+    if not isinstance(faces, list):
+        raise FormatError("faces_vertices must be a list", where)
+    for k, f in enumerate(faces):
+        if (
+            not isinstance(f, list)
+            or len(f) < 3
+            or not all(isinstance(v, int) and not isinstance(v, bool) and 0 <= v < nv for v in f)
+        ):
+            raise FormatError(f"faces_vertices[{k}] must list at least 3 vertex indices below {nv}", where)
+    return faces
+
+
+def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarray]:
+    """Fold angle and boundary flag of every edge; J edges get NaN (ignored)."""
+    assign = frame.get("edges_assignment")
+    if assign is not None:
+        if not isinstance(assign, list) or len(assign) != ne:
+            raise FormatError(f"edges_assignment must list one letter per edge ({ne})", where)
+    else:
+        assign = ["U"] * ne
+    fa = frame.get("edges_foldAngle", frame.get("edges_foldAngles"))
+    if fa is not None and (not isinstance(fa, list) or len(fa) != ne):
+        raise FormatError(f"edges_foldAngle must list one angle per edge ({ne})", where)
+    angles = np.zeros(ne)
+    boundary = np.zeros(ne, dtype=bool)
+    for k, a in enumerate(assign):
+        a = a.upper() if isinstance(a, str) else a
+        if a not in ("B", "M", "V", "F", "U", "C", "J"):
+            raise FormatError(f"edges_assignment[{k}] is {json.dumps(a)}, not one of B M V F U C J", where)
+        if a == "C":
+            raise FormatError(
+                f"edges_assignment[{k}] is a cut (\"C\"): a self-folding sheet is one uncut rectangle", where
+            )
+        value = None if fa is None else fa[k]
+        if value is not None and not _is_num(value):
+            raise FormatError(f"edges_foldAngle[{k}] is {json.dumps(value)}, not a finite number", where)
+        if a == "B":
+            boundary[k] = True
+            continue
+        if a == "J":
+            angles[k] = np.nan
+            continue
+        if value is None:
+            value = {"M": -180.0, "V": 180.0}.get(a, 0.0)
+        value = float(value)
+        if not -180.0 <= value <= 180.0:
+            raise FormatError(f"edges_foldAngle[{k}] = {value:g} is outside [-180, 180]", where)
+        if (a == "M" and value > 0) or (a == "V" and value < 0):
+            raise FormatError(
+                f"edge {k} is assigned {a} but edges_foldAngle is {value:g} (valley > 0, mountain < 0)", where
+            )
+        angles[k] = value
+    return angles, boundary
+
+
+def import_fold(text: str, filename: str = "<fold>") -> FoldImport:
+    """Read a FOLD file onto its coarsest box-pleat grid (see the module docstring)."""
+    doc = parse_json(text, filename)
+    if not isinstance(doc, dict):
+        raise FormatError("a FOLD file is a JSON object", filename)
+    frames = fold_frames(doc, filename)
+    i, xy = _crease_pattern_frame(frames, filename)
+    f = frames[i]
+    fw = f"{filename}: frame {i}" if i else filename
+    ev = _array(f, "edges_vertices", fw, dtype=float, width=(2,))
+    if ev.size == 0:
+        raise FormatError("the crease pattern has no edges", fw)
+    if (ev != np.round(ev)).any() or (ev < 0).any() or (ev >= len(xy)).any():
+        k = int(np.flatnonzero(((ev != np.round(ev)) | (ev < 0) | (ev >= len(xy))).any(1))[0])
+        raise FormatError(f"edges_vertices[{k}] must be two vertex indices below {len(xy)}", fw)
+    ev = ev.astype(np.int64)
+    angles, boundary = _edge_angles(f, len(ev), fw)
+    keep = ~np.isnan(angles)
+    P, Q = xy[ev[:, 0]], xy[ev[:, 1]]
+    labels = lambda k: f"edge {k}"  # noqa: E731
+    sel = np.flatnonzero(keep)
+    fit = fit_box_pleat_grid(P[sel], Q[sel], angles[sel], boundary[sel], lambda k: labels(sel[k]), fw)
+    name = _title(doc, f, filename)
+    description = doc.get("file_description") if isinstance(doc.get("file_description"), str) else ""
+    design = design_from_fit(fit, angles[sel], lambda k: labels(sel[k]), name, description, fw)
+    hinges = [np.zeros(0, dtype=np.int64) for _ in range(len(ev))]
+    for k, s in enumerate(sel):
+        hinges[s] = fit.segment_hinges[k]
+    return FoldImport(design, i, frames, fit, fit.to_lattice(xy), hinges)
+
+
+def _title(doc: dict, frame: dict, filename: str) -> str:
+    for t in (doc.get("file_title"), frame.get("frame_title")):
+        if isinstance(t, str) and t.strip():
+            return t.strip()
+    stem = PurePath(filename).stem
+    return stem if stem and not stem.startswith("<") else "imported"
+
+
+def read_fold(text: str, filename: str = "<fold>") -> Design:
+    """Import a FOLD crease pattern as a design on its coarsest box-pleat grid.
+
+    Raises :class:`FormatError` (file and frame named) when the file has no crease pattern or
+    its creases lie on no box-pleat grid, saying why (e.g. "creases at 22.5° are not on any
+    box-pleat grid").
+    """
+    return import_fold(text, filename).design
+
+
+# --------------------------------------------------------------------------------------------
+# Frames of a user-supplied motion
+# --------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class FoldFrame:
+    """One frame other than the crease pattern, mapped onto the design's sheet.
+
+    ``fold_angles`` (E,) degrees per sheet edge (hinges the file does not cover are 0) when the
+    frame has ``edges_foldAngle`` (its own or inherited); ``vertices_coords`` (V, 3) per sheet
+    vertex (NaN where the file has no vertex) when it has 3-D coordinates; ``time`` from
+    ``selffold:time`` or ``frame_time`` when present.
+    """
+
+    index: int
+    classes: tuple
+    fold_angles: np.ndarray | None
+    vertices_coords: np.ndarray | None
+    time: float | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class FoldFrames:
+    design: Design
+    frames: list
+
+
+def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
+    """The imported design plus every other frame as angles or 3-D coordinates on its sheet.
+
+    Frames are returned in file order, without the crease-pattern frame. A frame whose mesh
+    (``edges_vertices`` / number of vertices) differs from the crease pattern's is refused.
+    """
+    imp = import_fold(text, filename)
+    cp = imp.frames[imp.frame]
+    sheet = imp.design.sheet
+    lat = imp.vertices_lattice
+    li = np.round(lat).astype(np.int64)
+    on = (np.abs(lat - li) * imp.fit.unit <= imp.fit.tolerance).all(1)
+    on &= (li[:, 0] >= 0) & (li[:, 0] <= sheet.nx) & (li[:, 1] >= 0) & (li[:, 1] <= sheet.ny)
+    out = []
+    for i, f in enumerate(imp.frames):
+        if i == imp.frame:
+            continue
+        fw = f"{filename}: frame {i}"
+        if f.get("edges_vertices") != cp.get("edges_vertices"):
+            raise FormatError("this frame's edges_vertices differ from the crease pattern's", fw)
+        angles = coords = None
+        if f.get("edges_foldAngle") is not None:
+            a, _ = _edge_angles(f, len(imp.edges_hinges), fw)
+            angles = np.zeros(sheet.num_edges)
+            for k, hs in enumerate(imp.edges_hinges):
+                if len(hs) and not np.isnan(a[k]):
+                    angles[hs[hs >= 0]] = a[k]
+            angles[~sheet.edges_is_hinge] = 0.0
+        if "vertices_coords" in f and f.get("vertices_coords") is not cp.get("vertices_coords"):
+            c = _array(f, "vertices_coords", fw, width=(2, 3))
+            if len(c) != len(lat):
+                raise FormatError(f"vertices_coords has {len(c)} vertices, the crease pattern {len(lat)}", fw)
+            c3 = np.zeros((len(c), 3))
+            c3[:, : c.shape[1]] = c
+            coords = np.full((sheet.num_vertices, 3), np.nan)
+            coords[sheet.vertex_index(li[on, 0], li[on, 1])] = c3[on]
+        t = f.get("selffold:time", f.get("frame_time"))
+        out.append(FoldFrame(i, tuple(f.get("frame_classes") or ()), angles, coords, float(t) if _is_num(t) else None))
+    return FoldFrames(imp.design, out)
+
+
+# --------------------------------------------------------------------------------------------
+# Export
+# --------------------------------------------------------------------------------------------
+def _num(a: float):
+    a = float(a)
+    return int(a) if a.is_integer() and abs(a) < 2**53 else a
+
+
+def _assignments(sheet: Sheet, angles: np.ndarray) -> list[str]:
+    out = np.where(angles > 0, "V", np.where(angles < 0, "M", "F")).astype(object)
+    out[~sheet.edges_is_hinge] = "B"
+    return out.tolist()
+
+
+def crease_pattern_frame(design: Design) -> dict:
+    """Frame 0 of an export: the whole sheet, every edge, in lattice coordinates."""
+    s = design.sheet
+    a = design.fold_angles
+    return {
+        "frame_title": design.name,
+        "frame_classes": ["creasePattern"],
+        "frame_attributes": ["2D"],
+        "frame_unit": "unit",
+        "vertices_coords": s.vertices_coords.tolist(),
+        "edges_vertices": s.edges_vertices.tolist(),
+        "edges_assignment": _assignments(s, a),
+        "edges_foldAngle": [_num(x) for x in a],
+        "faces_vertices": s.faces_vertices.tolist(),
+    }
+
+
+def folded_frame(design: Design, fold_angles: np.ndarray, coords: np.ndarray, title: str) -> dict:
+    return {
+        "frame_title": title,
+        "frame_classes": ["foldedForm"],
+        "frame_attributes": ["3D"],
+        "frame_parent": 0,
+        "frame_inherit": True,
+        "vertices_coords": [[float(x) for x in p] for p in coords],
+        "edges_assignment": _assignments(design.sheet, fold_angles),
+        "edges_foldAngle": [_num(x) for x in fold_angles],
+    }
+
+
+def _document(design: Design, classes: list, frames: list) -> dict:
+    doc = {
+        "file_spec": 1.1,
+        "file_creator": "selffold",
+        "file_classes": classes,
+        "file_title": design.name,
+    }
+    if design.description:
+        doc["file_description"] = design.description
+    doc.update(crease_pattern_frame(design))
+    doc["file_frames"] = frames
+    return doc
+
+
+def _dumps(doc: dict) -> str:
+    # One array row per line keeps files diffable without the bulk of full indentation.
+    head = {k: v for k, v in doc.items() if k != "file_frames"}
+    parts = [f"  {json.dumps(k)}: {_dump_value(v)}" for k, v in head.items()]
+    frames = doc.get("file_frames", [])
+    body = []
+    for f in frames:
+        body.append("    {\n" + ",\n".join(f"      {json.dumps(k)}: {_dump_value(v, 6)}" for k, v in f.items()) + "\n    }")
+    parts.append('  "file_frames": [' + ("\n" + ",\n".join(body) + "\n  ]" if body else "]"))
+    return "{\n" + ",\n".join(parts) + "\n}\n"
+
+
+def _dump_value(v, indent: int = 2) -> str:
+    if isinstance(v, list) and v and isinstance(v[0], list):
+        pad = " " * (indent + 2)
+        return "[\n" + ",\n".join(pad + json.dumps(r) for r in v) + "\n" + " " * indent + "]"
+    return json.dumps(v, ensure_ascii=False)
+
+
+def write_fold(design: Design, state=None) -> str:
+    """FOLD text: the crease pattern (frame 0) and the folded state as a ``foldedForm`` frame.
+
+    ``state`` is a :class:`~planner.folded_state.FoldedState` of ``design`` (computed when None).
+    """
+    if state is None:
+        from ..folded_state import folded_state
+
+        state = folded_state(design)
+    frame = folded_frame(design, state.design.fold_angles, state.vertices_coords, f"{design.name} (folded)")
+    return _dumps(_document(design, ["singleModel"], [frame]))
+
+
+def write_motion_fold(motion) -> str:
+    """FOLD animation of a :class:`~planner.motion.Motion`: the crease pattern, then one
+    ``foldedForm`` frame per sample (``selffold:time`` holds its time in [0, 1])."""
+    from ..folded_state import folded_state
+
+    design = motion.design
+    frames = []
+    for k in range(motion.num_samples):
+        state = folded_state(design, motion.fold_angles[k])
+        f = folded_frame(design, motion.fold_angles[k], state.vertices_coords, f"{design.name} t={motion.times[k]:.4f}")
+        f["selffold:time"] = float(motion.times[k])
+        frames.append(f)
+    return _dumps(_document(design, ["animation"], frames))
