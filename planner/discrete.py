@@ -1,0 +1,295 @@
+"""Discrete planner: step functions and phases from a folding motion (paper §3.3, Fig. 8).
+
+The continuous plan gives every crease's fold angle at T sample times. The sheet's actuators do
+not follow curves: each is either idle or driving its hinge to an actuator angle (0, ±90°, ±180°).
+The discrete planner therefore
+
+1. approximates each crease's samples by the step function with the fewest steps that stays
+   within ±ε of every sample (Díaz-Báñez & Mesa, "Fitting rectilinear polygonal curves to a set
+   of points in the plane", 2001 — the greedy sweep below is optimal);
+2. calls a crease *stationary* where its step value is 0 or its global minimum or maximum, a
+   *pause* a time where every crease is stationary, and a *phase* the motion between two
+   consecutive pauses (DESIGN §3.3);
+3. records for each phase the creases whose step value changes in it, each with the angle it rests
+   at during the phase's closing pause (median of its samples there) rounded to an actuator angle.
+
+Ties (a crease paused at exactly 45° or 135°) round away from zero, as
+:func:`planner.design.snap_to_actuator_angle` does: a stationary crease that is not at 0 sits at
+its global extreme, i.e. it has folded as far as this motion takes it, so the farther actuator
+angle is the one the motion was heading for (135° → 180°, −45° → −90°).
+
+The start of the motion (flat) and its end (the design) are pauses by definition, and the last
+phase records the design's own angles (rounded), so the phases applied in order end exactly at
+the design (:meth:`PhasePlan.fold_angles_after`).
+
+Everything is vectorised over creases: the greedy sweep is computed for every start sample at
+once by binary lifting over a sparse table of range maxima and minima, O(C·T·log T) numpy work.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .design import Design, snap_to_actuator_angle
+from .motion import Motion
+
+#: Default tolerance ε in degrees. The continuous planner caps each crease's change per sample at
+#: about 1° and closes to ~1e-8, so 5° absorbs its numerical wobble and keeps the step count at
+#: ~18 per 180° crease, while staying far below the 45° margin of actuator-angle rounding (a step
+#: value within 5° of a pause angle always rounds to the right actuator angle).
+DEFAULT_EPSILON = 5.0
+
+#: Slack on the ±ε test, so samples exactly 2ε apart (e.g. 0° and 10° at ε = 5°) share a step.
+_SLACK = 1e-9
+
+
+def greedy_segments(samples: np.ndarray, epsilon: float) -> np.ndarray:
+    """Fewest-steps segmentation of each row of ``samples`` (C, T) within ±``epsilon``.
+
+    A run of samples fits one step iff its range ``max − min ≤ 2ε`` (the step value is then any
+    point of ``[max − ε, min + ε]``). The greedy sweep — extend the current step while the run
+    still fits, else start a new one — gives the fewest steps (Díaz-Báñez & Mesa 2001: any
+    solution's k-th step ends no later than the greedy's k-th step, by induction).
+
+    Returns ``starts`` (C, T) bool: True where a new step begins (always at sample 0).
+    Complexity O(C·T·log T): the end of the maximal run from *every* start is found at once by
+    binary lifting over a sparse table of range extrema, then the greedy chain is followed from
+    sample 0 (one vectorised step per step of the longest chain).
+    """
+    x = np.atleast_2d(np.asarray(samples, dtype=float))
+    C, T = x.shape
+    starts = np.zeros((C, T), dtype=bool)
+    if T == 0 or C == 0:
+        return starts
+    # Creases often share a trajectory (a long crease split into hinges, symmetric creases):
+    # segment each distinct row once.
+    if C > 1:
+        key = x @ np.random.default_rng(0).standard_normal(T)
+        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        if len(first) < C and np.array_equal(x[first][inverse], x):
+            return greedy_segments(x[first], epsilon)[inverse]
+    starts[:, 0] = True
+    width = 2.0 * float(epsilon) + _SLACK
+    # Sparse table, flattened with row stride T + 1: hi[k][c*(T+1) + i] = max x[c, i : i + 2^k]
+    # (inf past the end of a row, so a run never extends past it).
+    W = T + 1
+    hi = np.full((C, W), np.inf)
+    lo = np.full((C, W), -np.inf)
+    hi[:, :T], lo[:, :T] = x, x
+    hi, lo = hi.ravel(), lo.ravel()
+    hi_levels, lo_levels = [hi], [lo]
+    k = 0
+    while (2 << k) <= T:
+        step = 1 << k
+        nhi, nlo = hi.copy(), lo.copy()
+        np.maximum(hi[:-step], hi[step:], out=nhi[:-step])
+        np.minimum(lo[:-step], lo[step:], out=nlo[:-step])
+        # Windows that would run into the next row must fail: the row's inf padding does it,
+        # since every window reaching column T contains the padding cell.
+        hi, lo = nhi, nlo
+        hi_levels.append(hi)
+        lo_levels.append(lo)
+        k += 1
+    # Binary lifting: end = flat exclusive end of the longest run from each start that fits.
+    base = (np.arange(C) * W)[:, None]
+    start = (base + np.arange(T)[None, :]).ravel()
+    end = start + 1
+    run_hi, run_lo = x.ravel().copy(), x.ravel().copy()
+    for k in range(len(hi_levels) - 1, -1, -1):
+        cand_hi = np.maximum(run_hi, hi_levels[k][end])
+        cand_lo = np.minimum(run_lo, lo_levels[k][end])
+        ok = (cand_hi - cand_lo) <= width
+        end += ok * (1 << k)
+        np.copyto(run_hi, cand_hi, where=ok)
+        np.copyto(run_lo, cand_lo, where=ok)
+    end = (end - base.ravel().repeat(T)).reshape(C, T)
+    end = np.minimum(end, T)
+    # Follow the greedy chain from sample 0 for every crease at once.
+    rows = np.arange(C)
+    cur = np.zeros(C, dtype=np.int64)
+    live = np.ones(C, dtype=bool)
+    while live.any():
+        cur = np.where(live, end[rows, np.minimum(cur, T - 1)], cur)
+        live = cur < T
+        starts[rows[live], cur[live]] = True
+    return starts
+
+
+def fewest_steps(samples, epsilon: float) -> np.ndarray:
+    """Number of steps of the optimal step function of each row of ``samples`` (C,) ."""
+    return greedy_segments(samples, epsilon).sum(axis=1)
+
+
+@dataclass(frozen=True, eq=False)
+class StepFunctions:
+    """Optimal step functions of a motion's creases (paper §3.3).
+
+    ``edges`` (C,) the creases, ``values`` (C, T) the step value at each sample time, ``steps``
+    (C,) the number of steps, ``epsilon`` the tolerance in degrees. Every value is within ε of
+    its sample.
+    """
+
+    edges: np.ndarray
+    times: np.ndarray
+    values: np.ndarray
+    steps: np.ndarray
+    epsilon: float
+
+
+def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunctions:
+    """Fewest-steps step function within ±ε for every crease of ``motion`` (paper §3.3).
+
+    Each step's value is chosen in its feasible interval ``[max − ε, min + ε]`` preferring, in
+    order, 0, the crease's final angle, its sample maximum, its sample minimum, else the middle.
+    Preferring these exact values makes flat and fully folded stretches exactly stationary
+    (DESIGN §3.3), so pauses do not depend on floating-point luck. Two adjacent greedy steps
+    never share a value (their union would fit one step), so values change exactly at steps.
+    """
+    if not epsilon > 0:
+        raise ValueError(f"epsilon must be positive, got {epsilon!r}")
+    angles = motion.fold_angles
+    edges = np.flatnonzero((angles != 0).any(axis=0) | (motion.design.fold_angles != 0))
+    x = angles[:, edges].T  # (C, T)
+    C, T = x.shape
+    starts = greedy_segments(x, epsilon)
+    values = np.zeros((C, T))
+    if C and T:
+        flat = x.ravel()
+        seg_start = np.flatnonzero(starts.ravel())
+        seg_hi = np.maximum.reduceat(flat, seg_start)
+        seg_lo = np.minimum.reduceat(flat, seg_start)
+        lo, hi = seg_hi - epsilon, seg_lo + epsilon
+        row = seg_start // T
+        value = 0.5 * (lo + hi)
+        # Later assignments win, so apply the preferences from least to most preferred.
+        for pref in (x.min(axis=1)[row], x.max(axis=1)[row], x[:, -1][row], np.zeros_like(lo)):
+            fits = (lo - _SLACK <= pref) & (pref <= hi + _SLACK)
+            value = np.where(fits, pref, value)
+        label = np.cumsum(starts.ravel()) - 1
+        values = value[label].reshape(C, T)
+    return StepFunctions(edges, motion.times, values, starts.sum(axis=1), float(epsilon))
+
+
+@dataclass(frozen=True, eq=False)
+class Phase:
+    """One phase: the creases that move, each with its target actuator angle (degrees)."""
+
+    edges: np.ndarray  # (n,) sorted edge indices
+    angles: np.ndarray  # (n,) actuator angles
+    start: float  # time the phase starts (end of the pause before it)
+    end: float  # time the phase ends (start of the pause after it)
+
+    def __len__(self) -> int:
+        return len(self.edges)
+
+
+@dataclass(frozen=True, eq=False)
+class PhasePlan:
+    """The phases of one design (paper §3.3): applied in order from flat they fold the design.
+
+    ``design`` is the design on the sheet the phases refer to (after any scaling/orientation);
+    ``steps`` the step functions they came from (in the motion's original frame; None once the
+    plan has been transformed).
+    """
+
+    design: Design
+    phases: tuple[Phase, ...]
+    epsilon: float
+    steps: StepFunctions | None = None
+
+    @property
+    def num_phases(self) -> int:
+        return len(self.phases)
+
+    def fold_angles_after(self, k: int | None = None) -> np.ndarray:
+        """(E,) fold angles after applying the first ``k`` phases (all if None) from flat."""
+        a = np.zeros(self.design.sheet.num_edges)
+        for ph in self.phases[: len(self.phases) if k is None else k]:
+            a[ph.edges] = ph.angles
+        return a
+
+    def _mapped(self, design: Design, edge_map) -> "PhasePlan":
+        phases = []
+        for ph in self.phases:
+            e, a = edge_map(ph.edges, ph.angles)
+            order = np.argsort(e, kind="stable")
+            phases.append(Phase(e[order], a[order], ph.start, ph.end))
+        return PhasePlan(design, tuple(phases), self.epsilon, None)
+
+    def oriented(self, orientation: str) -> "PhasePlan":
+        """The same plan on the sheet turned by a D4 element: a permutation of hinges (paper §6)."""
+        if orientation == "id":
+            return self
+        perm = self.design.sheet.orientation(orientation).edges
+        return self._mapped(self.design.oriented(orientation), lambda e, a: (perm[e], a))
+
+    def refined(self, s: int) -> "PhasePlan":
+        """The same plan on the s-times finer sheet: each hinge's fold goes to its s sub-hinges."""
+        if s == 1:
+            return self
+        fine = self.design.sheet.refinement_edges(s)
+        return self._mapped(self.design.refined(s), lambda e, a: (fine[e].ravel(), np.repeat(a, s)))
+
+
+def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
+    """Phases of a motion (paper §3.3): step functions, stationary creases, pauses, phases.
+
+    Elementary intervals are the maximal runs of samples where no step value changes. A crease
+    is stationary on one if its value there is 0, or its step function's global min or max; an
+    interval is a pause if every crease is stationary on it; the first (flat) and last (design)
+    intervals are pauses by definition. Phase i runs from pause i to pause i + 1 and lists the
+    creases whose value changes in between, with the median of their samples during pause i + 1
+    rounded to an actuator angle (where a crease moves for the last time, the design's own angle, rounded). Ties round
+    away from zero.
+    O(C·T·log T) for C creases and T samples.
+    """
+    steps = step_functions(motion, epsilon)
+    v, times = steps.values, motion.times
+    C, T = v.shape
+    if C == 0 or T < 2:
+        return PhasePlan(motion.design, (), float(epsilon), steps)
+    changes = v[:, 1:] != v[:, :-1]  # (C, T-1): value changes at sample t + 1
+    boundary = changes.any(axis=0)
+    interval = np.concatenate([[0], np.cumsum(boundary)])  # interval id of each sample
+    first_sample = np.concatenate([[0], np.flatnonzero(boundary) + 1])  # of each interval
+    vmin, vmax = v.min(axis=1, keepdims=True), v.max(axis=1, keepdims=True)
+    vi = v[:, first_sample]  # (C, Q) value on each interval
+    stationary = (vi == 0) | (np.abs(vi - vmin) <= _SLACK) | (np.abs(vi - vmax) <= _SLACK)
+    pause = stationary.all(axis=0)
+    pause[0] = pause[-1] = True
+    pauses = np.flatnonzero(pause)
+    nph = len(pauses) - 1
+    if nph == 0:
+        return PhasePlan(motion.design, (), float(epsilon), steps)
+    # Phase of each change column: interval q in (P_i, P_{i+1}] belongs to phase i.
+    col_phase = np.searchsorted(pauses, interval[1:], side="left") - 1
+    onehot = np.zeros((T - 1, nph), dtype=np.int64)
+    valid = col_phase >= 0
+    onehot[np.flatnonzero(valid), col_phase[valid]] = 1
+    moved = (changes.astype(np.int64) @ onehot) > 0  # (C, nph)
+    # Where each crease rests during a phase's closing pause: the median of its samples there
+    # (the step value may sit up to ε off a plateau, which would bias rounding at ties).
+    last_of = np.concatenate([first_sample[1:] - 1, [T - 1]])
+    raw = motion.fold_angles[:, steps.edges]
+    target = np.stack(
+        [np.median(raw[first_sample[q] : last_of[q] + 1], axis=0) for q in pauses[1:]], axis=1
+    )
+    # Where a crease moves for the last time it ends at the design's angle (within ε): use that.
+    last = nph - 1 - np.argmax(moved[:, ::-1], axis=1)
+    has = moved.any(axis=1)
+    target[np.flatnonzero(has), last[has]] = motion.fold_angles[-1, steps.edges[has]]
+    target = snap_to_actuator_angle(target)
+    phases = []
+    for i in range(nph):
+        rows = np.flatnonzero(moved[:, i])
+        phases.append(
+            Phase(
+                steps.edges[rows],
+                target[rows, i],
+                float(times[last_of[pauses[i]]]),
+                float(times[first_sample[pauses[i + 1]]]),
+            )
+        )
+    return PhasePlan(motion.design, tuple(phases), float(epsilon), steps)
