@@ -555,6 +555,10 @@ def _no_threading(sheet, formula, cycle: tuple[Implication, ...], group_ids) -> 
         if kind == CLOSE_AT_AN_END:
             steps.append(f"if the {crease(fa)} is not closed at {pt(ua)} it must be closed at {pt(ub)}")
         elif kind == ONE_GROUP_PER_HOLE_PAIR:
+            for t in sheet.edges_faces[formula.folds_edge[fa]].tolist():
+                named = ([[int(x) for x in c[v]] for v in sorted(sheet.faces_vertices[t].tolist())], c[ua].tolist())
+                if named not in holes_named:
+                    holes_named.append(named)
             steps.append(
                 f"closing the {crease(fa)} at {pt(ua)} takes both holes at {pt(ua)} beside it, "
                 f"so group {group_ids[formula.folds_group[fb]]} cannot close that hinge there"
@@ -565,20 +569,21 @@ def _no_threading(sheet, formula, cycle: tuple[Implication, ...], group_ids) -> 
             named = ([[int(x) for x in c[v]] for v in sorted(sheet.faces_vertices[h // 3].tolist())], c[ua].tolist())
             if named not in holes_named:
                 holes_named.append(named)
-            why = "" if formula.folds_group[fa] != formula.folds_group[fb] else " in the same direction"
+            why = " (one thread cannot pass a hole between two folds of one direction)"
+            why = why if formula.folds_group[fa] == formula.folds_group[fb] else ""
             steps.append(
                 f"closing the {crease(fa)} at {pt(ua)} uses the hole of {hole[0]} at {hole[1]}, "
-                f"so the {crease(fb)}{why} cannot be closed at {pt(ub)}"
+                f"so the {crease(fb)} cannot be closed at {pt(ub)}{why}"
             )
     f0, s0, _ = decode(cycle[0].source)
-    u0 = ev[formula.folds_edge[f0], s0]
+    u0, v0 = ev[formula.folds_edge[f0], s0], ev[formula.folds_edge[f0], 1 - s0]
     where = f"{sheet.edge_label(formula.folds_edge[f0])} of group {group_ids[formula.folds_group[f0]]}"
     crease_text = ", ".join(f"({a[0]},{a[1]})-({b[0]},{b[1]}) [group {g}]" for (a, b), g in creases)
     hole_text = ", ".join(
         "tile " + "".join(f"({p[0]},{p[1]})" for p in t) + f" at ({v[0]},{v[1]})" for t, v in holes_named
     )
     message = (
-        f"no threading exists: the {crease(f0)} can be closed neither at {pt(u0)} nor away from it; "
+        f"no threading exists: the {crease(f0)} can be closed neither at {pt(u0)} nor at {pt(v0)}; "
         f"creases in conflict: {crease_text}"
         + (f"; holes in conflict: {hole_text}" if hole_text else "")
         + "; because "
