@@ -148,19 +148,26 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
 def long_creases(design: Design) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
     """The design's creases merged into maximal straight runs of one angle, in a stable order.
 
-    Each unit hinge lies on one lattice line (direction d, offset); along that line consecutive
-    hinges with the same angle join. Returns ``[((i0, j0), (i1, j1), angle), …]``.
+    Returns ``[((i0, j0), (i1, j1), angle), …]``.
     """
-    s = design.sheet
+    return long_runs(design.sheet, design.fold_angles, design.creases)
+
+
+def long_runs(s, angles: np.ndarray, edges) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+    """Edges ``edges`` of sheet ``s`` merged into maximal straight runs of equal angle.
+
+    Each unit edge lies on one lattice line (direction d, offset); along that line consecutive
+    edges with the same angle join.
+    """
     c = s.vertices_coords
     lines: dict[tuple, list[tuple[int, int, float]]] = defaultdict(list)
-    for e in design.creases:
+    for e in edges:
         u, v = s.edges_vertices[e]
         p, q = c[u], c[v]  # sorted: p < q lexicographically
         d = tuple(int(x) for x in q - p)
         # Offset: the cross product p × d identifies the line; position: p · d.
         key = (d, int(p[0] * d[1] - p[1] * d[0]))
-        lines[key].append((int(p @ d), int(e), float(design.fold_angles[e])))
+        lines[key].append((int(p @ d), int(e), float(angles[e])))
     out = []
     for (d, _), items in lines.items():
         items.sort()

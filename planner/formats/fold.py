@@ -57,10 +57,18 @@ class GridFit:
 
     sheet: Sheet
     origin: np.ndarray  # (2,) file coordinates of lattice point (0, 0)
-    unit: float
+    unit: np.ndarray  # (2,) file length of one grid step along x and y (equal unless stretched)
     tolerance: float
     segment_hinges: list
     used: np.ndarray  # (N,) bool: segment took part in the fit
+    stretched: bool = False  # axis-parallel pattern of non-square cells, scaled per axis
+
+    def describe(self) -> str:
+        """One sentence for a design description when the import changed the proportions."""
+        if not self.stretched:
+            return ""
+        ux, uy = self.unit
+        return f"Imported with cells of {ux:.6g} × {uy:.6g} stretched to unit squares."
 
     def to_lattice(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, float) - self.origin) / self.unit
@@ -130,7 +138,7 @@ class _FitFailure(Exception):
         self.message, self.where = message, where
 
 
-def _boundary_rectangle(P, Q, kind, labels, tol_rel):
+def _boundary_rectangle(P, Q, kind, labels, fmt):
     """The axis-aligned rectangle (x0, y0, x1, y1) bounded by the boundary segments."""
     b = kind == _BOUNDARY
     pts = np.concatenate([P, Q]) if not b.any() else np.concatenate([P[b], Q[b]])
@@ -155,7 +163,7 @@ def _boundary_rectangle(P, Q, kind, labels, tol_rel):
                 cover["right"].append(sorted((py, qy)))
             else:
                 raise _FitFailure(
-                    f"boundary {labels(k)} from {_fmt(P[k])} to {_fmt(Q[k])} is not on the sides of the "
+                    f"boundary {labels(k)} from {fmt(P[k])} to {fmt(Q[k])} is not on the sides of the "
                     f"sheet's bounding rectangle: the sheet must be an axis-aligned rectangle "
                     f"(no holes, cuts or other outlines)",
                     None,
@@ -170,7 +178,7 @@ def _boundary_rectangle(P, Q, kind, labels, tol_rel):
             if reach < b_ - tol:
                 raise _FitFailure(
                     f"the boundary does not close: the {side} side of the rectangle "
-                    f"{_fmt((x0, y0))}–{_fmt((x1, y1))} is not covered beyond {reach:.6g}",
+                    f"{fmt((x0, y0))}–{fmt((x1, y1))} is not covered beyond {reach:.6g}",
                     None,
                 )
     if x1 - x0 <= tol or y1 - y0 <= tol:
@@ -182,37 +190,42 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):.6g}" for v in p) + ")"
 
 
-def _fit(P, Q, angle, kind, labels, use):
-    """One fitting attempt on the segments selected by ``use``; raises _FitFailure."""
+def _fit(P, Q, angle, kind, labels, use, show):
+    """One fitting attempt on the segments selected by ``use``; raises _FitFailure.
+
+    Returns ``(nx, ny, origin, unit (2,), tolerance, stretched)``. ``show`` maps a point to the
+    file's own coordinates for messages.
+    """
     P, Q, angle, kind = P[use], Q[use], angle[use], kind[use]
     idx = np.flatnonzero(use)
     lab = lambda k: labels(idx[k])  # noqa: E731
-    x0, y0, x1, y1, tol = _boundary_rectangle(P, Q, kind, lab, None)
+    fmt = lambda p: _fmt(show(np.asarray(p, float)))  # noqa: E731
+    inner = kind != _BOUNDARY
+    # Directions first: an off-grid angle is the clearest reason a pattern cannot be imported.
+    L = float(np.ptp(np.concatenate([P, Q]), axis=0).max())
+    tol0 = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L))
+    cls = _direction_class(Q - P, tol0)
+    off = inner & (cls < 0)
+    if off.any():
+        angles = sorted({_angle_text(show(Q[k]) - show(P[k])) for k in np.flatnonzero(off)}, key=lambda s: float(s[:-1]))
+        k = int(np.flatnonzero(off)[0])
+        shown = ", ".join(angles[:4]) + (", …" if len(angles) > 4 else "")
+        raise _FitFailure(
+            f"creases at {shown} are not on any box-pleat grid (a box-pleat grid only has creases at "
+            f"0°, 45°, 90° and 135°; e.g. {lab(k)} from {fmt(P[k])} to {fmt(Q[k])})",
+            None,
+        )
+    x0, y0, x1, y1, tol = _boundary_rectangle(P, Q, kind, lab, fmt)
     W, H = x1 - x0, y1 - y0
     origin = np.array([x0, y0])
     p, q = P - origin, Q - origin
-    inner = kind != _BOUNDARY
     # Every non-boundary segment lies inside the rectangle.
     for name, pts in (("starts", p), ("ends", q)):
         bad = inner & ((pts < -tol).any(1) | (pts[:, 0] > W + tol) | (pts[:, 1] > H + tol))
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
-            raise _FitFailure(
-                f"{lab(k)} {name} at {_fmt(pts[k] + origin)}, outside the sheet rectangle "
-                f"{_fmt((x0, y0))}–{_fmt((x1, y1))}",
-                None,
-            )
+            raise _FitFailure(f"{lab(k)} {name} at {fmt(P[k] if name == 'starts' else Q[k])}, outside the sheet", None)
     cls = _direction_class(q - p, tol)
-    off = inner & (cls < 0)
-    if off.any():
-        angles = sorted({_angle_text(q[k] - p[k]) for k in np.flatnonzero(off)}, key=lambda s: float(s[:-1]))
-        k = int(np.flatnonzero(off)[0])
-        shown = ", ".join(angles[:4]) + (", …" if len(angles) > 4 else "")
-        raise _FitFailure(
-            f"creases at {shown} are not on any box-pleat grid (a box-pleat grid only has creases at "
-            f"0°, 45°, 90° and 135°; e.g. {lab(k)} from {_fmt(P[k])} to {_fmt(Q[k])})",
-            None,
-        )
     mp, mq, mc, msrc = _merge_collinear(p[inner], q[inner], cls[inner], angle[inner], tol)
     src = np.flatnonzero(inner)[msrc]
     pts = np.concatenate([mp, mq])
@@ -224,42 +237,60 @@ def _fit(P, Q, angle, kind, labels, use):
     tol_n = np.minimum(tol, MAX_UNIT_FRACTION * u)
     m = np.round(H / u)
     ok = (np.abs(H / u - m) * u <= tol_n) & (m >= 1) & (m <= MAX_SIDE)
-    if not ok.any():
-        raise _FitFailure(
-            f"the sheet rectangle {W:.6g} × {H:.6g} is not a whole number of squares on any grid of at "
-            f"most {MAX_SIDE} × {MAX_SIDE}",
-            None,
-        )
     best_bad, best = None, None
     for chunk in np.array_split(np.flatnonzero(ok), max(1, len(pts) * int(ok.sum()) // 4_000_000 + 1)):
+        if not len(chunk):
+            continue
         r = pts[None, :, :] / u[chunk, None, None]
         ri = np.round(r)
         fits = (np.abs(r - ri) * u[chunk, None, None] <= tol_n[chunk, None, None]).all(-1)
         parity = ~diag[None, :] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
-        good = fits & parity
-        allgood = good.all(1)
+        allgood = (fits & parity).all(1)
         if allgood.any():
             best = int(chunk[np.argmax(allgood)])
             break
         nbad = (~fits).sum(1)
         c = int(np.argmin(nbad))
         if best_bad is None or nbad[c] < best_bad[0]:
-            best_bad = (nbad[c], int(chunk[c]), fits[c], good[c])
-    if best is None:
-        nb, c, fits_c, good_c = best_bad
-        if nb == 0:  # cannot happen: at twice a fitting grid every diagonal has even parity
-            k = int(np.flatnonzero(~good_c)[0])
-            raise _FitFailure(f"{labels(idx[owner[k]])} does not lie on the alternating diagonals", None)
-        k = int(np.flatnonzero(~fits_c)[0])
-        pt = pts[k] + origin
+            best_bad = (nbad[c], fits[c])
+    if best is not None:
+        return best + 1, int(m[best]), origin, np.array([u[best], u[best]]), float(tol_n[best]), False
+
+    if not diag.any():
+        # Only axis-parallel creases: every sector is 90°, so scaling x and y independently keeps
+        # every vertex's sector angles, hence the fold angles and the folded state up to the same
+        # stretch (a map fold of non-square cells). Fit each axis on its own.
+        nx, ux, tx = _axis_fit(np.concatenate([pts[:, 0], [W]]), W, tol)
+        ny, uy, ty = _axis_fit(np.concatenate([pts[:, 1], [H]]), H, tol)
+        if nx and ny:
+            return nx, ny, origin, np.array([ux, uy]), min(tx, ty), True
+    if not ok.any():
         raise _FitFailure(
-            f"the creases do not lie on any box-pleat grid of at most {MAX_SIDE} squares across the "
-            f"{W:.6g} × {H:.6g} sheet (e.g. {lab(owner[k])} ends at {_fmt(pt)}, "
-            f"{pts[k][0] / W:.4g} of the width and {pts[k][1] / H:.4g} of the height from the corner)",
+            f"the sheet rectangle {W:.6g} × {H:.6g} is not a whole number of squares on any grid of at "
+            f"most {MAX_SIDE} × {MAX_SIDE}",
             None,
         )
-    nx, ny, unit = best + 1, int(m[best]), float(u[best])
-    return nx, ny, origin, unit, float(tol_n[best])
+    _, fits_c = best_bad
+    k = int(np.flatnonzero(~fits_c)[0])
+    raise _FitFailure(
+        f"the creases do not lie on any box-pleat grid of at most {MAX_SIDE} squares across the "
+        f"{W:.6g} × {H:.6g} sheet (e.g. {lab(owner[k])} ends at {fmt(pts[k] + origin)}, "
+        f"{pts[k][0] / W:.4g} of the width and {pts[k][1] / H:.4g} of the height from the corner)",
+        None,
+    )
+
+
+def _axis_fit(values: np.ndarray, L: float, tol: float):
+    """Smallest n ≤ MAX_SIDE with every value a multiple of L / n: ``(n, L / n, tol)`` or Nones."""
+    n = np.arange(1, MAX_SIDE + 1, dtype=float)
+    u = L / n
+    tol_n = np.minimum(tol, MAX_UNIT_FRACTION * u)
+    r = values[None, :] / u[:, None]
+    good = (np.abs(r - np.round(r)) * u[:, None] <= tol_n[:, None]).all(1)
+    if not good.any():
+        return None, None, None
+    k = int(np.argmax(good))
+    return k + 1, float(u[k]), float(tol_n[k])
 
 
 def fit_box_pleat_grid(
@@ -269,6 +300,7 @@ def fit_box_pleat_grid(
     is_boundary: np.ndarray,
     labels,
     where: str,
+    show=lambda p: p,
 ) -> GridFit:
     """Find the coarsest box-pleat grid carrying segments ``P[k]→Q[k]`` (2-D, y up).
 
@@ -288,20 +320,20 @@ def fit_box_pleat_grid(
     nonzero = length > RELATIVE_NOISE * L
     use = nonzero
     try:
-        nx, ny, origin, unit, tol = _fit(P, Q, angles, kind, labels, use)
+        nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show)
     except _FitFailure as first:
         # Flat edges off every grid (e.g. a simulator's triangulation) do not fold: retry without.
         use = nonzero & ((kind == _BOUNDARY) | (angles != 0))
         if (use == nonzero).all():
             raise FormatError(first.message, where) from None
         try:
-            nx, ny, origin, unit, tol = _fit(P, Q, angles, kind, labels, use)
+            nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show)
         except _FitFailure as second:
             raise FormatError(second.message, where) from None
     sheet = sheet_for(nx, ny)
     lp, lq = (P - origin) / unit, (Q - origin) / unit
-    hinges = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit)
-    return GridFit(sheet, origin, unit, tol, hinges, use)
+    hinges = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit.min())
+    return GridFit(sheet, origin, unit, tol, hinges, use, stretched)
 
 
 def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarray, tol: float) -> list:
@@ -375,6 +407,7 @@ def design_from_fit(fit: GridFit, angles: np.ndarray, labels, name: str, descrip
             if owner[e] < 0 or ang != 0:
                 a[e], owner[e] = ang, k
     a[~sheet.edges_is_hinge] = 0.0
+    description = " ".join(t for t in (description, fit.describe()) if t)
     return Design(name=name, sheet=sheet, fold_angles=a, description=description)
 
 
@@ -666,7 +699,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     sheet = imp.design.sheet
     lat = imp.vertices_lattice
     li = np.round(lat).astype(np.int64)
-    on = (np.abs(lat - li) * imp.fit.unit <= imp.fit.tolerance).all(1)
+    on = (np.abs(lat - li) * imp.fit.unit[None, :] <= imp.fit.tolerance).all(1)
     on &= (li[:, 0] >= 0) & (li[:, 0] <= sheet.nx) & (li[:, 1] >= 0) & (li[:, 1] <= sheet.ny)
     out = []
     for i, f in enumerate(imp.frames):
