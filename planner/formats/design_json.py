@@ -138,7 +138,7 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
         for e in unit_hinges(sheet, p, q, loc):
             if owner[e] >= 0 and angles[e] != a:
                 raise DesignError(
-                    f"{sheet.edge_label(e)} is given angle {angles[e]:g} by creases[{owner[e]}] and {a:g} here",
+                    f"{sheet.edge_label(e)} is given angle {angles[e]:g} by creases[{owner[e]}] and {a:g} here: inconsistent angles",
                     loc,
                 )
             angles[e], owner[e] = a, k

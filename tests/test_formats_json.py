@@ -1,0 +1,144 @@
+"""Design JSON (selffold.design/1), read_design_bytes and load_design."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.design import Crease, Design
+from planner.errors import DesignError, FormatError, SelffoldError
+from planner.formats import load_design, read_design_bytes, read_design_json, write_design_json
+from planner.formats.design_json import long_creases
+from planner.sheet import sheet_for
+
+TRAY = {
+    "schema": "selffold.design/1",
+    "name": "tray",
+    "sheet": {"nx": 4, "ny": 4},
+    "creases": [{"from": [1, 1], "to": [3, 1], "angle": 90}, {"from": [0, 0], "to": [1, 1], "angle": -180}],
+}
+
+
+@st.composite
+def random_designs(draw):
+    nx, ny = draw(st.integers(1, 6)), draw(st.integers(1, 6))
+    s = sheet_for(nx, ny)
+    a = np.zeros(s.num_edges)
+    hinges = s.hinges
+    if len(hinges):
+        chosen = draw(st.lists(st.sampled_from(list(hinges)), max_size=len(hinges), unique=True))
+        values = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
+        a[chosen] = values
+    a[a == 0] = 0.0  # -0.0 is not a crease
+    return Design("random", s, a, draw(st.text(max_size=20)))
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_designs())
+def test_round_trip_is_exact(design):
+    back = read_design_json(write_design_json(design), "r.json")
+    assert back.sheet == design.sheet
+    assert np.array_equal(back.fold_angles, design.fold_angles)
+    assert back.description == design.description
+
+
+def test_long_creases_are_merged_and_split_back():
+    d = Design.from_creases("t", 4, 4, [Crease((0, 2), (4, 2), -90), Crease((1, 0), (1, 4), 90)])
+    runs = long_creases(d)
+    # The vertical is one run; the horizontal meets it at (1, 2) but keeps one angle: one run.
+    assert sorted(runs) == [((0, 2), (4, 2), -90.0), ((1, 0), (1, 4), 90.0)]
+    doc = json.loads(write_design_json(d))
+    assert len(doc["creases"]) == 2
+    assert np.array_equal(read_design_json(write_design_json(d)).fold_angles, d.fold_angles)
+
+
+def test_reads_the_documented_example():
+    d = read_design_json(json.dumps(TRAY), "tray.json")
+    s = d.sheet
+    assert (s.nx, s.ny) == (4, 4) and d.name == "tray"
+    assert d.fold_angles[s.edge_at((1, 1), (2, 1))] == 90 and d.fold_angles[s.edge_at((2, 1), (3, 1))] == 90
+    assert d.fold_angles[s.edge_at((0, 0), (1, 1))] == -180
+    assert len(d.creases) == 3
+
+
+def _bad(**changes):
+    doc = json.loads(json.dumps(TRAY))
+    for path, value in changes.items():
+        node = doc
+        keys = path.split("__")
+        for k in keys[:-1]:
+            node = node[int(k)] if k.isdigit() else node[k]
+        last = keys[-1]
+        if value is KeyError:
+            del node[last]
+        else:
+            node[int(last) if last.isdigit() else last] = value
+    return json.dumps(doc)
+
+
+@pytest.mark.parametrize(
+    "text, error, fragments",
+    [
+        ('{"schema": "selffold.design/1",\n "name": "x", "sheet": {"nx": 4', FormatError, ["f.json:2:", "invalid JSON"]),
+        ("[1, 2]", FormatError, ["f.json", "top level"]),
+        (_bad(schema="selffold.design/9"), FormatError, ["unsupported schema version", "selffold.design/1"]),
+        (_bad(schema=KeyError), FormatError, ['missing "schema"']),
+        (_bad(creases=KeyError), FormatError, ["missing required key 'creases'"]),
+        (_bad(sheet__nx="4"), FormatError, ["f.json: sheet.nx", "integer"]),
+        (_bad(sheet__ny=2.5), FormatError, ["sheet.ny", "integer"]),
+        (_bad(sheet__nx=0), DesignError, ["f.json: sheet", "at least 1"]),
+        (_bad(sheet__nx=10_000), DesignError, ["f.json: sheet", "larger than"]),
+        (_bad(name=7), FormatError, ["f.json: name"]),
+        (_bad(creases={"a": 1}), FormatError, ["f.json: creases", "list"]),
+        (_bad(creases__1="crease"), FormatError, ["f.json: creases[1]"]),
+        (_bad(creases__1__angle="90"), FormatError, ["creases[1].angle", "number"]),
+        (_bad(creases__1__angle=True), FormatError, ["creases[1].angle"]),
+        (_bad(creases__1__angle=270), DesignError, ["creases[1].angle", "outside [-180, 180]"]),
+        (_bad(creases__1__from=[0]), FormatError, ["creases[1].from", "[i, j]"]),
+        (_bad(creases__1__to=[0.5, 1]), FormatError, ["creases[1].to", "integer"]),
+        (_bad(creases__1__to=KeyError), FormatError, ["creases[1]", "missing required key 'to'"]),
+        (_bad(creases__1__to=[5, 5]), DesignError, ["creases[1] (0,0)-(5,5)", "off the 4×4 sheet"]),
+        (_bad(creases__1__to=[2, 1]), DesignError, ["creases[1]", "neither along a grid line"]),
+        (_bad(creases__1__from=[1, 0], creases__1__to=[0, 1]), DesignError, ["creases[1]", "other diagonal"]),
+        (_bad(creases__1__from=[0, 0], creases__1__to=[4, 0]), DesignError, ["creases[1]", "boundary"]),
+        (_bad(creases__1__from=[2, 1], creases__1__to=[3, 1]), DesignError, ["creases[1]", "inconsistent", "creases[0]"]),
+        (_bad(colour="red"), FormatError, ["unknown key 'colour'"]),
+    ],
+)
+def test_malformed_input_gives_one_located_error(text, error, fragments):
+    with pytest.raises(error) as info:
+        read_design_json(text, "f.json")
+    message = str(info.value)
+    for f in fragments:
+        assert f in message, message
+    assert "\n" not in message
+
+
+def test_nan_and_duplicate_keys_are_refused():
+    with pytest.raises(FormatError, match="NaN"):
+        read_design_json(_bad().replace('"angle": 90', '"angle": NaN'), "f.json")
+    with pytest.raises(FormatError, match="duplicate key 'name'"):
+        read_design_json('{"name": "a", "name": "b"}', "f.json")
+
+
+def test_read_design_bytes_dispatch_and_limits(tmp_path):
+    data = json.dumps(TRAY).encode()
+    assert read_design_bytes(data, "tray.json").name == "tray"
+    assert read_design_bytes(data, "no-extension").name == "tray"  # sniffed
+    with pytest.raises(FormatError, match="not UTF-8"):
+        read_design_bytes(b'{"name": "\xff"}', "x.json")
+    with pytest.raises(FormatError, match="MB limit"):
+        read_design_bytes(b" " * (5 * 2**20 + 1), "big.json")
+    with pytest.raises(FormatError, match="unrecognised"):
+        read_design_bytes(b"hello", "notes.txt")
+    path = tmp_path / "tray.json"
+    path.write_bytes(data)
+    assert load_design(str(path)).name == "tray"
+    with pytest.raises(FormatError, match="no such file"):
+        load_design(str(tmp_path / "missing.json"))
+    with pytest.raises(SelffoldError):
+        load_design("surely-not-a-sample-name")
