@@ -258,7 +258,12 @@ def _fold_table(sheet: Sheet, groups) -> tuple[np.ndarray, np.ndarray, np.ndarra
     group, edge, angle = group[keep], edge[keep], angle[keep]
     flat = np.abs(np.abs(angle) - FLAT_FOLD) <= ANGLE_TOL
     dropped = tuple(Fold(int(g), int(e), float(a)) for g, e, a in zip(group[~flat], edge[~flat], angle[~flat]))
-    return group[flat], edge[flat], np.sign(angle[flat]) * FLAT_FOLD, dropped
+    group, edge, angle = group[flat], edge[flat], np.sign(angle[flat]) * FLAT_FOLD
+    # number folds along the sheet (by their edge's first vertex): the implication graph links
+    # folds at nearby vertices, so this keeps the SCC search's memory accesses local
+    ev = sheet.edges_vertices
+    order = np.lexsort((group, ev[edge, 1], ev[edge, 0]))
+    return group[order], edge[order], angle[order], dropped
 
 
 def threading_formula(sheet: Sheet, groups: Sequence[Sequence[tuple[int, float]]]) -> ThreadingFormula:
@@ -582,12 +587,15 @@ def _no_threading(sheet, formula, cycle: tuple[Implication, ...], group_ids) -> 
     hole_text = ", ".join(
         "tile " + "".join(f"({p[0]},{p[1]})" for p in t) + f" at ({v[0]},{v[1]})" for t, v in holes_named
     )
+    half = next(k for k, step in enumerate(cycle) if step.target == cycle[0].source ^ 1) + 1
     message = (
-        f"no threading exists: the {crease(f0)} can be closed neither at {pt(u0)} nor at {pt(v0)}; "
-        f"creases in conflict: {crease_text}"
+        f"no threading exists: creases in conflict: {crease_text}"
         + (f"; holes in conflict: {hole_text}" if hole_text else "")
-        + "; because "
-        + "; ".join(steps)
+        + f". The {crease(f0)} can be closed neither at {pt(u0)} ("
+        + ", then ".join(steps[:half])
+        + f") nor at {pt(v0)} ("
+        + ", then ".join(steps[half:])
+        + ")"
     )
     conflict = ThreadingConflict(tuple(creases), tuple(holes_named), tuple(steps))
     return NoThreadingError(message, where, conflict)
