@@ -1,0 +1,280 @@
+"""FOLD import/export: external files, the box-pleat grid fit, frames, round trips."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.design import Crease, Design
+from planner.errors import DesignError, FormatError
+from planner.folded_state import folded_state
+from planner.formats.fold import import_fold, read_fold, read_fold_frames, write_fold, write_motion_fold
+from planner.motion import Motion
+from planner.sheet import sheet_for
+
+DATA = Path(__file__).parent / "data" / "external"
+
+
+def text(name: str) -> str:
+    return (DATA / name).read_text()
+
+
+def rigid_residual(A: np.ndarray, B: np.ndarray) -> float:
+    """Largest distance after the best proper rigid motion taking A onto B (Kabsch)."""
+    a, b = A - A.mean(0), B - B.mean(0)
+    U, _, Vt = np.linalg.svd(a.T @ b)
+    D = np.diag([1.0, 1.0, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ D @ Vt
+    return float(np.abs(a @ R - b).max())
+
+
+def folded_file_vertices(imp, state) -> np.ndarray:
+    """Folded 3-D position of each file vertex (file units), from the imported design."""
+    s = imp.design.sheet
+    lat = np.round(imp.vertices_lattice).astype(int)
+    return state.vertices_coords[s.vertex_index(lat[:, 0], lat[:, 1])] * imp.fit.unit[0]
+
+
+# ------------------------------------------------------------------------------ external files
+def test_diagonal_cp_folds_to_diagonal_folded():
+    imp = import_fold(text("fold-spec/diagonal-cp.fold"), "diagonal-cp.fold")
+    d = imp.design
+    # The "\" diagonal of the unit square is off the alternating grid at scale 1: scale 2.
+    assert (d.sheet.nx, d.sheet.ny) == (2, 2)
+    s = d.sheet
+    assert {tuple(map(tuple, s.edge_name(e))) for e in d.creases} == {((0, 2), (1, 1)), ((1, 1), (2, 0))}
+    assert set(d.fold_angles[d.creases]) == {180.0}
+    state = folded_state(d)
+    assert state.is_valid
+    expected = np.array(json.loads(text("fold-spec/diagonal-folded.fold"))["vertices_coords"], float)
+    expected = np.c_[expected, np.zeros(len(expected))]
+    ours = folded_file_vertices(imp, state)
+    assert rigid_residual(ours, expected) < 1e-12
+
+
+@pytest.mark.parametrize(
+    "name, reason",
+    [
+        ("fold-spec/simple.fold", "frame 0 is a 3-D folded form"),
+        ("fold-spec/squaretwist.fold", "frame 0 is a 3-D folded form"),
+        ("fold-spec/box.fold", "frame 0 is a 3-D folded form"),
+        ("fold-spec/diagonal-folded.fold", "frame 0 is a flat-folded form"),
+    ],
+)
+def test_folded_forms_are_refused_with_the_reason(name, reason):
+    with pytest.raises(FormatError) as info:
+        read_fold(text(name), Path(name).name)
+    assert str(info.value).startswith(Path(name).name + ": no crease pattern to import")
+    assert reason in str(info.value)
+
+
+def test_box_pleat_pyramid_is_on_a_51_grid():
+    # Origami Simulator's export: a flat "foldedForm" in the xz plane, float32 coordinates.
+    d = read_fold(text("origami-simulator/BoxPleatPyramid.fold"), "BoxPleatPyramid.fold")
+    assert (d.sheet.nx, d.sheet.ny) == (51, 51)
+    a = d.fold_angles[d.creases]
+    assert len(a) == 3264 and (a == -180).sum() == 1632 and (a == 180).sum() == 1632
+    assert not d.sheet.edges_is_diagonal[d.creases].any()
+    assert folded_state(d).is_valid  # flat-folded: every vertex closes
+
+
+# ------------------------------------------------------------------------------ hand-made files
+def fold_doc(coords, edges, assignment, angles=None, **extra) -> str:
+    doc = {"file_spec": 1.1, "vertices_coords": coords, "edges_vertices": edges, "edges_assignment": assignment}
+    if angles is not None:
+        doc["edges_foldAngle"] = angles
+    doc.update(extra)
+    return json.dumps(doc)
+
+
+SQUARE = [[0, 0], [2, 0], [2, 2], [0, 2]]
+BORDER = [[0, 1], [1, 2], [2, 3], [3, 0]]
+
+
+def test_missing_angles_default_to_180_and_crossings_need_no_vertex():
+    # Two diagonals cross at (1, 1) with no vertex there (a non-planar FOLD file).
+    t = fold_doc(SQUARE, BORDER + [[0, 2], [1, 3]], ["B"] * 4 + ["V", "M"])
+    d = read_fold(t, "x.fold")
+    s = d.sheet
+    assert (s.nx, s.ny) == (2, 2)
+    assert d.fold_angles[s.edge_at((0, 0), (1, 1))] == 180 and d.fold_angles[s.edge_at((1, 1), (2, 2))] == 180
+    assert d.fold_angles[s.edge_at((2, 0), (1, 1))] == -180 and d.fold_angles[s.edge_at((0, 2), (1, 1))] == -180
+
+
+def test_collinear_pieces_split_off_grid_are_merged():
+    # The crease y = 1 is split at x = 2/π by an off-grid flat edge (a T-junction); 100 units.
+    x = 2 / np.pi
+    coords = (100 * np.array(SQUARE + [[0, 1], [x, 1], [2, 1], [x, 2]])).tolist()
+    edges = [[0, 1], [1, 6], [6, 2], [2, 7], [7, 3], [3, 4], [4, 0], [4, 5], [5, 6], [5, 7]]
+    t = fold_doc(coords, edges, ["B"] * 7 + ["M", "M", "F"], [None] * 7 + [-90, -90, 0])
+    d = read_fold(t, "t.fold")
+    s = d.sheet
+    assert (s.nx, s.ny) == (2, 2)
+    assert d.fold_angles[s.edge_at((0, 1), (1, 1))] == -90 and d.fold_angles[s.edge_at((1, 1), (2, 1))] == -90
+    assert len(d.creases) == 2
+
+
+def test_a_long_edge_covers_several_hinges_and_t_junctions():
+    coords = [[0, 0], [4, 0], [4, 2], [0, 2], [0, 1], [4, 1], [2, 1], [2, 2]]
+    edges = [[0, 1], [1, 5], [5, 2], [2, 7], [7, 3], [3, 4], [4, 0], [4, 5], [6, 7]]
+    t = fold_doc(coords, edges, ["B"] * 7 + ["V", "M"], [None] * 7 + [90, -45])
+    d = read_fold(t, "t.fold")
+    s = d.sheet
+    assert (s.nx, s.ny) == (4, 2)
+    assert all(d.fold_angles[s.edge_at((i, 1), (i + 1, 1))] == 90 for i in range(4))
+    assert d.fold_angles[s.edge_at((2, 1), (2, 2))] == -45
+
+
+@pytest.mark.parametrize(
+    "doc, fragments",
+    [
+        # 22.5°: never on a box-pleat grid.
+        (fold_doc(SQUARE + [[2, 2 * np.tan(np.pi / 8)]], BORDER + [[0, 4]], ["B"] * 4 + ["V"]), ["creases at 22.5° are not on any box-pleat grid", "edge 4"]),
+        # A crease at an irrational fraction of the width.
+        (fold_doc((100 * np.array(SQUARE + [[2 / np.pi, 0], [2 / np.pi, 2]])).tolist(), BORDER + [[4, 5]], ["B"] * 4 + ["M"]), ["do not lie on any box-pleat grid", "edge 4"]),
+        (fold_doc(SQUARE + [[1, 0], [1, 2]], BORDER + [[4, 5]], ["B"] * 4 + ["C"]), ["cut"]),
+        (fold_doc(SQUARE + [[1, 0], [1, 2]], BORDER + [[4, 5]], ["B"] * 4 + ["M"], [None] * 4 + [90]), ["edge 4", "assigned M", "90"]),
+        (fold_doc(SQUARE + [[1, 0], [1, 2]], BORDER + [[4, 5]], ["B"] * 4 + ["X"]), ["edges_assignment[4]"]),
+        (fold_doc(SQUARE + [[1, 0], [1, 3]], BORDER + [[4, 5]], ["B"] * 4 + ["M"]), ["edge 4 ends at (1, 3)", "outside the sheet"]),
+        (fold_doc([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], [[0, 1], [1, 2], [2, 3], [3, 4], [4, 5], [5, 0]], ["B"] * 6), ["boundary edge 2", "rectangle"]),
+        (fold_doc(SQUARE, BORDER + [[0, 9]], ["B"] * 5), ["edges_vertices[4]"]),
+        (fold_doc(SQUARE + [[1, "a"]], BORDER, ["B"] * 4), ["vertices_coords[4]"]),
+        (fold_doc(SQUARE, BORDER, ["B"] * 3), ["edges_assignment must list one letter per edge"]),
+        ('{"file_spec": 1.1, "vertices_coords": [[0, 0]', ["x.fold:1:", "invalid JSON"]),
+        ("[]", ["a FOLD file is a JSON object"]),
+        ('{"vertices_coords": [[0, 0]], "edges_foldAngle": [NaN]}', ["NaN"]),
+    ],
+)
+def test_malformed_fold_gives_one_located_error(doc, fragments):
+    with pytest.raises((FormatError, DesignError)) as info:
+        read_fold(doc, "x.fold")
+    message = str(info.value)
+    assert message.startswith("x.fold")
+    for f in fragments:
+        assert f in message, message
+
+
+def test_crease_pattern_in_a_child_frame():
+    d = Design.from_creases("child", 3, 2, [Crease((1, 0), (1, 2), 90), Crease((2, 0), (2, 2), -90)])
+    doc = json.loads(write_fold(d))
+    folded = doc["file_frames"][0]
+    cp = {"frame_classes": ["creasePattern"], "frame_parent": 0, "frame_inherit": True,
+          "vertices_coords": doc["vertices_coords"]}
+    # Frame 0 becomes the 3-D folded form; the crease pattern inherits its edges from it.
+    doc["vertices_coords"] = folded["vertices_coords"]
+    doc["frame_classes"] = ["foldedForm"]
+    doc["file_frames"] = [cp]
+    imp = import_fold(json.dumps(doc), "child.fold")
+    assert imp.frame == 1
+    assert np.array_equal(imp.design.fold_angles, d.fold_angles)
+
+
+# ------------------------------------------------------------------------------ round trips
+@st.composite
+def random_designs(draw, max_side=5):
+    nx, ny = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
+    s = sheet_for(nx, ny)
+    a = np.zeros(s.num_edges)
+    if len(s.hinges):
+        chosen = draw(st.lists(st.sampled_from(list(s.hinges)), max_size=len(s.hinges), unique=True))
+        a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
+    a[a == 0] = 0.0
+    return Design("random", s, a)
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_designs())
+def test_design_fold_design_is_exact(design):
+    back = read_fold(write_fold(design), "r.fold")
+    assert back.sheet == design.sheet
+    assert np.array_equal(back.fold_angles, design.fold_angles)
+
+
+@st.composite
+def valid_designs(draw):
+    """Sheets of at most 4 × 4 folded along full lines of one family (every vertex closes)."""
+    nx, ny = draw(st.integers(1, 4)), draw(st.integers(1, 4))
+    family = draw(st.sampled_from(["h", "v", "d"]))
+    creases = []
+    if family == "h":
+        for j in draw(st.sets(st.integers(1, ny - 1), max_size=3)) if ny > 1 else []:
+            creases.append(Crease((0, j), (nx, j), draw(st.floats(-180, 180))))
+    elif family == "v":
+        for i in draw(st.sets(st.integers(1, nx - 1), max_size=3)) if nx > 1 else []:
+            creases.append(Crease((i, 0), (i, ny), draw(st.floats(-180, 180))))
+    elif nx == ny:  # the main diagonal of a square sheet
+        creases.append(Crease((0, 0), (nx, nx), draw(st.floats(-180, 180))))
+    d = Design.from_creases("valid", nx, ny, [c for c in creases if c.angle != 0])
+    return d
+
+
+@settings(max_examples=40, deadline=None)
+@given(valid_designs(), st.integers(1, 4), st.floats(0.05, 50), st.floats(-100, 100), st.floats(-100, 100), st.booleans())
+def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, round3):
+    """Any FOLD crease pattern on a box-pleat grid at scale ≤ 4 imports and folds to the same
+    coordinates as its own foldedForm frame, up to a rigid motion."""
+    fine = design.refined(scale)
+    doc = json.loads(write_fold(fine))
+    cp = a * np.array(doc["vertices_coords"], float) + [bx, by]
+    if round3 and a * 1 >= 0.2:
+        cp = np.round(cp, 3)  # coordinates written to 3 decimals
+    else:
+        cp = cp.astype(np.float32).astype(float)  # float32 noise
+    doc["vertices_coords"] = cp.tolist()
+    frame = doc["file_frames"][0]
+    folded = a * np.array(frame["vertices_coords"], float)
+    imp = import_fold(json.dumps(doc), "scaled.fold")
+    s = imp.design.sheet
+    assert (fine.sheet.nx % s.nx, fine.sheet.ny % s.ny) == (0, 0)
+    state = folded_state(imp.design)
+    assert state.is_valid
+    assert rigid_residual(folded_file_vertices(imp, state), folded) < 1e-6 * max(1.0, a * 16)
+
+
+def test_export_structure():
+    d = Design.from_creases("tray-edge", 4, 4, [Crease((1, 1), (3, 1), 90)])
+    doc = json.loads(write_fold(d))
+    s = d.sheet
+    assert doc["frame_classes"] == ["creasePattern"] and doc["file_classes"] == ["singleModel"]
+    assert len(doc["vertices_coords"]) == s.num_vertices and len(doc["vertices_coords"][0]) == 2
+    assert len(doc["edges_vertices"]) == s.num_edges == len(doc["edges_assignment"]) == len(doc["edges_foldAngle"])
+    assert doc["edges_assignment"].count("B") == 16 and doc["edges_assignment"].count("V") == 2
+    assert len(doc["faces_vertices"]) == s.num_faces
+    (frame,) = doc["file_frames"]
+    assert frame["frame_classes"] == ["foldedForm"] and frame["frame_inherit"] and frame["frame_parent"] == 0
+    assert np.allclose(frame["vertices_coords"], folded_state(d).vertices_coords)
+    assert frame["edges_foldAngle"] == doc["edges_foldAngle"]
+
+
+def test_motion_frames_round_trip():
+    d = Design.from_creases("flap", 3, 3, [Crease((0, 1), (3, 1), 120)])
+    times = np.linspace(0, 1, 5)
+    angles = times[:, None] * d.fold_angles[None, :]
+    m = Motion(d, times, angles, np.zeros(5))
+    t = write_motion_fold(m)
+    doc = json.loads(t)
+    assert doc["file_classes"] == ["animation"] and len(doc["file_frames"]) == 5
+    ff = read_fold_frames(t, "motion.fold")
+    assert np.array_equal(ff.design.fold_angles, d.fold_angles)
+    assert [f.time for f in ff.frames] == list(times)
+    for k, f in enumerate(ff.frames):
+        assert np.array_equal(f.fold_angles, angles[k])
+        assert np.allclose(f.vertices_coords, folded_state(d, angles[k]).vertices_coords)
+
+
+def test_frames_with_only_coordinates_and_foreign_meshes():
+    d = Design.from_creases("flap", 2, 2, [Crease((0, 1), (2, 1), 90)])
+    doc = json.loads(write_fold(d))
+    del doc["file_frames"][0]["edges_foldAngle"]
+    # Without its own angles the frame inherits frame 0's; coordinates map to sheet vertices.
+    ff = read_fold_frames(json.dumps(doc), "f.fold")
+    assert np.array_equal(ff.frames[0].fold_angles, d.fold_angles)
+    assert np.allclose(ff.frames[0].vertices_coords, folded_state(d).vertices_coords)
+    doc["file_frames"][0]["edges_vertices"] = doc["edges_vertices"][:-1]
+    with pytest.raises(FormatError, match="frame 1: this frame's edges_vertices differ"):
+        read_fold_frames(json.dumps(doc), "f.fold")
