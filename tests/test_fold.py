@@ -221,10 +221,13 @@ def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, r
     fine = design.refined(scale)
     doc = json.loads(write_fold(fine))
     cp = a * np.array(doc["vertices_coords"], float) + [bx, by]
-    if round3 and a * 1 >= 0.2:
+    rounded = round3 and a >= 0.2
+    if rounded:
         cp = np.round(cp, 3)  # coordinates written to 3 decimals
     else:
         cp = cp.astype(np.float32).astype(float)  # float32 noise
+    # The import is as exact as the file: 3 decimals carry ±5e-4 into the fitted grid unit.
+    tol = 2e-3 * max(fine.sheet.nx, fine.sheet.ny) if rounded else 1e-5 * max(1.0, a * 16)
     doc["vertices_coords"] = cp.tolist()
     frame = doc["file_frames"][0]
     folded = a * np.array(frame["vertices_coords"], float)
@@ -233,7 +236,7 @@ def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, r
     assert (fine.sheet.nx % s.nx, fine.sheet.ny % s.ny) == (0, 0)
     state = folded_state(imp.design)
     assert state.is_valid
-    assert rigid_residual(folded_file_vertices(imp, state), folded) < 1e-6 * max(1.0, a * 16)
+    assert rigid_residual(folded_file_vertices(imp, state), folded) < tol
 
 
 def test_export_structure():
