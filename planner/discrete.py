@@ -203,6 +203,11 @@ class PhasePlan:
     def num_phases(self) -> int:
         return len(self.phases)
 
+    @property
+    def pause_times(self) -> tuple[float, ...]:
+        """Times at which the pauses between consecutive phases begin (for plots and viewers)."""
+        return tuple(ph.end for ph in self.phases[:-1])
+
     def fold_angles_after(self, k: int | None = None) -> np.ndarray:
         """(E,) fold angles after applying the first ``k`` phases (all if None) from flat."""
         a = np.zeros(self.design.sheet.num_edges)

@@ -307,23 +307,32 @@ def orientation_search(phase_plans: Sequence[PhasePlan], objective: str = "actua
     )
 
 
+def reduced_combinations(phase_plans: Sequence[PhasePlan]):
+    """Yield ``(orientation names, oriented plans)`` over the reduced space: the first design
+    fixed, each design's own symmetries skipped, the first design's symmetries acting on the
+    second. Every combination of all 8^k has one here with equal metrics."""
+    choices, options = _search_space(phase_plans)
+    for combo in itertools.product(*options):
+        yield (
+            tuple(choices[d].names[o] for d, o in enumerate(combo)),
+            tuple(choices[d].plans[o] for d, o in enumerate(combo)),
+        )
+
+
 def enumerate_orientations(
     phase_plans: Sequence[PhasePlan],
     evaluate: Callable[[tuple[PhasePlan, ...]], float],
 ) -> tuple[tuple[tuple[str, ...], float], tuple[tuple[str, ...], float], int]:
-    """Best and worst of any metric by enumerating the reduced space (first design fixed, own
-    symmetries skipped). For metrics without a bound, e.g. thread counts (paper §5).
+    """Best and worst of any metric by enumerating :func:`reduced_combinations` — for metrics
+    without a bound, e.g. thread counts (paper §5).
 
     Returns ``((best names, value), (worst names, value), combinations evaluated)``.
     """
-    choices, options = _search_space(phase_plans)
     best = worst = None
     count = 0
-    for combo in itertools.product(*options):
-        plans = tuple(choices[d].plans[o] for d, o in enumerate(combo))
+    for names, plans in reduced_combinations(phase_plans):
         v = evaluate(plans)
         count += 1
-        names = tuple(choices[d].names[o] for d, o in enumerate(combo))
         if best is None or v < best[1]:
             best = (names, v)
         if worst is None or v > worst[1]:

@@ -1,0 +1,447 @@
+"""The planning pipeline: designs → one sheet, its groups, actuators and phased plan (paper Fig. 2).
+
+:func:`plan` composes the stages of DESIGN §3 — continuous plan per design (§3.2), discrete
+plan (§3.3), common scale (§4), orientation search (§6), groups and actuators (§4, Theorem 1),
+threading for the thread model (§5) — and returns a frozen :class:`Plan` that holds every
+intermediate result and renders the output files (DESIGN §4). The CLI, the REST API and the
+viewer all call this one function. Motions are planned once per design, in the design's own
+frame; scaling and orienting only permute hinges of the resulting phase plans.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Sequence
+
+import numpy as np
+
+from .design import Design, snap_to_actuator_angle
+from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
+from .errors import DesignError, PlanningError
+from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
+from .motion import Motion
+from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_search, reduced_combinations
+from .sheet import Sheet
+
+__all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
+
+MODELS = ("edge", "thread")
+PLAN_SCHEMA = "selffold.plan/1"
+
+Progress = Callable[[str, float], None]
+
+
+@dataclass(frozen=True, eq=False)
+class Plan:
+    """A complete plan for one sheet and k designs (DESIGN §3, §4).
+
+    ``designs``, ``motions`` and ``phases`` are per design, scaled to the common ``sheet`` and
+    oriented by ``orientations``; ``scales`` the integer refinement of each; ``groups`` the
+    minimum groups; ``group_plan`` the union with edge actuators and bidirectional hinges;
+    ``threading`` the thread model's threads and actuators (None for the edge model);
+    ``searches`` the orientation search per objective; ``report`` best and worst per objective
+    (paper Table V); ``metrics`` the chosen plan's numbers; ``plan_json`` the plan.json document.
+    """
+
+    sheet: Sheet
+    model: str
+    objective: str
+    epsilon: float
+    designs: tuple[Design, ...]
+    motions: tuple[Motion, ...]
+    orientations: tuple[str, ...]
+    scales: tuple[int, ...]
+    phases: tuple[PhasePlan, ...]
+    groups: tuple[Group, ...]
+    group_plan: GroupPlan
+    threading: object | None
+    searches: dict
+    metrics: dict
+    report: dict
+    plan_json: dict
+    timings: dict = field(default_factory=dict)
+
+    def files(self) -> dict[str, bytes]:
+        """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
+        as a FOLD animation and its folded shape as STL and GLB (DESIGN §4)."""
+        from . import drawings
+        from .folded_state import folded_state
+        from .formats.fold import write_motion_fold
+        from .formats.mesh import glb_bytes, stl_bytes
+
+        out: dict[str, bytes] = {
+            "plan.json": (json.dumps(self.plan_json, indent=1) + "\n").encode(),
+            "phases.csv": phases_csv(self).encode(),
+        }
+        for name, svg in drawings.plan_drawings(self).items():
+            out[name] = svg.encode()
+        for d, m in zip(self.designs, self.motions):
+            stem = file_stem(d.name)
+            out[f"motion-{stem}.fold"] = write_motion_fold(m).encode()
+            state = folded_state(d)
+            out[f"{stem}.stl"] = stl_bytes(state)
+            out[f"{stem}.glb"] = glb_bytes(state)
+        return out
+
+
+def file_stem(name: str) -> str:
+    """A design name made safe as a file name."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "design"
+
+
+def write_outputs(plan: Plan, directory) -> list[Path]:
+    """Write :meth:`Plan.files` into ``directory`` (created if needed); returns the paths."""
+    d = Path(directory)
+    d.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, data in plan.files().items():
+        p = d / name
+        p.write_bytes(data)
+        paths.append(p)
+    return paths
+
+
+# ------------------------------------------------------------------------------ stages
+def _unique_names(designs: Sequence[Design]) -> list[Design]:
+    seen: dict[str, int] = {}
+    out = []
+    for d in designs:
+        stem = file_stem(d.name)
+        n = seen.get(stem, 0) + 1
+        seen[stem] = n
+        out.append(d if n == 1 else Design(f"{d.name}-{n}", d.sheet, d.fold_angles, d.description, d.root))
+    return out
+
+
+def _check_motion(design: Design, motion: Motion, k: int) -> Motion:
+    if motion.design.sheet != design.sheet:
+        raise DesignError(
+            f"the motion is on a {motion.design.sheet.nx}×{motion.design.sheet.ny} sheet but the design is "
+            f"{design.sheet.nx}×{design.sheet.ny}",
+            f"motion {k} ({design.name})",
+        )
+    if motion.num_samples < 2 or np.any(motion.fold_angles[0] != 0):
+        raise DesignError("a motion must have at least two samples and start flat", f"motion {k} ({design.name})")
+    last = motion.fold_angles[-1]
+    if not np.allclose(last, design.fold_angles, atol=1e-6):
+        e = int(np.argmax(np.abs(last - design.fold_angles)))
+        raise DesignError(
+            f"the motion ends at {last[e]:g}° on {design.sheet.edge_label(e)}, the design has {design.fold_angles[e]:g}°",
+            f"motion {k} ({design.name})",
+        )
+    if motion.design is not design:
+        motion = Motion(design, motion.times, motion.fold_angles, motion.closure, dict(motion.info))
+    return motion
+
+
+def _thread_groups(groups: Sequence[Group]):
+    return [list(g.folds) for g in groups]
+
+
+def plan(
+    designs: Sequence[Design],
+    *,
+    model: str = "edge",
+    objective: str = "actuators",
+    epsilon: float = DEFAULT_EPSILON,
+    motions: Sequence[Motion | None] | None = None,
+    progress: Progress | None = None,
+) -> Plan:
+    """Plan one self-folding sheet for ``designs`` (paper Figs. 2, 7 and 12).
+
+    1. a motion from flat per design (``motions[k]`` if given, else
+       :func:`planner.continuous.continuous_plan`), 2. its phases (:func:`phase_plan`, step
+    functions within ±``epsilon`` degrees), 3. every design's phases refined onto the common
+    sheet (least common multiple resolution), 4. the orientation of each design that minimises
+    ``objective`` — ``"actuators"`` (edge actuators, or threads in the thread model), ``"groups"``,
+    ``"biedges"`` (bidirectional hinges), or ``"none"`` (every design as given) — with the best and
+    worst value of every objective in ``report`` (paper Table V), 5. the minimum groups, edge
+    actuators and bidirectional hinges of the oriented designs, 6. for ``model="thread"`` the
+    threading and thread actuators of the ±180° folds (paper §5).
+
+    ``progress(stage, fraction)`` is called as stages complete (fraction in [0, 1]).
+    Raises :class:`SelffoldError` subclasses for bad input (incompatible sheets, a motion that
+    does not match its design, an unthreadable combination).
+    """
+    report_progress = progress or (lambda stage, fraction: None)
+    if model not in MODELS:
+        raise PlanningError(f"unknown model {model!r}; use edge or thread", "model")
+    if objective not in OBJECTIVES + ("none",):
+        raise PlanningError(f"unknown objective {objective!r}; use actuators, groups, biedges or none", "objective")
+    try:
+        epsilon = float(epsilon)
+    except (TypeError, ValueError):
+        raise PlanningError(f"epsilon must be a number of degrees, got {epsilon!r}", "epsilon") from None
+    if not 0 < epsilon < 45:
+        raise PlanningError(
+            f"epsilon = {epsilon:g}° is outside (0, 45): steps must stay closer to their samples than "
+            "half the 90° between actuator angles",
+            "epsilon",
+        )
+    designs = _unique_names(list(designs))
+    if not designs:
+        raise DesignError("no designs given")
+    k = len(designs)
+    motions = list(motions) if motions is not None else [None] * k
+    if len(motions) != k:
+        raise DesignError(f"{len(motions)} motions given for {k} designs")
+    timings: dict[str, float] = {}
+
+    # 1. Continuous plans (the expensive stage: 70% of the progress bar).
+    t0 = time.perf_counter()
+    planned: list[Motion] = []
+    for i, (d, m) in enumerate(zip(designs, motions)):
+        if m is None:
+            from .continuous import continuous_plan
+
+            lo, hi = 0.7 * i / k, 0.7 * (i + 1) / k
+
+            def sub(*args, lo=lo, hi=hi, name=d.name):
+                # continuous_plan reports a fraction (optionally preceded by a stage name).
+                fraction = float(args[-1]) if args else 0.0
+                report_progress(f"continuous plan {name}", lo + (hi - lo) * min(max(fraction, 0.0), 1.0))
+
+            report_progress(f"continuous plan {d.name}", lo)
+            m = continuous_plan(d, progress=sub)
+        planned.append(_check_motion(d, m, i))
+    timings["continuous"] = time.perf_counter() - t0
+
+    # 2. Discrete plans, in each design's own frame.
+    report_progress("discrete plan", 0.72)
+    t0 = time.perf_counter()
+    own = [phase_plan(m, epsilon) for m in planned]
+    timings["discrete"] = time.perf_counter() - t0
+
+    # 3. Common sheet.
+    sheet, scales, scaled = scaled_phase_plans(own)
+
+    # 4. Orientation search (exact) for every objective, for the report.
+    report_progress("orientation search", 0.78)
+    t0 = time.perf_counter()
+    searches: dict[str, OrientationSearch | dict] = {o: orientation_search(scaled, o) for o in OBJECTIVES}
+    timings["orientation"] = time.perf_counter() - t0
+    thread_search = None
+    if model == "thread":
+        report_progress("threading every orientation", 0.85)
+        thread_search = _thread_orientation_search(sheet, scaled)
+    if objective == "none":
+        chosen = tuple("id" for _ in designs)
+    elif model == "thread" and objective == "actuators":
+        chosen = thread_search["best_orientations"]
+    else:
+        chosen = searches[objective].best
+
+    # 5. Groups and actuators of the chosen orientations.
+    report_progress("groups", 0.92)
+    t0 = time.perf_counter()
+    phases = tuple(pp.oriented(o) for pp, o in zip(scaled, chosen))
+    gp = group_plan(phases)
+    timings["groups"] = time.perf_counter() - t0
+    oriented_designs = tuple(pp.design for pp in phases)
+    oriented_motions = tuple(m.refined(s).oriented(o) for m, s, o in zip(planned, scales, chosen))
+
+    # 6. Threading.
+    th = None
+    if model == "thread":
+        report_progress("threading", 0.95)
+        from .threading import threading
+
+        t0 = time.perf_counter()
+        th = threading(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])
+        timings["threading"] = time.perf_counter() - t0
+
+    metrics = dict(gp.metrics)
+    metrics["edge_actuators"] = metrics["actuators"]
+    metrics["threads"] = int(th.num_threads) if th is not None else 0
+    if th is not None:
+        metrics["actuators"] = metrics["threads"]
+    report = _report(searches, thread_search)
+    out = Plan(
+        sheet=sheet,
+        model=model,
+        objective=objective,
+        epsilon=epsilon,
+        designs=oriented_designs,
+        motions=oriented_motions,
+        orientations=tuple(chosen),
+        scales=tuple(scales),
+        phases=phases,
+        groups=gp.groups,
+        group_plan=gp,
+        threading=th,
+        searches=searches,
+        metrics=metrics,
+        report=report,
+        plan_json={},
+        timings=timings,
+    )
+    object.__setattr__(out, "plan_json", plan_json(out, [d.sheet for d in designs]))
+    report_progress("done", 1.0)
+    return out
+
+
+def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
+    """Best and worst thread counts by threading every reduced orientation combination.
+
+    Thread counts have no monotone bound (adding a design can merge runs of one group), so the
+    reduced space (first design fixed, own symmetries skipped) is enumerated; combinations that
+    cannot be threaded are counted and skipped. Raises the first combination's conflict when no
+    combination can be threaded.
+    """
+    from .threading import NoThreadingError, threading
+
+    failures: list[NoThreadingError] = []
+    best = worst = None
+    count = 0
+    for names, plans in reduced_combinations(scaled):
+        count += 1
+        gp = group_plan(plans)
+        try:
+            n = threading(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups]).num_threads
+        except NoThreadingError as e:
+            failures.append(e)
+            continue
+        if best is None or n < best[1]:
+            best = (names, n)
+        if worst is None or n > worst[1]:
+            worst = (names, n)
+    if best is None:
+        raise failures[0]
+    return {
+        "best": int(best[1]),
+        "worst": int(worst[1]),
+        "best_orientations": best[0],
+        "worst_orientations": worst[0],
+        "combinations": count,
+        "unthreadable": len(failures),
+    }
+
+
+def _report(searches: dict, thread_search: dict | None) -> dict:
+    """Best and worst value of every objective (the paper's Table V), with orientations."""
+    rep = {}
+    for o in OBJECTIVES:
+        s = searches[o]
+        rep[o] = {
+            "metric": METRIC[o],
+            "best": s.best_value,
+            "worst": s.worst_value,
+            "best_orientations": list(s.best),
+            "worst_orientations": list(s.worst),
+            "nodes": s.nodes,
+            "combinations": s.combinations,
+        }
+    if thread_search is not None:
+        rep["threads"] = {
+            "metric": "threads",
+            "best": thread_search["best"],
+            "worst": thread_search["worst"],
+            "best_orientations": list(thread_search["best_orientations"]),
+            "worst_orientations": list(thread_search["worst_orientations"]),
+            "combinations": thread_search["combinations"],
+            "unthreadable": thread_search["unthreadable"],
+        }
+    return rep
+
+
+# -------------------------------------------------------------------------- plan.json
+def _folds_json(sheet: Sheet, edges, angles) -> list[dict]:
+    return [{"hinge": sheet.edge_name(int(e)), "angle": _num(a)} for e, a in zip(edges, angles)]
+
+
+def _num(a) -> float | int:
+    a = float(a)
+    return int(a) if a.is_integer() else a
+
+
+def plan_json(p: Plan, source_sheets: Sequence[Sheet]) -> dict:
+    """The ``selffold.plan/1`` document (DESIGN §4). Design and phase indices are 0-based."""
+    s = p.sheet
+    gp = p.group_plan
+    designs = []
+    for k, (pp, o, sc, src) in enumerate(zip(p.phases, p.orientations, p.scales, source_sheets)):
+        target = snap_to_actuator_angle(pp.design.fold_angles)
+        designs.append(
+            {
+                "name": pp.design.name,
+                "orientation": o,
+                "scale": sc,
+                "source_sheet": {"nx": src.nx, "ny": src.ny},
+                "phases": [
+                    {
+                        "folds": _folds_json(s, ph.edges, ph.angles),
+                        "groups": list(gp.phase_groups[k][i]),
+                        "start": round(ph.start, 6),
+                        "end": round(ph.end, 6),
+                    }
+                    for i, ph in enumerate(pp.phases)
+                ],
+                "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
+            }
+        )
+    bi = set(gp.bidirectional_edges.tolist())
+    commanded: dict[int, set] = {}
+    for g in gp.groups:
+        for e, a in g.folds:
+            commanded.setdefault(e, set()).add(a)
+    if p.threading is not None:
+        tj = p.threading.to_json()
+        actuators, threads = tj["actuators"], tj["threads"]
+        dropped = tj.get("dropped", [])
+    else:
+        actuators = [
+            {
+                "kind": "edge",
+                "hinge": s.edge_name(int(e)),
+                "angles": sorted(_num(a) for a in commanded.get(int(e), ())),
+                "bidirectional": int(e) in bi,
+            }
+            for e in gp.edge_actuators
+        ]
+        threads, dropped = [], []
+    doc = {
+        "schema": PLAN_SCHEMA,
+        "sheet": {"nx": s.nx, "ny": s.ny},
+        "model": p.model,
+        "objective": p.objective,
+        "epsilon": p.epsilon,
+        "designs": designs,
+        "groups": [
+            {
+                "id": g.id,
+                "folds": [{"hinge": s.edge_name(e), "angle": _num(a)} for e, a in g.folds],
+                "signature": [[d, ph] for d, ph in g.signature],
+            }
+            for g in gp.groups
+        ],
+        "actuators": actuators,
+        "threads": threads,
+        "bidirectional_edges": [s.edge_name(int(e)) for e in gp.bidirectional_edges],
+        "metrics": dict(p.metrics),
+        "report": p.report,
+    }
+    if dropped:
+        doc["dropped_folds"] = dropped
+    return doc
+
+
+def phases_csv(p: Plan) -> str:
+    """``design,phase,group,hinge,angle``: one row per fold of every group of every phase."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["design", "phase", "group", "hinge", "angle"])
+    s = p.sheet
+    by_id = {g.id: g for g in p.groups}
+    for k, pp in enumerate(p.phases):
+        for i in range(pp.num_phases):
+            for gid in p.group_plan.phase_groups[k][i]:
+                for e, a in by_id[gid].folds:
+                    (a0, b0), (a1, b1) = s.edge_name(e)
+                    w.writerow([pp.design.name, i, gid, f"({a0},{b0})-({a1},{b1})", _num(a)])
+    return buf.getvalue()
