@@ -17,7 +17,6 @@ thread (Theorem 4). Holes are numbered ``3 * tile + k`` for corner ``k`` of ``fa
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from typing import Sequence
@@ -135,6 +134,7 @@ class Threading:
         tiles = np.sort(s.faces_vertices, axis=1)  # vertex order = lexicographic lattice order
         tile_names = [[c[a], c[b], c[d]] for a, b, d in tiles.tolist()]
         corner = s.faces_vertices.ravel().tolist()
+        names = s.vertices_coords[s.edges_vertices].tolist()  # (E, 2, 2) hinge names
         threads = []
         for t in self.threads:
             threads.append(
@@ -143,12 +143,12 @@ class Threading:
                     "group": self.group_ids[t.group],
                     "vertex": c[t.vertex],
                     "holes": [{"tile": tile_names[h // 3], "corner": c[corner[h]]} for h in t.holes],
-                    "crosses": [{"hinge": s.edge_name(e), "side": side} for e, side in zip(t.crosses, t.sides)],
+                    "crosses": [{"hinge": names[e], "side": side} for e, side in zip(t.crosses, t.sides)],
                     "closed": t.closed,
                 }
             )
         actuators = [
-            {"thread": a.thread, "tile": tile_names[a.tile], "edge": s.edge_name(a.edge)} for a in self.actuators
+            {"thread": a.thread, "tile": tile_names[a.tile], "edge": names[a.edge]} for a in self.actuators
         ]
         dropped = [{"group": self.group_ids[d.group], "hinge": s.edge_name(d.edge), "angle": d.angle} for d in self.dropped]
         return {"threads": threads, "actuators": actuators, "dropped": dropped}
@@ -622,17 +622,14 @@ def validate_threading(sheet: Sheet, groups, threading_result, *, group_ids: Seq
 
     coords = sheet.vertices_coords.tolist()
     tiles = {tuple(sorted(key(coords[v]) for v in f)) for f in sheet.faces_vertices.tolist()}
-    interior = set()
-    for e in np.flatnonzero(sheet.edges_is_hinge).tolist():
-        a, b = sheet.edge_name(e)
-        interior.add((key(a), key(b)))
+    edge_names = [(tuple(a), tuple(b)) for a, b in sheet.vertices_coords[sheet.edges_vertices].tolist()]
+    interior = {edge_names[e] for e in np.flatnonzero(sheet.edges_is_hinge).tolist()}
 
     flat, other = {}, set()
     for gi, group in zip(ids, groups):
         for e, a in group:
             a = float(a)
-            a_, b_ = sheet.edge_name(int(e))
-            hinge = (key(a_), key(b_))
+            hinge = edge_names[int(e)]
             if abs(abs(a) - 180.0) <= 1e-6:
                 flat[(gi, hinge)] = "top" if a > 0 else "bottom"
             elif a != 0:
