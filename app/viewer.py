@@ -36,7 +36,7 @@ VALLEY = (31, 90, 220)
 NEUTRAL = (150, 150, 150)
 BIDIRECTIONAL = (230, 120, 0)
 TOP_SIDE = (238, 228, 205)
-BOTTOM_SIDE = (120, 170, 205)
+BOTTOM_SIDE = (168, 196, 178)
 GROUP_PALETTE = (
     (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
     (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
@@ -567,8 +567,9 @@ class ClientView:
                               f"{len(plan.designs)} design(s) on {plan.nx}×{plan.ny}")
         self._phase_text()
         try:
-            self.client.camera.position = (0.0, -1.1 * n, 1.3 * n)
-            self.client.camera.look_at = (0.0, 0.0, 0.0)
+            self.client.camera.up_direction = (0.0, 0.0, 1.0)
+            self.client.camera.position = (0.55 * n, -1.25 * n, 1.05 * n)
+            self.client.camera.look_at = (0.0, 0.0, 0.15 * n)
         except Exception:
             pass
 
@@ -696,7 +697,8 @@ class Viewer:
             return self
         self.store = store
         self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
-        self.server.gui.configure_theme(control_width="medium", show_logo=False)
+        self.server.gui.configure_theme(control_width="medium", show_logo=False, show_share_button=False)
+        self.server.scene.set_up_direction("+z")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._stop.clear()

@@ -1,0 +1,412 @@
+// selffold browser page: plain JS, inline SVG, no build step and nothing fetched from elsewhere.
+"use strict";
+
+const COLORS = { mountain: "#d62728", valley: "#1f5adc", bi: "#e67800", neutral: "#bbbbbb", grid: "#e2e2e2" };
+const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                 "#bcbd22", "#17becf", "#000080", "#808000"];
+const SVGNS = "http://www.w3.org/2000/svg";
+const $ = (id) => document.getElementById(id);
+
+const state = { samples: [], designs: [], selected: new Set(), plan: null, planJson: null, view: null, poll: null };
+
+// ------------------------------------------------------------------------------ helpers
+async function api(path, opts = {}) {
+  const r = await fetch(path, opts);
+  let body = null;
+  const type = r.headers.get("content-type") || "";
+  if (type.includes("json")) body = await r.json();
+  else body = await r.text();
+  if (!r.ok) {
+    const detail = body && typeof body === "object" && "detail" in body ? body.detail : `${r.status} ${r.statusText}`;
+    const err = new Error(typeof detail === "string" ? detail : JSON.stringify(detail));
+    err.status = r.status;
+    throw err;
+  }
+  return body;
+}
+
+function el(tag, attrs = {}, ...children) {
+  const svg = ["svg", "g", "line", "path", "polyline", "rect", "text", "title", "circle"].includes(tag);
+  const e = svg ? document.createElementNS(SVGNS, tag) : document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (v === undefined || v === null) continue;
+    if (k === "text") e.textContent = v;
+    else if (k.startsWith("on")) e.addEventListener(k.slice(2), v);
+    else e.setAttribute(k, v);
+  }
+  for (const c of children) if (c !== null && c !== undefined) e.append(c);
+  return e;
+}
+
+function fmt(x) {
+  if (typeof x === "number") return Number.isInteger(x) ? String(x) : x.toPrecision(4).replace(/\.?0+$/, "");
+  if (Array.isArray(x)) return x.map(fmt).join(", ");
+  return String(x);
+}
+
+// ------------------------------------------------------------------ crease-pattern drawing
+// A design (or a plan's design) drawn on its box-pleat grid; y up as on the sheet.
+function creaseSVG(nx, ny, creases, colorOf, size) {
+  const pad = 0.25, W = nx + 2 * pad, H = ny + 2 * pad;
+  const sw = Math.max(nx, ny) / 180;
+  const svg = el("svg", { viewBox: `${-pad} ${-pad} ${W} ${H}`, width: size ? size : null, height: size ? size * H / W : null,
+                          "data-nx": nx, "data-ny": ny });
+  const g = el("g", { transform: `translate(0 ${ny}) scale(1 -1)` });
+  svg.append(g);
+  const grid = [];
+  for (let i = 0; i <= nx; i++) grid.push(`M${i} 0V${ny}`);
+  for (let j = 0; j <= ny; j++) grid.push(`M0 ${j}H${nx}`);
+  for (let i = 0; i < nx; i++) for (let j = 0; j < ny; j++)
+    grid.push((i + j) % 2 === 0 ? `M${i} ${j}L${i + 1} ${j + 1}` : `M${i + 1} ${j}L${i} ${j + 1}`);
+  if (!size || nx <= 32) g.append(el("path", { d: grid.join(""), stroke: COLORS.grid, "stroke-width": sw, fill: "none" }));
+  g.append(el("rect", { x: 0, y: 0, width: nx, height: ny, fill: "none", stroke: "#222", "stroke-width": 2 * sw }));
+  for (const c of creases) {
+    const [[a, b], [p, q]] = c.hinge;
+    const line = el("line", { x1: a, y1: b, x2: p, y2: q, stroke: colorOf(c), "stroke-width": 3 * sw, "stroke-linecap": "round",
+                              class: "crease" });
+    line.append(el("title", { text: `(${a},${b})–(${p},${q}): ${fmt(c.angle)}°${c.group != null ? " · group " + c.group : ""}` }));
+    g.append(line);
+  }
+  return svg;
+}
+
+const mvColor = (c) => (c.angle < 0 ? COLORS.mountain : c.angle > 0 ? COLORS.valley : COLORS.neutral);
+
+function designCreases(doc) {
+  // A selffold.design/1 document's long creases as drawable segments.
+  return doc.creases.map((c) => ({ hinge: [c.from, c.to], angle: c.angle }));
+}
+
+// -------------------------------------------------------------------------- inputs
+async function loadSamples() {
+  const box = $("samples");
+  try {
+    state.samples = await api("/api/samples");
+  } catch (e) {
+    box.textContent = e.message;
+    return;
+  }
+  box.replaceChildren();
+  if (!state.samples.length) box.append(el("span", { class: "muted", text: "no samples installed" }));
+  for (const s of state.samples) {
+    const cb = el("input", { type: "checkbox", value: s.name, "data-sample": s.name,
+                             onchange: (ev) => toggle(s.name, ev.target.checked) });
+    const label = el("label", { title: s.description || s.name }, cb, el("b", { text: s.name }),
+                     el("span", { class: "muted", text: `${s.sheet.nx}×${s.sheet.ny}` }),
+                     el("span", { class: "desc", text: s.description || "" }));
+    box.append(label);
+    api(`/api/samples/${encodeURIComponent(s.name)}`).then((doc) => {
+      label.insertBefore(creaseSVG(doc.sheet.nx, doc.sheet.ny, designCreases(doc), mvColor, 34), label.children[1]);
+    }).catch(() => {});
+  }
+}
+
+async function loadDesigns() {
+  state.designs = await api("/api/designs");
+  const box = $("designs");
+  box.replaceChildren();
+  if (!state.designs.length) box.append(el("span", { class: "muted", text: "none uploaded yet" }));
+  for (const d of state.designs) {
+    const cb = el("input", { type: "checkbox", value: d.id, "data-design": d.id,
+                             onchange: (ev) => toggle(d.id, ev.target.checked) });
+    cb.checked = state.selected.has(d.id);
+    const del = el("button", { title: "delete", text: "✕", onclick: async (ev) => {
+      ev.preventDefault();
+      await api(`/api/designs/${d.id}`, { method: "DELETE" });
+      state.selected.delete(d.id);
+      loadDesigns();
+    } });
+    const label = el("label", { title: d.filename }, cb, el("b", { text: d.name }),
+                     el("span", { class: "muted", text: `${d.sheet.nx}×${d.sheet.ny} · ${d.validation.creases} creases` }),
+                     el("span", { class: "desc", text: d.filename }), del);
+    box.append(label);
+    api(`/api/designs/${d.id}`).then((full) => {
+      label.insertBefore(creaseSVG(full.sheet.nx, full.sheet.ny, designCreases(full.design), mvColor, 34), label.children[1]);
+    }).catch(() => {});
+  }
+}
+
+function toggle(ref, on) {
+  if (on) state.selected.add(ref);
+  else state.selected.delete(ref);
+}
+
+async function uploadFiles(files) {
+  const list = $("upload-messages");
+  for (const f of files) {
+    const li = el("li", { text: `${f.name}: uploading…` });
+    list.prepend(li);
+    const form = new FormData();
+    form.append("file", f, f.name);
+    try {
+      const d = await api("/api/designs", { method: "POST", body: form });
+      li.className = "ok";
+      li.textContent = `${f.name}: ✓ ${d.name} — ${d.sheet.nx}×${d.sheet.ny} sheet, ${d.validation.creases} creases ` +
+        `(${d.validation.mountains} mountain, ${d.validation.valleys} valley), closes to ${d.validation.max_closure.toExponential(1)}`;
+      state.selected.add(d.id);
+    } catch (e) {
+      li.className = "err";
+      li.textContent = `${f.name}: ✗ ${e.message}`;
+    }
+  }
+  await loadDesigns();
+}
+
+function setupDrop() {
+  const dz = $("dropzone"), input = $("file-input");
+  dz.addEventListener("click", (ev) => { if (ev.target === dz || ev.target.tagName === "P") input.click(); });
+  dz.addEventListener("keydown", (ev) => { if (ev.key === "Enter" || ev.key === " ") input.click(); });
+  input.addEventListener("change", () => { uploadFiles([...input.files]); input.value = ""; });
+  for (const t of ["dragenter", "dragover"]) dz.addEventListener(t, (ev) => { ev.preventDefault(); dz.classList.add("over"); });
+  for (const t of ["dragleave", "drop"]) dz.addEventListener(t, (ev) => { ev.preventDefault(); dz.classList.remove("over"); });
+  dz.addEventListener("drop", (ev) => uploadFiles([...ev.dataTransfer.files]));
+}
+
+// ------------------------------------------------------------------------------ plans
+async function runPlan(ev) {
+  ev.preventDefault();
+  const err = $("plan-error");
+  err.hidden = true;
+  const refs = [...document.querySelectorAll("#samples input:checked, #designs input:checked")].map((x) => x.value);
+  if (!refs.length) {
+    err.textContent = "Pick at least one sample or uploaded design.";
+    err.hidden = false;
+    return;
+  }
+  const body = { designs: refs, model: $("model").value, objective: $("objective").value,
+                 epsilon: parseFloat($("epsilon").value) };
+  $("run").disabled = true;
+  try {
+    const r = await api("/api/plans", { method: "POST", headers: { "content-type": "application/json" },
+                                        body: JSON.stringify(body) });
+    watchPlan(r.id);
+  } catch (e) {
+    err.textContent = e.message;
+    err.hidden = false;
+    $("run").disabled = false;
+  }
+}
+
+function watchPlan(id) {
+  clearTimeout(state.poll);
+  $("progress").hidden = false;
+  const tick = async () => {
+    let p;
+    try {
+      p = await api(`/api/plans/${id}`);
+    } catch (e) {
+      $("plan-error").textContent = e.message;
+      $("plan-error").hidden = false;
+      $("run").disabled = false;
+      return;
+    }
+    $("progress-fill").style.width = `${Math.round(100 * p.progress)}%`;
+    $("progress-text").textContent = `${p.status} · ${p.stage} · ${Math.round(100 * p.progress)}%`;
+    if (p.status === "done") {
+      $("run").disabled = false;
+      loadPlans();
+      showPlan(id);
+    } else if (p.status === "failed") {
+      $("run").disabled = false;
+      $("plan-error").textContent = `Plan failed: ${p.error}`;
+      $("plan-error").hidden = false;
+      loadPlans();
+    } else {
+      state.poll = setTimeout(tick, 300);
+    }
+  };
+  tick();
+}
+
+async function loadPlans() {
+  const plans = await api("/api/plans");
+  const ul = $("plans");
+  ul.replaceChildren();
+  if (!plans.length) ul.append(el("li", { class: "muted", text: "none yet" }));
+  for (const p of plans.slice().reverse()) {
+    const names = (p.request.names || []).join(" + ");
+    const li = el("li", {}, el("code", { text: p.id.slice(0, 8) }), " ");
+    if (p.status === "done") li.append(el("a", { text: names, onclick: () => showPlan(p.id) }));
+    else li.append(el("span", { text: names }));
+    li.append(el("span", { class: "muted", text: ` · ${p.request.model} · ${p.status}` + (p.error ? `: ${p.error}` : "") }));
+    ul.append(li);
+  }
+}
+
+async function showPlan(id) {
+  const [plan, files, planJson, view, viewer] = await Promise.all([
+    api(`/api/plans/${id}`), api(`/api/plans/${id}/files`), api(`/api/plans/${id}/files/plan.json`),
+    api(`/api/plans/${id}/view?samples=240`), api("/api/viewer"),
+  ]);
+  Object.assign(state, { plan, planJson, view, files });
+  $("results").hidden = false;
+  $("plan-id").textContent = id.slice(0, 8);
+  renderMetrics(plan, planJson);
+  renderDownloads(files);
+  const dd = $("draw-design");
+  dd.replaceChildren(...view.designs.map((d, k) => el("option", { value: k, text: d.name })));
+  renderDrawing();
+  renderCreaseOptions();
+  renderPlot();
+  renderSvgFiles(files);
+  const frame = $("viewer");
+  if (viewer.running) {
+    const host = location.hostname;
+    const ws = `ws://${host}:${viewer.port}/?plan=${id}`;
+    frame.src = `http://${host}:${viewer.port}/?hideViserLogo&websocket=${encodeURIComponent(ws)}`;
+    $("viewer-note").textContent = "Scrub the motion, play it, step through phases, switch designs and crease colours.";
+  } else {
+    frame.removeAttribute("src");
+    $("viewer-note").textContent = "The 3-D viewer is not running (start the app with `selffold serve`).";
+  }
+}
+
+// ---------------------------------------------------------------------------- results
+const METRIC_LABELS = {
+  actuators: "actuators", edge_actuators: "edge actuators", thread_actuators: "thread actuators",
+  groups: "groups", bidirectional_edges: "bidirectional hinges", threads: "threads", phases: "phases (total)",
+};
+
+function renderMetrics(plan, pj) {
+  const t = $("metrics");
+  t.replaceChildren();
+  const m = Object.assign({}, pj.metrics || {}, plan.metrics || {});
+  const section = (title) => t.append(el("tr", { class: "section" }, el("th", { colspan: 3, text: title })));
+  const row = (k, ...vals) => t.append(el("tr", {}, el("th", { text: k }), ...vals.map((v) => el("td", { class: "num", text: fmt(v) }))));
+  section("per design");
+  for (const d of pj.designs || []) row(`${d.name} (${d.orientation || "id"}${d.scale && d.scale !== 1 ? ", ×" + d.scale : ""})`,
+                                        `${(d.phases || []).length} phases`, "");
+  // Best (the plan's) against worst orientation when the planner reports both (paper Table V).
+  const best = m.best || null, worst = m.worst || (pj.orientation_search && pj.orientation_search.worst) || null;
+  section(worst ? "totals — chosen vs worst orientation" : "totals");
+  const scalar = Object.entries(m).filter(([, v]) => typeof v !== "object" || v === null);
+  for (const [k, v] of scalar) {
+    const w = worst && typeof worst === "object" && k in worst ? worst[k] : (worst && worst.metrics ? worst.metrics[k] : "");
+    row(METRIC_LABELS[k] || k.replace(/_/g, " "), best && k in best ? best[k] : v, w === undefined ? "" : w);
+  }
+  for (const [k, v] of Object.entries(m)) {
+    if (typeof v !== "object" || v === null || k === "best" || k === "worst") continue;
+    section(k.replace(/_/g, " "));
+    if (Array.isArray(v)) row("", v.map(fmt).join(", "), "");
+    else for (const [kk, vv] of Object.entries(v)) row(kk.replace(/_/g, " "), typeof vv === "object" ? JSON.stringify(vv) : vv, "");
+  }
+}
+
+function renderDownloads(files) {
+  const ul = $("downloads");
+  ul.replaceChildren(...files.map((f) => el("li", {}, el("a", { href: f.url, download: f.name, text: f.name }),
+                                                   el("span", { class: "muted", text: ` ${(f.size / 1024).toFixed(1)} kB` }))));
+}
+
+function crossColor(mode, groupIndex) {
+  return (c) => {
+    if (mode === "mv") return mvColor(c);
+    if (mode === "group") return c.group == null ? COLORS.neutral : PALETTE[groupIndex(c.group) % PALETTE.length];
+    return c.bi ? COLORS.bi : COLORS.neutral;
+  };
+}
+
+function groupIndexer() {
+  const ids = (state.view.groups || []).map((g) => String(g.id));
+  return (id) => Math.max(0, ids.indexOf(String(id)));
+}
+
+function renderDrawing() {
+  const v = state.view, k = +$("draw-design").value || 0, mode = $("draw-mode").value;
+  const d = v.designs[k];
+  const biKey = new Set((v.bidirectional || []).map((h) => JSON.stringify(h)));
+  const creases = d.creases.map((c) => ({ hinge: c.hinge, angle: c.final, group: c.group, bi: biKey.has(JSON.stringify(c.hinge)) }));
+  const gi = groupIndexer();
+  $("drawing").replaceChildren(creaseSVG(v.sheet.nx, v.sheet.ny, creases, crossColor(mode, gi)));
+  const lg = $("legend");
+  lg.replaceChildren();
+  const item = (color, text) => lg.append(el("span", {}, el("i", { style: `background:${color}` }), text));
+  if (mode === "mv") { item(COLORS.mountain, "mountain"); item(COLORS.valley, "valley"); }
+  else if (mode === "bi") { item(COLORS.bi, `bidirectional (${(v.bidirectional || []).length})`); item(COLORS.neutral, "one direction"); }
+  else {
+    const used = [...new Set(creases.map((c) => c.group).filter((g) => g != null))];
+    for (const g of used) item(PALETTE[gi(g) % PALETTE.length], `group ${g}`);
+    if (!used.length) lg.append(el("span", { class: "muted", text: "this plan reports no groups" }));
+  }
+}
+
+function renderCreaseOptions() {
+  const sel = $("plot-crease");
+  const opts = [el("option", { value: "all", text: "all creases" })];
+  const seen = new Set();
+  for (const d of state.view.designs) for (const c of d.creases) {
+    const key = JSON.stringify(c.hinge);
+    if (seen.has(key)) continue;
+    seen.add(key);
+    opts.push(el("option", { value: key, text: `(${c.hinge[0]})–(${c.hinge[1]})` }));
+  }
+  sel.replaceChildren(...opts);
+}
+
+// Fold angle over time, one line per crease, dashed phase boundaries (the paper's Fig. 8).
+function renderPlot() {
+  const box = $("plot");
+  box.replaceChildren();
+  const pick = $("plot-crease").value;
+  const W = 820, H = 230, L = 46, R = 12, T = 22, B = 26;
+  const x = (t) => L + t * (W - L - R), y = (a) => T + (180 - a) / 360 * (H - T - B);
+  for (const d of state.view.designs) {
+    const svg = el("svg", { viewBox: `0 0 ${W} ${H}`, class: "foldplot", "data-design": d.name });
+    svg.append(el("text", { x: L, y: 15, class: "designtitle", "font-size": 13, text: `${d.name}` }));
+    for (const a of [-180, -90, 0, 90, 180]) {
+      svg.append(el("line", { x1: L, x2: W - R, y1: y(a), y2: y(a), stroke: a === 0 ? "#aaa" : "#e5e5e5" }));
+      svg.append(el("text", { x: L - 6, y: y(a) + 4, "text-anchor": "end", "font-size": 11, fill: "#666", text: `${a}°` }));
+    }
+    for (const t of [0, 0.25, 0.5, 0.75, 1])
+      svg.append(el("text", { x: x(t), y: H - 8, "text-anchor": "middle", "font-size": 11, fill: "#666", text: t }));
+    const bounds = [0, ...d.phase_times, 1];
+    d.phase_times.forEach((t) => svg.append(el("line", { x1: x(t), x2: x(t), y1: T, y2: H - B, stroke: "#444",
+                                                           "stroke-dasharray": "4 3", class: "phase-boundary" })));
+    for (let p = 0; p + 1 < bounds.length && d.phase_times.length; p++)
+      svg.append(el("text", { x: (x(bounds[p]) + x(bounds[p + 1])) / 2, y: T + 10, "text-anchor": "middle", "font-size": 11,
+                              fill: "#444", text: `phase ${p + 1}` }));
+    for (const c of d.creases) {
+      const key = JSON.stringify(c.hinge);
+      if (pick !== "all" && key !== pick) continue;
+      const pts = c.angles.map((a, i) => `${x(d.times[i]).toFixed(1)},${y(a).toFixed(1)}`).join(" ");
+      const line = el("polyline", { points: pts, fill: "none", stroke: c.final < 0 ? COLORS.mountain : COLORS.valley,
+                                    "stroke-width": pick === "all" ? 1.2 : 2.5, "stroke-opacity": pick === "all" ? 0.75 : 1,
+                                    class: "crease-line" });
+      line.append(el("title", { text: `(${c.hinge[0]})–(${c.hinge[1]}) → ${fmt(c.final)}°` }));
+      svg.append(line);
+    }
+    box.append(svg);
+  }
+}
+
+async function renderSvgFiles(files) {
+  const svgs = files.filter((f) => f.name.endsWith(".svg"));
+  const sel = $("svg-file");
+  sel.replaceChildren(...svgs.map((f) => el("option", { value: f.url, text: f.name })));
+  const show = async () => {
+    const view = $("svg-view");
+    if (!sel.value) { view.replaceChildren(el("span", { class: "muted", text: "this plan has no SVG drawings" })); return; }
+    const text = await api(sel.value);
+    const doc = new DOMParser().parseFromString(text, "image/svg+xml");
+    const root = doc.documentElement;
+    if (root.nodeName !== "svg") { view.textContent = "not an SVG"; return; }
+    for (const s of root.querySelectorAll("script")) s.remove();  // plan files are ours, but stay safe
+    view.replaceChildren(document.importNode(root, true));
+  };
+  sel.onchange = show;
+  show();
+}
+
+// ------------------------------------------------------------------------------- start
+function main() {
+  setupDrop();
+  $("options").addEventListener("submit", runPlan);
+  $("draw-design").addEventListener("change", renderDrawing);
+  $("draw-mode").addEventListener("change", renderDrawing);
+  $("plot-crease").addEventListener("change", renderPlot);
+  loadSamples();
+  loadDesigns();
+  loadPlans();
+}
+
+main();

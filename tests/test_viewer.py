@@ -1,0 +1,149 @@
+"""app/viewer.py: the plan's view data, the mesh/line geometry, and per-browser scenes.
+
+The last tests connect headless Chromium to a live viser server (marked ``browser``; skipped
+when /usr/bin/chromium is missing).
+"""
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.viewer import ClientView, SheetGeometry, ViewDesign, ViewPlan, Viewer
+from helpers import line_fold, tray4
+from planner.folded_state import folded_state
+from planner.motion import Motion
+
+CHROMIUM = "/usr/bin/chromium"
+CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                 "--disable-component-update", "--disable-sync", "--no-first-run", "--enable-unsafe-swiftshader"]
+
+
+def linear_motion(design, T=21):
+    t = np.linspace(0, 1, T)
+    return Motion(design, t, t[:, None] * design.fold_angles[None, :], np.zeros(T))
+
+
+def test_view_plan_round_trip():
+    a, b = line_fold(4, 4, (2, 0), (2, 4), 90), line_fold(4, 4, (2, 0), (2, 4), -180)
+    groups = [{"id": 1, "edges": [3], "angles": [90.0], "signature": [[0, 0]]}]
+    v = ViewPlan.from_motions([linear_motion(a), linear_motion(b)], phase_times=[[0.5], []],
+                              phase_groups=[[[0], []], [[]]], groups=groups,
+                              threads=[{"group": 1, "vertices": [0, 1, 2], "over": [1, -1, 1]}])
+    w = ViewPlan.from_bytes(v.to_bytes())
+    assert (w.nx, w.ny, w.model, w.groups, w.threads) == (4, 4, "edge", tuple(groups), v.threads)
+    for x, y in zip(v.designs, w.designs):
+        assert x.name == y.name and x.phase_times == y.phase_times and x.phase_groups == y.phase_groups
+        assert np.array_equal(x.fold_angles, y.fold_angles) and np.array_equal(x.times, y.times)
+        assert np.allclose(x.motion, y.motion, atol=1e-4)  # stored as float32
+    # the line's 4 hinges are valley in one design and mountain in the other
+    assert sorted(w.bidirectional) == sorted(a.creases.tolist())
+
+
+def test_angles_at_interpolates_samples():
+    d = tray4()
+    m = linear_motion(d, T=5)
+    vd = ViewDesign("tray", "id", d.fold_angles, m.times, m.fold_angles.astype(np.float32))
+    assert np.allclose(vd.angles_at(0.25), m.fold_angles[1])
+    assert np.allclose(vd.angles_at(0.375), (m.fold_angles[1] + m.fold_angles[2]) / 2)
+    assert np.allclose(vd.angles_at(-1), 0) and np.allclose(vd.angles_at(2), d.fold_angles)
+    assert vd.boundaries == [0.0, 1.0]
+
+
+def test_geometry_follows_the_folded_state():
+    d = tray4()
+    s = d.sheet
+    g = SheetGeometry(s, shrink=0.0)
+    st = folded_state(d)
+    tiles = g.tiles(st.faces_coords)
+    assert tiles.shape == (3 * s.num_faces, 3) and np.allclose(tiles, st.faces_coords.reshape(-1, 3), atol=1e-6)
+    assert np.array_equal(g.bottom_faces[:, ::-1], g.top_faces)  # the bottom side is the top reversed
+    seg = g.segments(st.faces_coords, s.hinges, lift=0.0)
+    H = len(s.hinges)
+    ends = st.vertices_coords[s.edges_vertices[s.hinges]]
+    assert np.allclose(seg[:H], ends, atol=1e-6) and np.allclose(seg[H:], ends, atol=1e-6)
+    lifted = g.segments(st.faces_coords, s.hinges, lift=0.01)
+    assert np.allclose(np.linalg.norm(lifted[:H] - seg[:H], axis=2), 0.01, atol=1e-6)
+    assert np.allclose(g.points(st.faces_coords, np.arange(s.num_vertices)), st.vertices_coords, atol=1e-12)
+
+
+def test_edge_groups_and_summary():
+    d = tray4()
+    s = d.sheet
+    walls = [int(e) for e in d.creases if d.fold_angles[e] == 90]
+    rest = [int(e) for e in d.creases if d.fold_angles[e] != 90]
+    groups = [{"id": "g1", "edges": walls, "angles": [90.0] * len(walls), "signature": [["tray", 0]]},
+              {"id": "g2", "edges": rest, "angles": [float(d.fold_angles[e]) for e in rest], "signature": [["tray", 1]]}]
+    v = ViewPlan.from_motions([linear_motion(d)], phase_times=[[0.6]], phase_groups=[[[0], [1]]], groups=groups)
+    eg = v.edge_groups(0)
+    assert set(np.flatnonzero(eg == 0)) == set(walls) and set(np.flatnonzero(eg == 1)) == set(rest)
+    summ = v.summary(samples=6)
+    (sd,) = summ["designs"]
+    assert sd["phase_times"] == [0.6] and sd["phase_groups"] == [["g1"], ["g2"]]
+    assert len(sd["times"]) == 6 and len(sd["creases"]) == 20
+    c = sd["creases"][0]
+    assert c["angles"][0] == 0 and c["angles"][-1] == c["final"] and c["group"] in ("g1", "g2")
+    assert s.edge_at(tuple(c["hinge"][0]), tuple(c["hinge"][1])) >= 0
+
+
+# ------------------------------------------------------------------- with a browser
+browser = pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="needs /usr/bin/chromium")
+
+
+@pytest.fixture
+def live_viewer():
+    v = Viewer(port=0).start()
+    d = tray4().refined(2)
+    v.add_plan("p1", ViewPlan.from_motions([linear_motion(d), linear_motion(line_fold(8, 8, (4, 0), (4, 8), 90))],
+                                           phase_times=[[0.5], []], phase_groups=[[[], []], [[]]]))
+    yield v
+    v.stop()
+
+
+def _wait(pred, timeout=30):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+@browser
+@pytest.mark.browser
+def test_two_browsers_have_their_own_scene_and_time(live_viewer):
+    from playwright.sync_api import sync_playwright
+
+    v = live_viewer
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+        try:
+            pages = [b.new_page(viewport={"width": 800, "height": 600}) for _ in range(2)]
+            for pg in pages:
+                pg.goto(f"http://127.0.0.1:{v.port}/?websocket=ws://127.0.0.1:{v.port}/%3Fplan%3Dp1")
+            assert _wait(lambda: len(v.clients) == 2)
+            c1, c2 = list(v.clients.values())
+            assert c1.plan_id == c2.plan_id == "p1" and isinstance(c1, ClientView)
+            before = c1.client.get_render(240, 320)
+            c1.set_time(0.0)  # flat
+            assert c1.t == 0.0 and c2.t == 1.0  # the other browser keeps its time
+            c1.step_phase(+1)
+            assert c1.t == 0.5 and c1.current_phase() == 1
+            c1.step_phase(-1)
+            assert c1.t == 0.0
+            assert _wait(lambda: np.abs(c1.client.get_render(240, 320).astype(int) - before.astype(int)).sum() > 0, 20)
+            # design selector and colour modes on one browser only
+            c2.design_dd.value = c2.plan.designs[1].name
+            assert _wait(lambda: c2.k == 1) and c1.k == 0
+            for mode in ("group", "bidirectional", "mountain/valley"):
+                c2.color_dd.value = mode
+                assert _wait(lambda: c2.color_mode == mode)
+            # play advances time on that browser only
+            c1.play_cb.value = True
+            assert _wait(lambda: c1.t > 0.05, 10) and c2.t == 1.0
+            c1.play_cb.value = False
+            frames = c1.frames
+            assert frames > 2
+        finally:
+            b.close()
