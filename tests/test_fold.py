@@ -33,11 +33,13 @@ def rigid_residual(A: np.ndarray, B: np.ndarray) -> float:
     return float(np.abs(a @ R - b).max())
 
 
-def folded_file_vertices(imp, state) -> np.ndarray:
-    """Folded 3-D position of each file vertex (file units), from the imported design."""
+def folded_file_vertices(imp, state) -> tuple[np.ndarray, np.ndarray]:
+    """Folded 3-D position (file units) of the file's vertices that are lattice points of the
+    imported design, and which those are."""
     s = imp.design.sheet
     lat = np.round(imp.vertices_lattice).astype(int)
-    return state.vertices_coords[s.vertex_index(lat[:, 0], lat[:, 1])] * imp.fit.unit[0]
+    on = np.abs(imp.vertices_lattice - lat).max(1) < 1e-2
+    return state.vertices_coords[s.vertex_index(lat[on, 0], lat[on, 1])] * imp.fit.unit[0], on
 
 
 # ------------------------------------------------------------------------------ external files
@@ -53,8 +55,8 @@ def test_diagonal_cp_folds_to_diagonal_folded():
     assert state.is_valid
     expected = np.array(json.loads(text("fold-spec/diagonal-folded.fold"))["vertices_coords"], float)
     expected = np.c_[expected, np.zeros(len(expected))]
-    ours = folded_file_vertices(imp, state)
-    assert rigid_residual(ours, expected) < 1e-12
+    ours, on = folded_file_vertices(imp, state)
+    assert on.all() and rigid_residual(ours, expected) < 1e-12
 
 
 @pytest.mark.parametrize(
@@ -236,7 +238,9 @@ def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, r
     assert (fine.sheet.nx % s.nx, fine.sheet.ny % s.ny) == (0, 0)
     state = folded_state(imp.design)
     assert state.is_valid
-    assert rigid_residual(folded_file_vertices(imp, state), folded) < tol
+    ours, on = folded_file_vertices(imp, state)
+    assert on.sum() >= 4  # at least the corners (vertices of ignored flat edges may be off it)
+    assert rigid_residual(ours, folded[on]) < tol
 
 
 def test_export_structure():

@@ -34,8 +34,9 @@ from ..errors import DesignError, FormatError
 from ..sheet import MAX_SIDE, Sheet, sheet_for
 from .design_json import parse_json
 
-#: Absolute coordinate noise tolerated (file units): coordinates written to 3 decimals.
-DECIMAL_NOISE = 5.001e-4
+#: Absolute coordinate noise tolerated (file units): the difference of two coordinates written
+#: to 3 decimals (each ±5e-4).
+DECIMAL_NOISE = 1.001e-3
 #: Relative coordinate noise tolerated (of the sheet size): float32 and accumulated relative paths.
 RELATIVE_NOISE = 1e-5
 #: Never accept a grid point further than this fraction of a grid unit from a coordinate.
@@ -147,7 +148,7 @@ def _boundary_rectangle(P, Q, kind, labels, fmt):
     L = max(x1 - x0, y1 - y0)
     if not L > 0:
         raise _FitFailure("the drawing has no extent (all points coincide)", None)
-    tol = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L))
+    tol = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 2e-3 * L))
     if b.any():
         # Every boundary segment lies on one side of the rectangle, and together they cover it.
         cover = {s: [] for s in ("bottom", "top", "left", "right")}
@@ -190,7 +191,7 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):.6g}" for v in p) + ")"
 
 
-def _fit(P, Q, angle, kind, labels, use, show):
+def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
     """One fitting attempt on the segments selected by ``use``; raises _FitFailure.
 
     Returns ``(nx, ny, origin, unit (2,), tolerance, stretched)``. ``show`` maps a point to the
@@ -203,7 +204,7 @@ def _fit(P, Q, angle, kind, labels, use, show):
     inner = kind != _BOUNDARY
     # Directions first: an off-grid angle is the clearest reason a pattern cannot be imported.
     L = float(np.ptp(np.concatenate([P, Q]), axis=0).max())
-    tol0 = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L))
+    tol0 = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 2e-3 * L))
     cls = _direction_class(Q - P, tol0)
     off = inner & (cls < 0)
     if off.any():
@@ -236,14 +237,16 @@ def _fit(P, Q, angle, kind, labels, use, show):
     u = W / n
     tol_n = np.minimum(tol, MAX_UNIT_FRACTION * u)
     m = np.round(H / u)
-    ok = (np.abs(H / u - m) * u <= tol_n) & (m >= 1) & (m <= MAX_SIDE)
+    # The unit is fitted from a noisy width: a coordinate x inherits (x / W) of its error.
+    ok = (np.abs(H / u - m) * u <= tol_n * (1 + H / W)) & (m >= 1) & (m <= MAX_SIDE)
+    grow = 1 + pts / W  # (K, 2)
     best_bad, best = None, None
     for chunk in np.array_split(np.flatnonzero(ok), max(1, len(pts) * int(ok.sum()) // 4_000_000 + 1)):
         if not len(chunk):
             continue
         r = pts[None, :, :] / u[chunk, None, None]
         ri = np.round(r)
-        fits = (np.abs(r - ri) * u[chunk, None, None] <= tol_n[chunk, None, None]).all(-1)
+        fits = (np.abs(r - ri) * u[chunk, None, None] <= tol_n[chunk, None, None] * grow[None]).all(-1)
         parity = ~diag[None, :] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
         allgood = (fits & parity).all(1)
         if allgood.any():
@@ -256,7 +259,7 @@ def _fit(P, Q, angle, kind, labels, use, show):
     if best is not None:
         return best + 1, int(m[best]), origin, np.array([u[best], u[best]]), float(tol_n[best]), False
 
-    if not diag.any():
+    if allow_stretch and not diag.any():
         # Only axis-parallel creases: every sector is 90°, so scaling x and y independently keeps
         # every vertex's sector angles, hence the fold angles and the folded state up to the same
         # stretch (a map fold of non-square cells). Fit each axis on its own.
@@ -286,7 +289,7 @@ def _axis_fit(values: np.ndarray, L: float, tol: float):
     u = L / n
     tol_n = np.minimum(tol, MAX_UNIT_FRACTION * u)
     r = values[None, :] / u[:, None]
-    good = (np.abs(r - np.round(r)) * u[:, None] <= tol_n[:, None]).all(1)
+    good = (np.abs(r - np.round(r)) * u[:, None] <= tol_n[:, None] * (1 + values / L)[None, :]).all(1)
     if not good.any():
         return None, None, None
     k = int(np.argmax(good))
@@ -318,18 +321,25 @@ def fit_box_pleat_grid(
     L = np.ptp(np.concatenate([P, Q]), axis=0).max()
     length = np.linalg.norm(Q - P, axis=1)
     nonzero = length > RELATIVE_NOISE * L
-    use = nonzero
-    try:
-        nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show)
-    except _FitFailure as first:
-        # Flat edges off every grid (e.g. a simulator's triangulation) do not fold: retry without.
-        use = nonzero & ((kind == _BOUNDARY) | (angles != 0))
-        if (use == nonzero).all():
-            raise FormatError(first.message, where) from None
-        try:
-            nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show)
-        except _FitFailure as second:
-            raise FormatError(second.message, where) from None
+    # Flat edges off every grid (e.g. a simulator's triangulation) do not fold: a second pass
+    # fits the folding creases and the boundary only. Stretching is the last resort.
+    passes = [nonzero]
+    folding = nonzero & ((kind == _BOUNDARY) | (angles != 0))
+    if not (folding == nonzero).all():
+        passes.append(folding)
+    reason = None
+    for allow_stretch in (False, True):
+        for use in passes:
+            try:
+                nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show, allow_stretch)
+                break
+            except _FitFailure as e:
+                reason = reason if allow_stretch else e  # the folding creases' reason
+        else:
+            continue
+        break
+    else:
+        raise FormatError(reason.message, where) from None
     sheet = sheet_for(nx, ny)
     lp, lq = (P - origin) / unit, (Q - origin) / unit
     hinges = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit.min())
@@ -542,7 +552,7 @@ def _crease_pattern_frame(frames: list[dict], where: str) -> tuple[int, np.ndarr
         faces = f.get("faces_vertices")
         faces = _check_faces(faces, len(coords), fw) if faces is not None else None
         L = float(np.ptp(coords, axis=0).max())
-        xy = _planar_2d(coords, faces, max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 1e-3 * L)))
+        xy = _planar_2d(coords, faces, max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 2e-3 * L)))
         if xy is None:
             reasons.append(f"frame {i} is a 3-D folded form (its vertices are not in one plane)")
             continue
