@@ -336,8 +336,9 @@ def threading(
     ±90° (and any other non-flat) folds cannot be made by a thread; they are returned in
     ``.dropped``. The formula of :func:`threading_formula` is solved in linear time
     (Aspvall–Plass–Tarjan); a fold whose literals are both true is closed at the end where it
-    joins more creases of its thread. A run of closed creases of one group consecutive around a
-    vertex is one thread (Theorem 2). Each thread gets one actuator at its clockwise end hole, at
+    joins more creases of its thread, and a fold closed alone is moved to its other end when it
+    may and joins a run there (fewer threads, fewer actuators). A run of closed creases of one
+    group consecutive around a vertex is one thread (Theorem 2). Each thread gets one actuator at its clockwise end hole, at
     corner u of tile (u, v, w), along that tile's clockwise-next edge (u, v) (Theorem 4); since a
     hole is the clockwise end of at most one thread and holes map one-to-one onto tile edges this
     way, no tile edge carries two actuators. Theorem 3: a single crease pattern whose folds are all
@@ -358,6 +359,7 @@ def threading(
         raise _no_threading(sheet, formula, solution.cycle, group_ids)
     closed_at = solution.assignment.reshape(nf, 2)
     end = _choose_ends(sheet, formula, closed_at)
+    end = _merge_threads(sheet, formula, end)
     return _threads(sheet, formula, end, group_ids)
 
 
@@ -416,6 +418,68 @@ def _choose_ends(sheet, formula, closed_at: np.ndarray) -> np.ndarray:
     end = np.where(closed_at[:, 0], 0, 1)
     both = closed_at[:, 0] & closed_at[:, 1]
     end[both & (links[1] > links[0])] = 1
+    return end
+
+
+def _merge_threads(sheet, formula, end: np.ndarray, max_passes: int = 8) -> np.ndarray:
+    """Move folds to their other end where that stays a threading and leaves fewer threads.
+
+    Beyond the paper (which counts whatever threads the 2-SAT model gives): every thread costs an
+    actuator (Theorem 4), so a fold closed alone at one end is moved to the other end when no
+    clause (2)/(3) forbids it there and it joins a run of its group (or a move merges two runs).
+    Each accepted move lowers the thread count, so this terminates; a pass is O(folds).
+    """
+    nf = len(formula.folds_edge)
+    if nf == 0:
+        return end
+    # conflicts between closing choices (variable 2 f + s), from the negative clauses (2) and (3)
+    neg = formula.clauses[formula.clauses_kind != CLOSE_AT_AN_END] >> 1
+    a, b = np.concatenate([neg[:, 0], neg[:, 1]]), np.concatenate([neg[:, 1], neg[:, 0]])
+    order = np.argsort(a, kind="stable")
+    ptr = np.zeros(2 * nf + 1, dtype=np.int64)
+    np.cumsum(np.bincount(a, minlength=2 * nf), out=ptr[1:])
+    conflicts, ptr = b[order].tolist(), ptr.tolist()
+    # the fold a thread of this group could pass on to, through each hole beside (f, s)
+    find = _fold_lookup(sheet, formula.folds_group, formula.folds_edge)
+    everywhere = np.ones((nf, 2), dtype=bool)
+    partners = []
+    for s in (0, 1):
+        at = np.full(nf, s)
+        ccw, cw = _neighbours(sheet, formula, find, everywhere, at)
+        ev = sheet.edges_vertices
+        u = ev[formula.folds_edge, s]
+        for nb in (ccw, cw):
+            nbc = np.where(nb >= 0, nb, 0)
+            var = 2 * nbc + (ev[formula.folds_edge[nbc], 1] == u)
+            partners.append(np.where(nb >= 0, var, -1))
+    # partner[v] = (ccw partner var, cw partner var) of variable v = 2 f + s
+    pccw = np.stack([partners[0], partners[2]], axis=1).ravel().tolist()
+    pcw = np.stack([partners[1], partners[3]], axis=1).ravel().tolist()
+    on = [False] * (2 * nf)
+    end = end.copy()
+    for f, s_ in enumerate(end.tolist()):
+        on[2 * f + s_] = True
+
+    def links(v):
+        x, y = pccw[v], pcw[v]
+        return (x >= 0 and on[x]) + (y >= 0 and on[y])
+
+    cost_out = (-1, 0, 1)  # threads gained by removing a fold with 0, 1, 2 links
+    for _ in range(max_passes):
+        moved = False
+        for f in range(nf):
+            old = 2 * f + int(end[f])
+            new = old ^ 1
+            gain = cost_out[links(old)] + 1 - links(new)
+            if gain >= 0:
+                continue
+            if any(on[w] for w in conflicts[ptr[new] : ptr[new + 1]]):
+                continue
+            on[old], on[new] = False, True
+            end[f] ^= 1
+            moved = True
+        if not moved:
+            break
     return end
 
 

@@ -352,3 +352,24 @@ def test_every_output_passes_the_validator(nx, ny, num_groups, density, seed):
         assert len(folded) > len(set(folded))
     else:
         assert_valid(sheet, groups, th)
+
+
+def test_merging_never_adds_threads():
+    from planner.threading import _choose_ends, _merge_threads
+    from planner.twosat import solve_2sat
+
+    rng = np.random.default_rng(11)
+    fewer = 0
+    for trial in range(20):
+        sheet = Sheet(int(rng.integers(2, 7)), int(rng.integers(2, 7)))
+        groups = random_groups(rng, sheet, int(rng.integers(1, 3)), len(sheet.hinges), both_groups=0.0)
+        formula = threading_formula(sheet, groups)
+        model = solve_2sat(formula.num_vars, formula.clauses).assignment.reshape(-1, 2)
+        end = _choose_ends(sheet, formula, model)
+        plain = _threads(sheet, formula, end, tuple(range(len(groups))))
+        merged = _threads(sheet, formula, _merge_threads(sheet, formula, end), tuple(range(len(groups))))
+        assert_valid(sheet, groups, plain)
+        assert_valid(sheet, groups, merged)
+        assert merged.num_threads <= plain.num_threads
+        fewer += merged.num_threads < plain.num_threads
+    assert fewer > 0
