@@ -1,0 +1,732 @@
+"""Continuous plan: a rigid folding motion from flat to a design (paper §3.2, DESIGN §3.2).
+
+The paper unfolds each target with a modified Rigid Origami Simulator and reverses the result.
+We do the same with Tachi's projected-gradient method ("Simulation of rigid origami", 2009):
+
+* unknowns are the fold angles ρ of the design's creases only (every other hinge stays at 0);
+* each interior vertex contributes three closure rows whose columns are the *current* 3-D
+  directions of its creases, ``Σ ρ̇_k l_k = 0`` (left-trivialised derivative of
+  ``Π_k Rot(d_k, ρ_k)``, the product :func:`planner.folded_state.vertex_closure` measures);
+* predictor ``Δρ = −h (I − C⁺C) ∇E`` with ``E = ½ Σ w_k ρ_k²``, the largest per-crease change
+  capped (≈ 1°); corrector Newton steps ``Δρ = −C⁺ r`` on the full residual ``r = log Π_k …``
+  until ``‖Π − I‖_F`` is below tolerance at every vertex. ``C⁺`` is the minimum-norm least
+  squares inverse, computed from the (slightly regularised) normal equations ``C Cᵀ`` —
+  dense for small sheets, sparse LU (scipy) for large ones.
+
+Robustness through singular (flat-folded) states follows DESIGN §3.2 (a)–(c):
+
+* a crease never passes ±180° (that is two tiles passing through each other): a crease the
+  flow would push beyond is clamped at ±180° and *held* (removed from the unknowns);
+* creases that start at ±180° are held as well, and the flow first unfolds the others;
+* when the flow is stuck (the projected gradient vanishes, or the corrector cannot follow),
+  held creases are released one *folded line* at a time — the ±180° creases grouped by the 3-D
+  line their folded images lie on, the largest group (the outermost fold of a stack) first —
+  and a release is kept only if its first small steps make progress and make no tiles cross
+  (a penetration look-ahead: no crossing tiles, and no layer order of coplanar stacked tiles
+  that contradicts the order the already planned part of the motion needs); if no single line
+  works, all held creases are released together;
+* failure raises :class:`PlanningError` naming the configuration reached and the vertices
+  that block.
+
+The kinematic core (:class:`Linkage`, :func:`closure_terms`, :func:`rigid_unfold`) works on a
+general vertex/crease description, so single vertices with arbitrary sector angles and
+Miura-ori cells test it against closed-form laws; the box-pleat sheet is one instance
+(:func:`sheet_linkage`). The sweep over the sheet is vectorised over vertices and tiles.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Callable
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from .design import Design
+from .errors import PlanningError
+from .folded_state import folded_state, rotations, tile_transforms, vertex_closure
+from .motion import Motion
+from .sheet import Sheet
+
+#: Residual ‖Π Rot − I‖_F the corrector reaches at every vertex (every sample ≤ 1e-8 by far).
+CORRECTOR_TOL = 1e-11
+#: Default largest per-crease change per step (degrees).
+MAX_STEP_DEG = 1.0
+#: When every crease is within this of 0 (radians) the state is snapped to exactly flat (the
+#: segment to 0 then closes to ~1e-13, far below any tolerance).
+ZERO_TOL = 1e-6
+#: Angles within this of ±π count as flat-folded (radians).
+FLAT_TOL = 1e-9
+_PI = math.pi
+
+
+# ----------------------------------------------------------------------------------------------
+# The kinematic core on a general vertex / crease description
+# ----------------------------------------------------------------------------------------------
+@dataclass(frozen=True, eq=False)
+class Linkage:
+    """Rigid-origami kinematics of a crease pattern: the stars of its interior vertices.
+
+    ``edges[v, k]`` (Vi, D) is the edge index of the k-th edge around interior vertex v in
+    counter-clockwise order (-1 padding); ``directions[v, k]`` (Vi, D, 3) its flat outgoing unit
+    direction (z = 0). ``num_edges`` is the length of the fold-angle vector; ``vertex_names``
+    names each interior vertex in messages.
+    """
+
+    edges: np.ndarray
+    directions: np.ndarray
+    num_edges: int
+    vertex_names: tuple[str, ...]
+
+    @property
+    def num_vertices(self) -> int:
+        return len(self.edges)
+
+
+@lru_cache(maxsize=32)
+def sheet_linkage(sheet: Sheet) -> Linkage:
+    """The box-pleat sheet's interior stars (degree 8 or 4, from :attr:`Sheet.interior_star`)."""
+    edges, d2, _ = sheet.interior_star
+    d = np.concatenate([d2, np.zeros(d2.shape[:-1] + (1,))], axis=-1)
+    d[edges < 0] = 0.0
+    c = sheet.vertices_coords[sheet.interior_vertices]
+    names = tuple(f"({i},{j})" for i, j in c.tolist())
+    return Linkage(edges, d, sheet.num_edges, names)
+
+
+def pattern_linkage(vertices_coords, edges_vertices, interior_vertices, names=None) -> Linkage:
+    """A linkage from a general flat crease pattern (2-D coordinates, edge list, interior ids).
+
+    Each listed interior vertex's incident edges are sorted counter-clockwise by angle; the
+    pattern must be a disc whose listed vertices have full (360°) stars.
+    """
+    xy = np.asarray(vertices_coords, float)
+    ev = np.asarray(edges_vertices, int)
+    vi = np.asarray(interior_vertices, int)
+    stars = []
+    for v in vi:
+        inc = np.flatnonzero((ev == v).any(axis=1))
+        other = np.where(ev[inc, 0] == v, ev[inc, 1], ev[inc, 0])
+        d = xy[other] - xy[v]
+        order = np.argsort(np.mod(np.arctan2(d[:, 1], d[:, 0]), 2 * _PI))
+        stars.append((inc[order], d[order] / np.linalg.norm(d[order], axis=1, keepdims=True)))
+    D = max((len(s[0]) for s in stars), default=1)
+    edges = np.full((len(vi), D), -1, dtype=np.int64)
+    dirs = np.zeros((len(vi), D, 3))
+    for r, (e, d) in enumerate(stars):
+        edges[r, : len(e)] = e
+        dirs[r, : len(e), :2] = d
+    if names is None:
+        names = tuple(f"vertex {v}" for v in vi.tolist())
+    return Linkage(edges, dirs, len(ev), tuple(names))
+
+
+def star_linkage(sector_angles_deg) -> Linkage:
+    """One interior vertex with creases 0..n−1 counter-clockwise, crease 0 along +x.
+
+    ``sector_angles_deg[k]`` is the flat angle from crease k to crease k+1 (they sum to 360°).
+    """
+    s = np.deg2rad(np.asarray(sector_angles_deg, float))
+    if not math.isclose(s.sum(), 2 * _PI, abs_tol=1e-9):
+        raise ValueError("sector angles must sum to 360°")
+    th = np.concatenate([[0.0], np.cumsum(s)[:-1]])
+    d = np.stack([np.cos(th), np.sin(th), np.zeros_like(th)], axis=1)
+    return Linkage(np.arange(len(s))[None, :], d[None], len(s), ("vertex",))
+
+
+def closure_terms(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | None = None):
+    """``(F, W)`` for the interior vertices ``rows`` (all when None) at fold angles ``rho`` (rad).
+
+    ``F[v] = Π_k Rot(d_k, ρ_k)`` (counter-clockwise product, DESIGN §2) and ``W[v, k]`` the 3-D
+    direction of the vertex's k-th crease in the frame of its first sector,
+    ``R_0 … R_k d_k``: at a closed vertex ``Σ_k ρ̇_k W[v, k]`` is the angular velocity of the
+    closure product, so these are the columns of Tachi's constraint matrix.
+    """
+    edges = linkage.edges if rows is None else linkage.edges[rows]
+    dirs = linkage.directions if rows is None else linkage.directions[rows]
+    ang = np.where(edges >= 0, rho[np.maximum(edges, 0)], 0.0)
+    R = rotations(dirs, ang)  # (n, D, 3, 3)
+    n, D = edges.shape
+    P = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    W = np.empty((n, D, 3))
+    for k in range(D):
+        P = P @ R[:, k]
+        W[:, k] = np.einsum("nij,nj->ni", P, dirs[:, k])
+    return P, W
+
+
+def log_vee(F: np.ndarray) -> np.ndarray:
+    """Rotation vectors of rotations ``F`` (n, 3, 3): the log map, robust up to angle π."""
+    v = 0.5 * np.stack([F[:, 2, 1] - F[:, 1, 2], F[:, 0, 2] - F[:, 2, 0], F[:, 1, 0] - F[:, 0, 1]], axis=1)
+    c = np.clip((np.trace(F, axis1=1, axis2=2) - 1.0) / 2.0, -1.0, 1.0)
+    theta = np.arccos(c)
+    s = np.linalg.norm(v, axis=1)
+    out = v.copy()
+    big = theta > 1e-7
+    reg = big & (theta < _PI - 1e-4)
+    out[reg] *= (theta[reg] / s[reg])[:, None]
+    near_pi = big & ~reg
+    if near_pi.any():
+        # axis from the symmetric part: F ≈ 2 a aᵀ − I near π.
+        S = 0.5 * (F[near_pi] + np.transpose(F[near_pi], (0, 2, 1)))
+        a = np.sqrt(np.clip((np.diagonal(S, axis1=1, axis2=2) + 1.0) / 2.0, 0.0, None))
+        k = np.argmax(a, axis=1)
+        sgn = np.sign(np.take_along_axis(S, k[:, None, None], axis=1)[:, 0, :])
+        sgn[sgn == 0] = 1.0
+        a = a * sgn
+        # keep the sign that agrees with the (small) skew part
+        flip = (a * v[near_pi]).sum(axis=1) < 0
+        a[flip] *= -1
+        out[near_pi] = a * theta[near_pi][:, None]
+    return out
+
+
+def closure_error(linkage: Linkage, rho: np.ndarray) -> np.ndarray:
+    """Full closure residual ``‖Π_k Rot(d_k, ρ_k) − I‖_F`` per interior vertex."""
+    F, _ = closure_terms(linkage, rho)
+    return np.linalg.norm(F - np.eye(3), axis=(1, 2))
+
+
+class _System:
+    """Constraint rows of the vertices that touch the design's creases, for one unknown set."""
+
+    #: Above this many matrix entries the sparse normal equations are used.
+    DENSE_LIMIT = 120_000
+    REG = 1e-13
+
+    def __init__(self, linkage: Linkage, creases: np.ndarray):
+        self.linkage = linkage
+        is_crease = np.zeros(linkage.num_edges, bool)
+        is_crease[creases] = True
+        e = linkage.edges
+        touch = (np.where(e >= 0, is_crease[np.maximum(e, 0)], False)).any(axis=1)
+        self.rows = np.flatnonzero(touch)
+        sub = e[self.rows]
+        v, k = np.nonzero((sub >= 0) & is_crease[np.maximum(sub, 0)])
+        self.slot_v, self.slot_k, self.slot_e = v, k, sub[v, k]
+
+    def terms(self, rho):
+        return closure_terms(self.linkage, rho, self.rows)
+
+    def matrix(self, W: np.ndarray, col_of: np.ndarray, n: int):
+        cols = col_of[self.slot_e]
+        m = cols >= 0
+        v, k, c = self.slot_v[m], self.slot_k[m], cols[m]
+        vals = W[v, k]  # (s, 3)
+        nr = 3 * len(self.rows)
+        if nr * n <= self.DENSE_LIMIT:
+            C = np.zeros((nr, n))
+            for a in range(3):
+                C[3 * v + a, c] = vals[:, a]
+            return C
+        r = (3 * v[:, None] + np.arange(3)[None, :]).ravel()
+        cc = np.repeat(c, 3)
+        return sp.csr_matrix((vals.ravel(), (r, cc)), shape=(nr, n))
+
+    @classmethod
+    def min_norm(cls, C, b: np.ndarray) -> np.ndarray:
+        """``C⁺ b`` through the regularised normal equations (rank-deficient C is expected)."""
+        if sp.issparse(C):
+            A = (C @ C.T).tocsc()
+            A = A + cls.REG * (1.0 + abs(A.diagonal()).max(initial=0.0)) * sp.identity(A.shape[0], format="csc")
+            y = spla.spsolve(A, b)
+            return C.T @ y
+        A = C @ C.T
+        A[np.diag_indices_from(A)] += cls.REG * (1.0 + np.abs(np.diag(A)).max(initial=0.0))
+        try:
+            y = np.linalg.solve(A, b)
+        except np.linalg.LinAlgError:
+            y = np.linalg.lstsq(A, b, rcond=None)[0]
+        return C.T @ y
+
+
+@dataclass
+class _Flow:
+    """Projected-gradient steps with a Newton corrector and the ±π hold (one design)."""
+
+    linkage: Linkage
+    creases: np.ndarray
+    weights: np.ndarray  # (E,)
+    max_step: float  # radians
+    tol: float = CORRECTOR_TOL
+    max_newton: int = 12
+    min_step: float = 1e-7
+    steps: int = 0
+    newton: int = 0
+    system: _System = field(init=False)
+
+    def __post_init__(self):
+        self.system = _System(self.linkage, self.creases)
+
+    def residual(self, rho):
+        F, _ = self.system.terms(rho)
+        return float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
+
+    def correct(self, rho: np.ndarray, free: np.ndarray):
+        """Newton on the full residual over the ``free`` creases; None when it does not converge."""
+        n = len(free)
+        col_of = np.full(self.linkage.num_edges, -1)
+        col_of[free] = np.arange(n)
+        rho = rho.copy()
+        last = np.inf
+        for _ in range(self.max_newton):
+            F, W = self.system.terms(rho)
+            err = np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0)
+            if err <= self.tol:
+                return rho
+            if n == 0 or err > 0.5 or (err > 0.9 * last and err > 1e3 * self.tol):
+                return None
+            last = err
+            r = log_vee(F).ravel()
+            C = self.system.matrix(W, col_of, n)
+            rho[free] -= _System.min_norm(C, r)
+            self.newton += 1
+        F, _ = self.system.terms(rho)
+        return rho if np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0) <= self.tol else None
+
+    def direction(self, rho: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """``−(I − C⁺C) ∇E`` over the free creases."""
+        n = len(free)
+        col_of = np.full(self.linkage.num_edges, -1)
+        col_of[free] = np.arange(n)
+        _, W = self.system.terms(rho)
+        C = self.system.matrix(W, col_of, n)
+        g = self.weights[free] * rho[free]
+        return -(g - _System.min_norm(C, C @ g))
+
+    def step(self, rho: np.ndarray, free: np.ndarray):
+        """One predictor–corrector step; returns ``(rho, free)`` or None when stuck.
+
+        A crease the step would carry beyond ±π is clamped there and dropped from ``free``
+        (DESIGN §3.2 (a)); the corrector then runs on the remaining creases.
+        """
+        if len(free) == 0:
+            return None
+        d = self.direction(rho, free)
+        size = np.abs(d).max(initial=0.0)
+        if size < 1e-10:
+            return None
+        h = min(1.0, self.max_step / size)
+        while h * size >= self.min_step:
+            trial = rho.copy()
+            trial[free] += h * d
+            f = free
+            out = None
+            for _ in range(4):
+                over = np.abs(trial[f]) > _PI
+                if over.any():
+                    trial[f[over]] = np.sign(trial[f[over]]) * _PI
+                    f = f[~over]
+                c = self.correct(trial, f)
+                if c is None:
+                    break
+                if (np.abs(c[f]) <= _PI).all():
+                    out = c
+                    break
+                trial = c
+            if out is not None and np.abs(out - rho).max() <= 3.0 * self.max_step:
+                self.steps += 1
+                return out, f
+            h *= 0.5
+        return None
+
+
+@dataclass(frozen=True)
+class UnfoldPath:
+    """Samples of an unfolding (radians, one row per sample, first = start) and how it ended."""
+
+    fold_angles: np.ndarray  # (T, E) radians
+    reached_flat: bool
+    steps: int
+    newton_iterations: int
+
+
+def rigid_unfold(
+    linkage: Linkage,
+    fold_angles_rad: np.ndarray,
+    creases=None,
+    *,
+    weights: np.ndarray | None = None,
+    max_step_deg: float = MAX_STEP_DEG,
+    max_steps: int = 100_000,
+) -> UnfoldPath:
+    """Bounded projected-gradient flow from a closed state towards flat (Tachi 2009).
+
+    The plain core of the planner, on any :class:`Linkage`: creases (default: the nonzero
+    angles) are the unknowns, a crease reaching ±π is held there, and the flow runs until every
+    crease is within :data:`ZERO_TOL` of 0 or no step can be taken. O(steps × solve).
+    """
+    rho = np.asarray(fold_angles_rad, float).copy()
+    creases = np.flatnonzero(rho != 0) if creases is None else np.asarray(creases, int)
+    w = np.ones(linkage.num_edges) if weights is None else np.asarray(weights, float)
+    flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
+    free = creases[np.abs(rho[creases]) < _PI - FLAT_TOL]
+    out = [rho.copy()]
+    while len(out) <= max_steps:
+        if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
+            break
+        res = flow.step(rho, free)
+        if res is None:
+            held = np.setdiff1d(creases, free)
+            if len(held) == 0:
+                break
+            free = creases  # release everything held once, then continue or stop
+            res = flow.step(rho, free)
+            if res is None:
+                break
+        rho, free = res
+        out.append(rho.copy())
+    flat = np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL
+    if flat:
+        out[-1] = np.zeros_like(rho)
+    return UnfoldPath(np.array(out), bool(flat), flow.steps, flow.newton)
+
+
+# ----------------------------------------------------------------------------------------------
+# The planner on a box-pleat design
+# ----------------------------------------------------------------------------------------------
+def _faces(design: Design, rho: np.ndarray) -> np.ndarray:
+    return folded_state(design, np.rad2deg(rho)).faces_coords
+
+
+def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:
+    """Group ``edges`` by the 3-D line their folded images lie on (DESIGN §3.2 (c)).
+
+    Lines are compared by direction (sign-normalised) and foot point, rounded to 1e-6 sheet
+    units; groups come largest first (the outermost fold of a stack creases every layer).
+    """
+    sheet = design.sheet
+    edges = np.asarray(edges, int)
+    if len(edges) == 0:
+        return []
+    R, t = tile_transforms(sheet, fold_angles_rad, design.root_tile)
+    ev = sheet.edges_vertices[edges]
+    f = sheet.edges_faces[edges, 0]
+    flat = np.zeros((sheet.num_vertices, 3))
+    flat[:, :2] = sheet.vertices_coords
+    P = np.einsum("nij,nj->ni", R[f], flat[ev[:, 0]]) + t[f]
+    Q = np.einsum("nij,nj->ni", R[f], flat[ev[:, 1]]) + t[f]
+    d = Q - P
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    lead = np.argmax(np.abs(d) > 1e-6, axis=1)
+    d *= np.sign(d[np.arange(len(d)), lead])[:, None]
+    foot = P - np.einsum("ni,ni->n", P, d)[:, None] * d
+    key = np.round(np.concatenate([d, foot], axis=1) * 1e6).astype(np.int64)
+    _, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = inv.ravel()
+    groups = [edges[inv == g] for g in range(inv.max() + 1)]
+    groups.sort(key=lambda g: (-len(g), int(g.min())))
+    return groups
+
+
+@dataclass
+class _Planner:
+    design: Design
+    flow: _Flow
+    lookahead_steps: int
+    max_steps: int
+    progress: Callable[[float], None] | None
+    max_backtracks: int = 64
+    releases: list = field(default_factory=list)
+    backtracks: int = 0
+
+    def energy(self, rho):
+        return float((rho[self.flow.creases] ** 2).sum())
+
+    def try_release(self, rho, free, group, order):
+        """First steps with ``group`` released; kept only if they progress and cross no tiles."""
+        f = np.union1d(free, group)
+        states, r = [], rho
+        for _ in range(self.lookahead_steps):
+            res = self.flow.step(r, f)
+            if res is None:
+                break
+            r, f = res
+            states.append(r)
+        if not states:
+            return None, "no step possible"
+        moved = np.abs(r[group]) < _PI - 1e-7
+        if self.energy(r) > self.energy(rho) - 1e-10 or not moved.any():
+            return None, "no progress"
+        fc = _faces(self.design, r)
+        sheet = self.design.sheet
+        from .collision import penetrating_pairs
+
+        hit = penetrating_pairs(sheet, fc)
+        if len(hit):
+            return None, f"tiles {tuple(hit[0])} cross"
+        o = order.copy()
+        bad = o.update(fc)
+        if bad is not None:
+            return None, f"layers {bad} pass through each other"
+        return (states, f, o), "ok"
+
+    def candidates(self, rho, held):
+        """Held creases to try releasing: folded lines, simplest cut first, then all of them.
+
+        A line whose creases cut the tiles into two pieces (one simple fold of a stack) comes
+        before one that cuts more pieces (images of several folds that happen to coincide);
+        ties go to the larger group (the outer fold creases every layer).
+        """
+        from scipy.sparse.csgraph import connected_components
+
+        sheet = self.design.sheet
+        groups = folded_line_groups(self.design, rho, held)
+        h = sheet.hinges
+        ef = sheet.edges_faces
+        scored = []
+        for g in groups:
+            keep = h[~np.isin(h, g)]
+            adj = sp.coo_matrix(
+                (np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(sheet.num_faces,) * 2
+            )
+            ncomp = connected_components(adj, directed=False)[0]
+            scored.append((ncomp, -len(g), int(g.min()), g))
+        scored.sort(key=lambda x: x[:3])
+        out = [x[3] for x in scored]
+        if len(groups) > 1:
+            out.append(held)
+        return out
+
+    def run(self, rho: np.ndarray) -> list[np.ndarray]:
+        """Unfold with depth-first backtracking over the release decisions at stuck states."""
+        from .collision import LayerOrder
+
+        design, flow = self.design, self.flow
+        creases = flow.creases
+        free = creases[np.abs(rho[creases]) < _PI - FLAT_TOL]
+        rho = rho.copy()
+        held0 = np.setdiff1d(creases, free)
+        rho[held0] = np.sign(rho[held0]) * _PI
+        path = [rho.copy()]
+        order = LayerOrder(design.sheet)
+        order.update(_faces(design, rho))
+        tracked = 0  # index of the last path sample fed to ``order``
+        e0 = max(self.energy(rho), 1e-30)
+        best = 0.0
+        frames = []  # decision points: [path length, rho, free, order, candidates, next index, reasons]
+        first_failure = None
+        backtracks = 0
+        while True:
+            if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
+                path.append(np.zeros_like(rho))
+                return path
+            if len(path) > self.max_steps:
+                self.fail(rho, free, f"no flat state after {self.max_steps} steps")
+            res = flow.step(rho, free)
+            if res is not None:
+                rho, free = res
+                path.append(rho)
+                if self.progress is not None:
+                    frac = 1.0 - self.energy(rho) / e0
+                    if frac > best + 0.01:
+                        best = frac
+                        self.progress(min(best, 1.0))
+                continue
+            held = np.setdiff1d(creases, free)
+            held = held[np.abs(np.abs(rho[held]) - _PI) <= FLAT_TOL]
+            # Layer order up to the stuck state (the sample before it and the state itself).
+            for k in range(max(tracked + 1, len(path) - 2), len(path)):
+                order.update(_faces(design, path[k]))
+            tracked = len(path) - 1
+            cands = self.candidates(rho, held) if len(held) else []
+            frames.append([len(path), rho, free, order, cands, 0, []])
+            while True:
+                fr = frames[-1]
+                n0, r0, f0, o0, cands, i, why = fr
+                done = False
+                while i < len(cands):
+                    out, reason = self.try_release(r0, f0, cands[i], o0)
+                    i += 1
+                    fr[5] = i
+                    if out is not None:
+                        states, free, order = out
+                        del path[n0:]
+                        path.extend(states)
+                        tracked = len(path) - 1
+                        rho = path[-1]
+                        self.releases.append(len(cands[i - 1]))
+                        done = True
+                        break
+                    why.append(reason)
+                if done:
+                    break
+                if first_failure is None:
+                    if not cands:
+                        msg = "the flow is stuck with no crease held at ±180°"
+                    else:
+                        msg = (
+                            "no folded line can be unfolded without a step beyond ±180° or crossing tiles "
+                            f"({len(cands)} tried: {', '.join(sorted(set(why)))})"
+                        )
+                    first_failure = (r0, f0, msg, np.setdiff1d(creases, f0) if cands else None)
+                frames.pop()
+                backtracks += 1
+                self.backtracks = backtracks
+                if not frames or backtracks > self.max_backtracks:
+                    r, f, msg, blocking = first_failure
+                    if backtracks > 1:
+                        msg += f"; {backtracks - 1} other release orders tried"
+                    self.fail(r, f, msg, blocking=blocking)
+
+    def fail(self, rho, free, reason, blocking=None):
+        sheet = self.design.sheet
+        creases = self.flow.creases
+        folded = creases[np.abs(rho[creases]) > ZERO_TOL]
+        edges = folded if blocking is None else blocking
+        vs = np.unique(sheet.edges_vertices[edges].ravel())
+        vs = vs[~sheet.vertices_is_boundary[vs]]
+        names = [f"({i},{j})" for i, j in sheet.vertices_coords[vs].tolist()]
+        more = f" and {len(names) - 8} more" if len(names) > 8 else ""
+        config = ", ".join(
+            f"{sheet.edge_label(e)[6:]} {math.degrees(rho[e]):.1f}°" for e in folded[:6]
+        ) + (" …" if len(folded) > 6 else "")
+        err = PlanningError(
+            f"cannot unfold to flat: {reason}; reached {len(folded)} folded creases ({config}); "
+            f"blocking vertices {', '.join(names[:8])}{more}",
+            self.design.name or "design",
+        )
+        err.configuration = np.rad2deg(rho)
+        err.blocking_vertices = [tuple(p) for p in sheet.vertices_coords[vs].tolist()]
+        raise err
+
+
+def continuous_plan(
+    design: Design,
+    *,
+    progress: Callable[[float], None] | None = None,
+    max_step_deg: float = MAX_STEP_DEG,
+    max_steps: int = 200_000,
+    lookahead_steps: int = 2,
+    weights: np.ndarray | None = None,
+    check_penetration: bool = True,
+) -> Motion:
+    """A rigid folding motion from flat to ``design`` (paper §3.2, DESIGN §3.2).
+
+    Unfolds the design by Tachi's projected-gradient flow (module docstring) — holding creases
+    at ±180° against the flow, releasing held creases one folded line at a time at stuck
+    (flat-folded) states with a penetration look-ahead — then reverses the samples. The result
+    starts exactly flat, ends exactly at the design, has consecutive samples that differ by at
+    most ``max_step_deg`` (a few degrees at most after the corrector) per crease, and every
+    sample closes to ≤ 1e-10. With ``check_penetration`` the whole motion is checked for
+    crossing tiles (:func:`planner.collision.motion_penetration`).
+
+    ``weights`` (E,) weighs each crease in ``E = ½ Σ w ρ²``. ``progress`` gets fractions in
+    [0, 1]. Raises :class:`PlanningError` when no motion is found (stuck, a ±180° sign no motion
+    reaches, or penetration), naming the configuration reached and the blocking vertices.
+    Cost: O(steps × (vertices + solve)); a 1° cap gives ~180 steps per flat fold.
+    """
+    t0 = time.perf_counter()
+    sheet = design.sheet
+    linkage = sheet_linkage(sheet)
+    creases = design.creases
+    rho0 = np.deg2rad(design.fold_angles)
+    err = closure_error(linkage, rho0)
+    if len(err) and err.max() > 1e-9:
+        v = int(np.argmax(err))
+        raise PlanningError(
+            f"the design does not close at vertex {linkage.vertex_names[v]} (residual {err.max():.3g}); "
+            "no motion reaches it",
+            design.name or "design",
+        )
+    w = np.ones(sheet.num_edges) if weights is None else np.asarray(weights, float)
+    flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
+    planner = _Planner(design, flow, lookahead_steps, max_steps, progress)
+    path = planner.run(rho0)
+    A = np.rad2deg(np.array(path[::-1]))
+    A[0] = 0.0
+    A[-1] = design.fold_angles
+    A[:, np.setdiff1d(np.arange(sheet.num_edges), creases)] = 0.0
+    closure = np.array([vertex_closure(sheet, np.deg2rad(a)).max(initial=0.0) for a in A])
+    steps = np.abs(np.diff(A, axis=0)).max(axis=1) if len(A) > 1 else np.zeros(0)
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
+    plan_time = time.perf_counter() - t0
+    info = {
+        "strategy": "projected-gradient unfolding (Tachi), ±180° hold, line-by-line release with look-ahead",
+        "steps": int(flow.steps),
+        "newton_iterations": int(flow.newton),
+        "releases": list(planner.releases),
+        "backtracks": int(planner.backtracks),
+        "samples": int(len(A)),
+        "max_closure": float(closure.max(initial=0.0)),
+        "max_step_deg": float(steps.max(initial=0.0)),
+        "plan_time_s": plan_time,
+    }
+    motion = Motion(design, times, A, closure, info)
+    if check_penetration:
+        from .collision import describe_penetration, motion_penetration
+
+        t1 = time.perf_counter()
+        pen = motion_penetration(motion)
+        info["penetration_check_s"] = time.perf_counter() - t1
+        if pen is not None:
+            e = PlanningError(
+                f"the unfolding found passes tiles through each other: {describe_penetration(sheet, pen)}",
+                design.name or "design",
+            )
+            e.configuration = A[pen.sample]
+            raise e
+    info["wall_time_s"] = time.perf_counter() - t0
+    if progress is not None:
+        progress(1.0)
+    return motion
+
+
+# ----------------------------------------------------------------------------------------------
+# Simple-fold designs (test and benchmark material)
+# ----------------------------------------------------------------------------------------------
+_LINES = {"x": (1.0, 0.0), "y": (0.0, 1.0), "d": (1.0, -1.0), "a": (1.0, 1.0)}
+
+
+def simple_fold_design(name: str, nx: int, ny: int, folds, description: str = "") -> Design:
+    """The design made by folding the whole stack along lines of its folded image in turn.
+
+    ``folds`` is a list of ``(kind, c, angle)``: the line ``x = c`` ("x"), ``y = c`` ("y"),
+    ``x − y = c`` ("d") or ``x + y = c`` ("a") in the current folded image; every layer on the
+    side where the line's left-hand expression exceeds c turns by ``angle`` (+ towards the
+    top of the stack, i.e. a valley seen from a face-up layer). Only the last fold may be
+    other than ±180°. Raises ValueError when a line cuts a tile or folds nothing.
+    """
+    from .sheet import sheet_for
+
+    sheet = sheet_for(nx, ny)
+    fv = sheet.faces_vertices
+    xy = sheet.vertices_coords.astype(float)
+    # per-tile affine isometry of the image plane: p ↦ M p + b, and orientation (+1 face-up)
+    F = sheet.num_faces
+    M = np.broadcast_to(np.eye(2), (F, 2, 2)).copy()
+    b = np.zeros((F, 2))
+    angles = np.zeros(sheet.num_edges)
+    ef = sheet.edges_faces
+    hinge = sheet.edges_is_hinge
+    for n, (kind, c, angle) in enumerate(folds):
+        if n < len(folds) - 1 and abs(angle) != 180:
+            raise ValueError("only the last simple fold may be other than ±180°")
+        a = np.array(_LINES[kind])
+        img = np.einsum("fij,fkj->fki", M, xy[fv]) + b[:, None, :]
+        s = img @ a - c
+        pos, neg = (s > 1e-9).any(axis=1), (s < -1e-9).any(axis=1)
+        if (pos & neg).any():
+            raise ValueError(f"fold {n} ({kind} = {c}) cuts a tile")
+        side = pos  # tiles that move
+        if not side.any() or side.all():
+            raise ValueError(f"fold {n} ({kind} = {c}) folds nothing")
+        e = np.flatnonzero(hinge & (side[np.maximum(ef[:, 0], 0)] != side[np.maximum(ef[:, 1], 0)]))
+        stay = np.where(side[ef[e, 0]], ef[e, 1], ef[e, 0])
+        orient = np.sign(np.linalg.det(M[stay]))
+        angles[e] = angle * orient
+        if abs(angle) == 180:
+            u = a / np.linalg.norm(a)
+            Rf = np.eye(2) - 2 * np.outer(u, u)
+            shift = 2 * c * u / np.linalg.norm(a)
+            M[side] = Rf @ M[side]
+            b[side] = b[side] @ Rf.T + shift
+    return Design.from_creases(
+        name, nx, ny, [(tuple(p), tuple(q), angles[e]) for e in np.flatnonzero(angles) for p, q in [sheet.edge_name(e)]],
+        description,
+    )
