@@ -349,7 +349,9 @@ def threading(
     Raises :class:`PlanningError` "no threading exists" naming the creases and holes of an
     implication cycle ``x → … → ¬x → … → x`` when the formula is unsatisfiable. O(folds).
     """
-    group_ids = tuple(range(len(groups))) if group_ids is None else tuple(group_ids)
+    group_ids = tuple(range(len(groups))) if group_ids is None else tuple(
+        g.item() if isinstance(g, np.generic) else g for g in group_ids  # plain values for JSON
+    )
     if len(group_ids) != len(groups):
         raise PlanningError(f"{len(group_ids)} group ids for {len(groups)} groups")
     formula = threading_formula(sheet, groups)

@@ -373,3 +373,38 @@ def test_merging_never_adds_threads():
         assert merged.num_threads <= plain.num_threads
         fewer += merged.num_threads < plain.num_threads
     assert fewer > 0
+
+
+def theorem3_ends(sheet, edges):
+    """An explicit threading of any single ±180° pattern (a constructive proof of Theorem 3).
+
+    Even vertices (i + j even) split into A (i, j even) and B (i, j odd); every diagonal joins
+    an A and a B vertex, every axis hinge an even and an odd vertex. Close each diagonal at its A
+    end, each axis hinge at its B end or, if its even end is an A, at its odd end. Then an A vertex
+    closes only diagonals, a B vertex only axis hinges, an odd vertex two opposite axis hinges:
+    never two creases consecutive around a vertex, so no hole is ever shared.
+    """
+    c = sheet.vertices_coords[sheet.edges_vertices[edges]]  # (n, 2, 2)
+    even = c.sum(axis=2) % 2 == 0
+    a_type = even & (c[..., 0] % 2 == 0)
+    diagonal = even.all(axis=1)
+    end = np.where(diagonal, np.argmax(a_type, axis=1), 0)
+    axis = ~diagonal
+    even_end = np.argmax(even, axis=1)
+    end[axis] = np.where(a_type[axis, even_end[axis]], 1 - even_end[axis], even_end[axis])
+    return end
+
+
+@pytest.mark.parametrize("shape", [(4, 4), (8, 8), (1, 1), (1, 6), (3, 5), (7, 2), (16, 16)])
+def test_theorem3_constructive_worst_case(shape):
+    """Every hinge valley in one group (each pair of consecutive creases conflicts): the explicit
+    construction threads it, and so does the planner, on square and rectangular sheets."""
+    sheet = Sheet(*shape)
+    groups = [[(int(e), 180.0) for e in sheet.hinges]]
+    formula = threading_formula(sheet, groups)
+    end = theorem3_ends(sheet, formula.folds_edge)
+    assert_valid(sheet, groups, _threads(sheet, formula, end, (0,)))
+    x = np.zeros(formula.num_vars, dtype=bool)
+    x[2 * np.arange(len(end)) + end] = True
+    assert clause_satisfied(formula.clauses, x).all()
+    assert_valid(sheet, groups, threading(sheet, groups))
