@@ -208,7 +208,7 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
     cls = _direction_class(Q - P, tol0)
     off = inner & (cls < 0)
     if off.any():
-        angles = sorted({_angle_text(show(Q[k]) - show(P[k])) for k in np.flatnonzero(off)}, key=lambda s: float(s[:-1]))
+        angles = sorted({_angle_text(Q[k] - P[k]) for k in np.flatnonzero(off)}, key=lambda s: float(s[:-1]))
         k = int(np.flatnonzero(off)[0])
         shown = ", ".join(angles[:4]) + (", …" if len(angles) > 4 else "")
         raise _FitFailure(

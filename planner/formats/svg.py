@@ -22,6 +22,7 @@ and the reader undoes exactly this, so design → SVG → design is the identity
 
 from __future__ import annotations
 
+import decimal
 import math
 import re
 from xml.parsers import expat
@@ -172,17 +173,25 @@ def _kind(rgb) -> str | None:
     return None
 
 
-def _opacity(value: str | None, where: str) -> float:
+_DEC = decimal.Context(prec=60)
+
+
+def _opacity(value: str | None, where: str) -> decimal.Decimal:
+    """An opacity as an exact decimal in [0, 1].
+
+    Opacities are multiplied (element, ancestors, stroke-opacity) and by 180 in decimal
+    arithmetic and rounded to a float once, so an exported angle reads back bit for bit.
+    """
     if value is None:
-        return 1.0
+        return decimal.Decimal(1)
     v = value.strip()
     try:
-        x = float(v[:-1]) / 100 if v.endswith("%") else float(v)
-    except ValueError:
+        x = decimal.Decimal(v[:-1]) / 100 if v.endswith("%") else decimal.Decimal(v)
+    except decimal.InvalidOperation:
         raise FormatError(f"opacity {value!r} is not a number", where) from None
-    if not math.isfinite(x):
+    if not x.is_finite():
         raise FormatError(f"opacity {value!r} is not a number", where)
-    return min(1.0, max(0.0, x))
+    return min(decimal.Decimal(1), max(decimal.Decimal(0), x))
 
 
 _NUM = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
@@ -357,7 +366,7 @@ def svg_segments(text: str, filename: str = "<svg>"):
             h = _attr_float(root, "height", filename, nums[3])
             M0 = np.diag([w / nums[2], h / nums[3], 1.0])
 
-    def walk(node: _Node, M: np.ndarray, inherited: dict, group_opacity: float, depth: int):
+    def walk(node: _Node, M: np.ndarray, inherited: dict, group_opacity: decimal.Decimal, depth: int):
         where = f"{filename}:{node.line}"
         if node.tag in _SKIP or depth > 100:
             return
@@ -369,7 +378,7 @@ def svg_segments(text: str, filename: str = "<svg>"):
         for key in ("stroke", "stroke-opacity"):
             if key in st:
                 style[key] = st[key]
-        opacity = group_opacity * _opacity(st.get("opacity"), where)
+        opacity = _DEC.multiply(group_opacity, _opacity(st.get("opacity"), where))
         if node.tag in ("g", "svg", "a", "switch") or node is root:
             for c in node.children:
                 walk(c, M if node is not root else M0 @ M, style, opacity, depth + 1)
@@ -394,7 +403,7 @@ def svg_segments(text: str, filename: str = "<svg>"):
             )
         if kind == "cut":
             raise FormatError(f"{label} is a cut (green): a self-folding sheet is one uncut rectangle", filename)
-        alpha = opacity * _opacity(style.get("stroke-opacity"), where)
+        alpha = _DEC.multiply(opacity, _opacity(style.get("stroke-opacity"), where))
         for poly in polys:
             pts = np.array(poly, float).reshape(-1, 2)
             if len(pts) < 2:
@@ -407,8 +416,8 @@ def svg_segments(text: str, filename: str = "<svg>"):
                 opac.append(alpha)
                 labels.append(label)
 
-    walk(root, np.eye(3), {}, 1.0, 0)
-    return np.array(P).reshape(-1, 2), np.array(Q).reshape(-1, 2), kinds, np.array(opac), labels
+    walk(root, np.eye(3), {}, decimal.Decimal(1), 0)
+    return np.array(P).reshape(-1, 2), np.array(Q).reshape(-1, 2), kinds, opac, labels
 
 
 def read_svg(text: str, filename: str = "<svg>") -> Design:
@@ -422,7 +431,7 @@ def read_svg(text: str, filename: str = "<svg>") -> Design:
     if not len(P):
         raise FormatError("no stroked lines found (expected red, blue and black lines)", filename)
     sign = np.array([{"mountain": -1.0, "valley": 1.0}.get(k, 0.0) for k in kinds])
-    angles = sign * (alpha * 180.0)
+    angles = sign * np.array([float(_DEC.multiply(x, 180)) for x in alpha])
     angles = np.where(sign == 0, 0.0, angles)
     boundary = np.array([k == "boundary" for k in kinds])
     # SVG y points down: flip so the design is the picture seen with y up (module docstring).
@@ -437,17 +446,14 @@ def read_svg(text: str, filename: str = "<svg>") -> Design:
 # Export
 # --------------------------------------------------------------------------------------------
 def _opacity_text(angle: float) -> str:
-    """Shortest opacity whose product with 180 gives back ``|angle|`` exactly."""
+    """Shortest decimal opacity o with ``float(o × 180) == |angle|`` (exact decimal product)."""
     a = abs(float(angle))
-    o = a / 180.0
-    for cand in (o, math.nextafter(o, 0.0), math.nextafter(o, 2.0)):
-        if cand * 180.0 == a:
-            return repr(cand)
-    for digits in range(1, 18):
-        s = f"{o:.{digits}g}"
-        if float(s) * 180.0 == a:
+    exact = _DEC.divide(decimal.Decimal(a), 180)
+    for digits in range(1, 41):
+        s = format(exact, f".{digits}g") if exact else "0"
+        if float(_DEC.multiply(decimal.Decimal(s), 180)) == a:
             return s
-    return repr(o)
+    raise AssertionError("a 40-digit quotient always rounds back")
 
 
 def _runs(design: Design, mask: np.ndarray):

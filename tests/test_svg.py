@@ -1,0 +1,194 @@
+"""SVG import (Origami Simulator conventions) and export."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planner.design import Crease, Design
+from planner.errors import DesignError, FormatError
+from planner.folded_state import folded_state, validate_closure
+from planner.formats.svg import EXPORT_UNIT, read_svg, write_svg
+from planner.sheet import sheet_for
+
+DATA = Path(__file__).parent / "data" / "external" / "origami-simulator"
+
+
+def read(name: str) -> Design:
+    return read_svg((DATA / name).read_text(), name)
+
+
+def angles_by_hinge(d: Design) -> dict:
+    s = d.sheet
+    return {tuple(map(tuple, s.edge_name(e))): float(d.fold_angles[e]) for e in d.creases}
+
+
+# ------------------------------------------------------------------------------ external files
+def test_waterbomb_base():
+    d = read("waterbombBase.svg")
+    s = d.sheet
+    assert (s.nx, s.ny) == (2, 2)
+    got = angles_by_hinge(d)
+    diagonals = {((0, 0), (1, 1)), ((1, 1), (2, 2)), ((0, 2), (1, 1)), ((1, 1), (2, 0))}
+    midlines = {((0, 1), (1, 1)), ((1, 1), (2, 1)), ((1, 0), (1, 1)), ((1, 1), (1, 2))}
+    assert set(got) == diagonals | midlines
+    assert all(got[h] == -180 for h in diagonals)  # red, opacity 1
+    assert all(got[h] == 90 for h in midlines)  # blue, opacity 0.5
+    assert folded_state(d).is_valid
+
+
+def test_square_base():
+    d = read("squareBase.svg")
+    got = angles_by_hinge(d)
+    assert (d.sheet.nx, d.sheet.ny) == (2, 2)
+    midlines = {((0, 1), (1, 1)), ((1, 1), (2, 1)), ((1, 0), (1, 1)), ((1, 1), (1, 2))}
+    # The blue diagonal runs from the picture's bottom-left to its top-right: "/" with y up.
+    assert got == {**{h: -180.0 for h in midlines}, ((0, 0), (1, 1)): 180.0, ((1, 1), (2, 2)): 180.0}
+    assert folded_state(d).is_valid
+
+
+def test_simple_vertex():
+    d = read("simpleVertex.svg")
+    assert (d.sheet.nx, d.sheet.ny) == (2, 2)
+    # Red: the horizontal midline and the upper half of the vertical; blue: its lower half.
+    assert angles_by_hinge(d) == {
+        ((0, 1), (1, 1)): -180.0, ((1, 1), (2, 1)): -180.0, ((1, 1), (1, 2)): -180.0, ((1, 0), (1, 1)): 180.0,
+    }
+    assert folded_state(d).is_valid
+
+
+def test_map_fold_has_non_square_cells_and_is_stretched():
+    d = read("mapfold.svg")
+    assert (d.sheet.nx, d.sheet.ny) == (4, 2)
+    assert "stretched" in d.description
+    got = angles_by_hinge(d)
+    valleys = {((1, 0), (1, 1)), ((1, 1), (1, 2)), ((3, 0), (3, 1)), ((3, 1), (3, 2)), ((0, 1), (1, 1)), ((2, 1), (3, 1))}
+    mountains = {((2, 0), (2, 1)), ((2, 1), (2, 2)), ((1, 1), (2, 1)), ((3, 1), (4, 1))}
+    assert got == {**{h: 180.0 for h in valleys}, **{h: -180.0 for h in mountains}}
+    assert folded_state(d).is_valid
+
+
+def test_miura_ori_is_off_grid():
+    with pytest.raises(FormatError) as info:
+        read("miura-ori.svg")
+    assert "creases at 83.8°, 96.2° are not on any box-pleat grid" in str(info.value)
+    assert str(info.value).startswith("miura-ori.svg: ")
+
+
+def test_huffman_extruded_boxes_imports_but_its_angles_do_not_close():
+    d = read("huffmanExtrudedBoxes.svg")
+    assert (d.sheet.nx, d.sheet.ny) == (52, 52)
+    a = d.fold_angles[d.creases]
+    assert len(a) == 2564 and set(a) == {-90.0, 180.0}  # red at opacity 0.5, blue at 1
+    # Origami Simulator folds it compliantly; as rigid target angles, the box corners (four
+    # -90° grid creases around a 180° diagonal) do not close.
+    with pytest.raises(DesignError, match=r"do not close at vertex \(4,4\)"):
+        validate_closure(d)
+
+
+# ------------------------------------------------------------------------------ features
+FEATURES = """<?xml version="1.0"?>
+<svg xmlns="http://www.w3.org/2000/svg" width="200" height="200" viewBox="0 0 100 100">
+  <style>
+    .m { stroke: #f00; stroke-opacity: 0.5 }
+  </style>
+  <defs><line x1="0" y1="0" x2="7" y2="3" stroke="red"/></defs>
+  <text x="1" y="1" stroke="red">ignored</text>
+  <g transform="translate(10, 10) scale(2)">
+    <rect x="0" y="0" width="20" height="20" stroke="black" fill="none"/>
+    <path class="m" d="M0,5 h5 5 m0,0 l10,0"/>
+    <line x1="5" y1="0" x2="5" y2="20" style="fill:none; stroke:rgb(0, 0, 255)" opacity="0.25"/>
+    <polyline points="10,20 10,15" stroke="red"/>
+    <g stroke="blue"><polygon points="10,10 15,5 10,0" style="stroke-opacity:1"/></g>
+    <line transform="matrix(1 0 0 1 5 0)" x1="10" y1="15" x2="15" y2="20" stroke="#FF00FF"/>
+    <line x1="0" y1="10" x2="20" y2="10" stroke="yellow"/>
+    <line x1="15" y1="0" x2="15" y2="20" stroke="red" display="none"/>
+  </g>
+</svg>
+"""
+
+
+def test_svg_features_import_to_the_expected_design():
+    d = read_svg(FEATURES, "features.svg")
+    expected = Design.from_creases(
+        "expected", 4, 4,
+        [
+            Crease((0, 3), (4, 3), -90),  # two subpaths, relative and absolute, H with repeats
+            Crease((1, 0), (1, 4), 45),  # crosses the horizontal mid-segment at (1, 3)
+            Crease((2, 0), (2, 1), -180),
+            Crease((2, 2), (3, 3), 180), Crease((3, 3), (2, 4), 180), Crease((2, 4), (2, 2), 180),
+        ],
+    )
+    assert d.sheet == expected.sheet
+    assert angles_by_hinge(d) == angles_by_hinge(expected)
+
+
+@pytest.mark.parametrize(
+    "body, fragments",
+    [
+        ('<line x1="5" y1="0" x2="5" y2="20" stroke="#888888"/>', ["x.svg", "<line> at line 4", "stroke colour #888888"]),
+        ('<path d="M5,0 C5,5 5,10 5,20" stroke="red"/>', ["x.svg:4", "curve or arc"]),
+        ('<line x1="5" y1="0" x2="5" y2="20" stroke="#00FF00"/>', ["<line> at line 4", "cut"]),
+        ('<line x1="5" y1="0" x2="5" y2="20" stroke="red" opacity="lots"/>', ["x.svg:4", "opacity"]),
+        ('<line x1="0" y1="20" x2="7" y2="10" stroke="red"/>', ["creases at 55", "not on any box-pleat grid"]),
+        ('<line x1="5" y1="0" x2="5" y2="20" stroke="red" transform="wobble(3)"/>', ["x.svg:4", "transform"]),
+        ('<line x1="5" y1="0" x2="5" y2="20" stroke="red">', ["x.svg:", "invalid XML"]),
+    ],
+)
+def test_malformed_svg_gives_one_located_error(body, fragments):
+    text = (
+        '<svg xmlns="http://www.w3.org/2000/svg">\n'
+        '<rect x="0" y="0" width="20" height="20" stroke="black" fill="none"/>\n'
+        "<!-- crease -->\n" + body + "\n</svg>\n"
+    )
+    with pytest.raises(FormatError) as info:
+        read_svg(text, "x.svg")
+    for f in fragments:
+        assert f in str(info.value), str(info.value)
+
+
+def test_not_svg_and_empty_and_entities():
+    with pytest.raises(FormatError, match="root element is not <svg>"):
+        read_svg("<html/>", "x.svg")
+    with pytest.raises(FormatError, match="no stroked lines"):
+        read_svg('<svg xmlns="http://www.w3.org/2000/svg"><rect width="2" height="2" fill="red"/></svg>', "x.svg")
+    bomb = '<?xml version="1.0"?><!DOCTYPE svg [<!ENTITY a "aaaa">]><svg>&a;</svg>'
+    with pytest.raises(FormatError, match="entity"):
+        read_svg(bomb, "x.svg")
+
+
+# ------------------------------------------------------------------------------ export
+@st.composite
+def random_designs(draw):
+    nx, ny = draw(st.integers(1, 6)), draw(st.integers(1, 6))
+    s = sheet_for(nx, ny)
+    a = np.zeros(s.num_edges)
+    if len(s.hinges):
+        chosen = draw(st.lists(st.sampled_from(list(s.hinges)), max_size=len(s.hinges), unique=True))
+        a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
+    a[a == 0] = 0.0
+    return Design("random", s, a)
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_designs())
+def test_design_svg_design_is_exact(design):
+    back = read_svg(write_svg(design), "r.svg")
+    assert back.sheet == design.sheet
+    assert np.array_equal(back.fold_angles, design.fold_angles)
+
+
+def test_export_colours_opacity_and_orientation():
+    d = Design.from_creases("t", 3, 2, [Crease((0, 1), (3, 1), -90), Crease((1, 0), (1, 1), 45)])
+    t = write_svg(d)
+    u = EXPORT_UNIT
+    # y is flipped: lattice j = 1 on a 2-high sheet is drawn at y = (2 - 1)·u.
+    assert f'<line x1="0" y1="{u:g}" x2="{3 * u:g}" y2="{u:g}" opacity="0.5"/>' in t
+    assert re.search(r'stroke="#FF0000"', t) and re.search(r'stroke="#0000FF"', t)
+    assert f'x1="{u:g}" y1="{2 * u:g}" x2="{u:g}" y2="{u:g}" opacity="0.25"' in t
+    assert '<rect x="0" y="0" width="60" height="40" fill="none" stroke="#000000"' in t
