@@ -808,7 +808,7 @@ def _svg(th: Threading, scale: float | None) -> str:
     if scale is None:
         scale = max(10.0, min(140.0, 900.0 / max(s.nx, s.ny)))
     m = scale * 0.6
-    width, height = s.nx * scale + 2 * m, s.ny * scale + 2 * m
+    width, height = s.nx * scale + 2 * m, s.ny * scale + 2 * m + 3.2 * max(6.0, min(0.22 * scale, (s.nx * scale + 2 * m) / 60.0))
     c = s.vertices_coords.astype(float)
 
     def xy(p):
@@ -841,6 +841,13 @@ def _svg(th: Threading, scale: float | None) -> str:
             f'<line x1="{x0[e]:.2f}" y1="{y0[e]:.2f}" x2="{x1[e]:.2f}" y2="{y1[e]:.2f}" stroke="{colour}" '
             f'stroke-opacity="0.5" stroke-width="{0.03 * scale:.2f}"/>'
         )
+    for d in th.dropped:  # folds the thread model leaves to edge actuators: dotted
+        e, colour = d.edge, "#1f4fff" if d.angle > 0 else "#e41a1c"
+        creases.append(
+            f'<line x1="{x0[e]:.2f}" y1="{y0[e]:.2f}" x2="{x1[e]:.2f}" y2="{y1[e]:.2f}" stroke="{colour}" '
+            f'stroke-opacity="0.35" stroke-width="{0.02 * scale:.2f}" '
+            f'stroke-dasharray="{0.05 * scale:.2f},{0.05 * scale:.2f}"><title>{d.angle:g}° not threaded</title></line>'
+        )
     out.append('<g id="creases">' + "".join(creases) + "</g>")
     hx, hy = xy(hole_pos)
     used = np.zeros(len(hole_pos), dtype=bool)
@@ -867,7 +874,8 @@ def _svg(th: Threading, scale: float | None) -> str:
     out.append('<g id="threads">' + "".join(routes) + "</g>")
     acts = []
     for a in th.actuators:
-        u, v = ev[a.edge]
+        u = int(th.threads_vertex[a.thread])  # the bar starts at the thread's end hole
+        v = int(ev[a.edge, 1] if ev[a.edge, 0] == u else ev[a.edge, 0])
         p, q = c[u], c[v]
         cen = centroid[a.tile]
         inset = 0.12
@@ -880,11 +888,13 @@ def _svg(th: Threading, scale: float | None) -> str:
             f'stroke-width="{0.06 * scale:.2f}" stroke-linecap="butt"><title>actuator of thread {a.thread}</title></line>'
         )
     out.append('<g id="actuators">' + "".join(acts) + "</g>")
-    legend_y = height - 0.2 * m
-    fs = max(6.0, min(0.25 * scale, width / 55.0))
-    out.append(
-        f'<text x="{m:.2f}" y="{legend_y:.2f}" font-family="sans-serif" font-size="{fs:.1f}">'
-        f"solid: thread on top (valley) · dashed: underneath (mountain) · bars: thread actuators</text>"
+    fs = max(6.0, min(0.22 * scale, width / 60.0))
+    lines = (
+        "thread on top (valley): solid · underneath (mountain): dashed · thread actuators: bars",
+        "dotted creases: not ±180°, left to edge actuators",
     )
+    for k, text in enumerate(lines):
+        y = s.ny * scale + m + (k + 1.2) * 1.3 * fs
+        out.append(f'<text x="{m:.2f}" y="{y:.2f}" font-family="sans-serif" font-size="{fs:.1f}">{text}</text>')
     out.append("</svg>")
     return "\n".join(out)

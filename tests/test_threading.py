@@ -408,3 +408,26 @@ def test_theorem3_constructive_worst_case(shape):
     x[2 * np.arange(len(end)) + end] = True
     assert clause_satisfied(formula.clauses, x).all()
     assert_valid(sheet, groups, threading(sheet, groups))
+
+
+def test_tray_threads_one_per_corner():
+    """DESIGN §2's checked 4 × 4 tray, as one group: its eight ±180° corner folds pair up around
+    the four base corners (valley corner hinge, mountain diagonal, consecutive), so four threads
+    of two crossings each suffice — the fewest possible, as no thread leaves its vertex — and
+    its twelve 90° folds are left out."""
+    from planner.design import Crease, Design
+
+    creases = [Crease(a, b, 90) for a, b in [((1, 1), (3, 1)), ((3, 1), (3, 3)), ((3, 3), (1, 3)), ((1, 3), (1, 1))]]
+    for corner, base, wall, other in [((0, 0), (1, 1), (1, 0), (0, 1)), ((4, 0), (3, 1), (4, 1), (3, 0)),
+                                      ((4, 4), (3, 3), (3, 4), (4, 3)), ((0, 4), (1, 3), (0, 3), (1, 4))]:
+        creases += [Crease(corner, base, -180), Crease(wall, base, 90), Crease(other, base, 180)]
+    tray = Design.from_creases("tray", 4, 4, creases)
+    groups = [[(int(e), float(tray.fold_angles[e])) for e in tray.creases]]
+    th = threading(tray.sheet, groups)
+    assert_valid(tray.sheet, groups, th)
+    assert len(th.dropped) == 12 and all(d.angle == 90 for d in th.dropped)
+    assert th.num_threads == 4
+    vertices = {tuple(tray.sheet.vertices_coords[t.vertex]) for t in th.threads}
+    assert vertices == {(1, 1), (3, 1), (3, 3), (1, 3)}
+    for t in th.threads:
+        assert sorted(t.sides) == ["bottom", "top"]
