@@ -22,8 +22,8 @@ The start of the motion (flat) and its end (the design) are pauses by definition
 phase records the design's own angles (rounded), so the phases applied in order end exactly at
 the design (:meth:`PhasePlan.fold_angles_after`).
 
-Everything is vectorised over creases: the greedy sweep is computed for every start sample at
-once by binary lifting over a sparse table of range maxima and minima, O(C·T·log T) numpy work.
+The greedy sweep is O(C·T) for C creases and T samples, done once per distinct trajectory; the
+pauses and phases are vectorised over creases and samples.
 """
 
 from __future__ import annotations
@@ -45,7 +45,55 @@ DEFAULT_EPSILON = 5.0
 _SLACK = 1e-9
 
 
-def greedy_segments(samples: np.ndarray, epsilon: float) -> np.ndarray:
+#: Up to this many distinct trajectories a scalar sweep per row beats numpy's per-call overhead
+#: (measured: ~0.06 µs per sample scalar, ~8 µs + 0.01 µs per row per time step vectorised).
+_ROWS_CUTOFF = 40
+
+
+def _sweep_rows(x: np.ndarray, width: float) -> np.ndarray:
+    """The greedy sweep, one scalar pass per row: O(C·T)."""
+    C, T = x.shape
+    starts = np.zeros((C, T), dtype=bool)
+    for r, row in enumerate(x.tolist()):
+        hi = lo = row[0]
+        cut = [0]
+        for t in range(1, T):
+            v = row[t]
+            if v > hi:
+                if v - lo > width:
+                    cut.append(t)
+                    hi = lo = v
+                else:
+                    hi = v
+            elif v < lo:
+                if hi - v > width:
+                    cut.append(t)
+                    hi = lo = v
+                else:
+                    lo = v
+        starts[r, cut] = True
+    return starts
+
+
+def _sweep_columns(x: np.ndarray, width: float) -> np.ndarray:
+    """The same sweep for all rows at once, one vectorised step per sample time: O(C·T)."""
+    C, T = x.shape
+    cols = np.ascontiguousarray(x.T)
+    starts = np.zeros((T, C), dtype=bool)
+    starts[0] = True
+    hi, lo = cols[0].copy(), cols[0].copy()
+    for t in range(1, T):
+        v = cols[t]
+        np.maximum(hi, v, out=hi)
+        np.minimum(lo, v, out=lo)
+        cut = starts[t]
+        np.greater(hi - lo, width, out=cut)
+        np.copyto(hi, v, where=cut)
+        np.copyto(lo, v, where=cut)
+    return starts.T.copy()
+
+
+def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -> np.ndarray:
     """Fewest-steps segmentation of each row of ``samples`` (C, T) within ±``epsilon``.
 
     A run of samples fits one step iff its range ``max − min ≤ 2ε`` (the step value is then any
@@ -54,67 +102,25 @@ def greedy_segments(samples: np.ndarray, epsilon: float) -> np.ndarray:
     solution's k-th step ends no later than the greedy's k-th step, by induction).
 
     Returns ``starts`` (C, T) bool: True where a new step begins (always at sample 0).
-    Complexity O(C·T·log T): the end of the maximal run from *every* start is found at once by
-    binary lifting over a sparse table of range extrema, then the greedy chain is followed from
-    sample 0 (one vectorised step per step of the longest chain).
+    O(C·T): rows that repeat (a long crease split into hinges, symmetric creases) are swept once;
+    few distinct rows are swept one by one (``method="rows"``), many all at once, vectorised over
+    rows one sample time at a time (``method="columns"``). Both give the same result.
     """
     x = np.atleast_2d(np.asarray(samples, dtype=float))
     C, T = x.shape
-    starts = np.zeros((C, T), dtype=bool)
     if T == 0 or C == 0:
-        return starts
+        return np.zeros((C, T), dtype=bool)
     # Creases often share a trajectory (a long crease split into hinges, symmetric creases):
     # segment each distinct row once.
     if C > 1:
-        key = x @ np.random.default_rng(0).standard_normal(T)
+        key = x @ np.cos(np.arange(T) * 0.7548776662466927 + 0.5)  # generic weights; verified below
         _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
         if len(first) < C and np.array_equal(x[first][inverse], x):
-            return greedy_segments(x[first], epsilon)[inverse]
-    starts[:, 0] = True
+            return greedy_segments(x[first], epsilon, method)[inverse]
     width = 2.0 * float(epsilon) + _SLACK
-    # Sparse table, flattened with row stride T + 1: hi[k][c*(T+1) + i] = max x[c, i : i + 2^k]
-    # (inf past the end of a row, so a run never extends past it).
-    W = T + 1
-    hi = np.full((C, W), np.inf)
-    lo = np.full((C, W), -np.inf)
-    hi[:, :T], lo[:, :T] = x, x
-    hi, lo = hi.ravel(), lo.ravel()
-    hi_levels, lo_levels = [hi], [lo]
-    k = 0
-    while (2 << k) <= T:
-        step = 1 << k
-        nhi, nlo = hi.copy(), lo.copy()
-        np.maximum(hi[:-step], hi[step:], out=nhi[:-step])
-        np.minimum(lo[:-step], lo[step:], out=nlo[:-step])
-        # Windows that would run into the next row must fail: the row's inf padding does it,
-        # since every window reaching column T contains the padding cell.
-        hi, lo = nhi, nlo
-        hi_levels.append(hi)
-        lo_levels.append(lo)
-        k += 1
-    # Binary lifting: end = flat exclusive end of the longest run from each start that fits.
-    base = (np.arange(C) * W)[:, None]
-    start = (base + np.arange(T)[None, :]).ravel()
-    end = start + 1
-    run_hi, run_lo = x.ravel().copy(), x.ravel().copy()
-    for k in range(len(hi_levels) - 1, -1, -1):
-        cand_hi = np.maximum(run_hi, hi_levels[k][end])
-        cand_lo = np.minimum(run_lo, lo_levels[k][end])
-        ok = (cand_hi - cand_lo) <= width
-        end += ok * (1 << k)
-        np.copyto(run_hi, cand_hi, where=ok)
-        np.copyto(run_lo, cand_lo, where=ok)
-    end = (end - base.ravel().repeat(T)).reshape(C, T)
-    end = np.minimum(end, T)
-    # Follow the greedy chain from sample 0 for every crease at once.
-    rows = np.arange(C)
-    cur = np.zeros(C, dtype=np.int64)
-    live = np.ones(C, dtype=bool)
-    while live.any():
-        cur = np.where(live, end[rows, np.minimum(cur, T - 1)], cur)
-        live = cur < T
-        starts[rows[live], cur[live]] = True
-    return starts
+    if method == "rows" or (method == "auto" and C <= _ROWS_CUTOFF):
+        return _sweep_rows(x, width)
+    return _sweep_columns(x, width)
 
 
 def fewest_steps(samples, epsilon: float) -> np.ndarray:

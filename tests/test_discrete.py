@@ -64,6 +64,14 @@ def test_step_values_within_epsilon_and_change_only_at_steps(walk, eps):
         assert changes + 1 == sf.steps[0] == dp_fewest_steps(x, eps)
 
 
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 60), st.integers(1, 80), st.sampled_from([0.5, 3.0, 10.0]))
+def test_row_and_column_sweeps_agree(seed, C, T, eps):
+    rng = np.random.default_rng(seed)
+    x = np.round(rng.normal(size=(C, T)).cumsum(axis=1) * 3)  # integer steps: many exact ties
+    assert np.array_equal(greedy_segments(x, eps, "rows"), greedy_segments(x, eps, "columns"))
+
+
 def test_duplicate_rows_segment_like_distinct_rows():
     rng = np.random.default_rng(1)
     base = rng.normal(size=(3, 50)).cumsum(axis=1) * 4
