@@ -101,7 +101,7 @@ def row(label, sheet, groups, repeats):
     print(f"{label:<28s} {len(groups):>6d} {folds:>7d} {len(formula.clauses):>8d} {th.num_threads:>7d} "
           f"{len(th.dropped):>7d} {1e3 * med:>9.2f} {1e3 * best:>8.2f} {1e6 * med / max(folds, 1):>8.2f} "
           f"{'ok' if not problems else problems[0]:>6s}")
-    return med
+    return med, best
 
 
 def main():
@@ -110,7 +110,7 @@ def main():
           f"{'median ms':>9s} {'min ms':>8s} {'µs/fold':>8s} {'valid':>6s}")
     sheet = Sheet(8, 8)
     designs = three_designs()
-    t3 = row("3 designs 8×8 (groups)", sheet, signature_groups(designs), 200)
+    t3, _ = row("3 designs 8×8 (groups)", sheet, signature_groups(designs), 200)
     try:
         row("3 designs, conflicting", sheet, signature_groups(conflicting_designs()), 1)
     except Exception as err:  # the expected outcome: report how fast the conflict is found
@@ -135,10 +135,10 @@ def main():
     for n in (16, 32, 64, 128):
         row(f"{n}×{n} random M/V, 1 group", *every_hinge(n, mixed=True), 21 if n < 128 else 7)
     print()
-    print(f"three 8×8 designs: {1e3 * t3:.2f} ms (target ≤ 2 ms); 64×64 every hinge: "
-          f"{1e3 * sizes[64]:.1f} ms (target ≤ 300 ms)")
-    print("growth per doubling of the side (×4 hinges; linear = 4.0): "
-          + ", ".join(f"{a}→{b}: ×{sizes[b] / sizes[a]:.2f}" for a, b in zip((16, 32, 64), (32, 64, 128))))
+    print(f"three 8×8 designs: {1e3 * t3:.2f} ms median (target ≤ 2 ms); 64×64 every hinge: "
+          f"{1e3 * sizes[64][0]:.1f} ms median (target ≤ 300 ms)")
+    print("growth of the min time per doubling of the side (×4 hinges; linear = 4.0): "
+          + ", ".join(f"{a}→{b}: ×{sizes[b][1] / sizes[a][1]:.2f}" for a, b in zip((16, 32, 64), (32, 64, 128))))
 
 
 if __name__ == "__main__":
