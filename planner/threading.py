@@ -338,12 +338,12 @@ def threading(
     (Aspvall–Plass–Tarjan); a fold whose literals are both true is closed at the end where it
     joins more creases of its thread, and a fold closed alone is moved to its other end when it
     may and joins a run there (fewer threads, fewer actuators). A run of closed creases of one
-    group consecutive around a vertex is one thread (Theorem 2). Each thread gets one actuator at its clockwise end hole, at
-    corner u of tile (u, v, w), along that tile's clockwise-next edge (u, v) (Theorem 4); since a
-    hole is the clockwise end of at most one thread and holes map one-to-one onto tile edges this
-    way, no tile edge carries two actuators. Theorem 3: a single crease pattern whose folds are all
-    ±180° is always threadable, whatever its division into groups, as long as each hinge is in
-    one group.
+    group consecutive around a vertex is one thread (Theorem 2). Each thread gets one actuator
+    at its clockwise end hole, at corner u of tile (u, v, w), along that tile's clockwise-next
+    edge (u, v) (Theorem 4); since a hole is the clockwise end of at most one thread and holes
+    map one-to-one onto tile edges this way, no tile edge carries two actuators. Theorem 3: a
+    single crease pattern whose folds are all ±180° is always threadable, whatever its division
+    into groups, as long as each hinge is in one group.
 
     ``group_ids`` name the groups in output and messages (default: their indices).
     Raises :class:`PlanningError` "no threading exists" naming the creases and holes of an
