@@ -30,6 +30,23 @@ from .sheet import Sheet
 TOL = 1e-7
 
 
+def _any3(m: np.ndarray) -> np.ndarray:
+    """Row-wise any over three columns (a reduction over a short axis is slow in numpy)."""
+    return m[:, 0] | m[:, 1] | m[:, 2]
+
+
+def _all3(m: np.ndarray) -> np.ndarray:
+    return m[:, 0] & m[:, 1] & m[:, 2]
+
+
+def _min3(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _max3(a: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
 def tile_label(sheet: Sheet, f: int) -> str:
     """A tile named by its three lattice corners, e.g. ``tile (0,0)-(1,0)-(1,1)``."""
     c = sheet.vertices_coords[sheet.faces_vertices[f]]
@@ -38,8 +55,8 @@ def tile_label(sheet: Sheet, f: int) -> str:
 
 def candidate_pairs(faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
     """(K, 2) pairs ``i < j`` of tiles whose bounding boxes overlap (sweep and prune on x)."""
-    lo = faces_coords.min(axis=1) - tol
-    hi = faces_coords.max(axis=1) + tol
+    lo = _min3(faces_coords) - tol
+    hi = _max3(faces_coords) + tol
     order = np.argsort(lo[:, 0], kind="stable")
     xs = lo[order, 0]
     end = np.searchsorted(xs, hi[order, 0], side="right")
@@ -64,12 +81,19 @@ def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
 
 def _normals(T: np.ndarray) -> np.ndarray:
     n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
-    return n / np.linalg.norm(n, axis=1, keepdims=True)
+    return n / np.sqrt(np.einsum("ki,ki->k", n, n))[:, None]
 
 
 def _plane_distances(A, B, nB):
     """Signed distances of A's corners to B's plane (K, 3)."""
     return np.einsum("kij,kj->ki", A - B[:, :1], nB)
+
+
+def _side(d: np.ndarray, tol: float) -> np.ndarray:
+    """+1 / −1 when all corners off the plane are on that side, 0 otherwise (K,)."""
+    pos = _any3(d > tol)
+    neg = _any3(d < -tol)
+    return pos.astype(np.int64) * ~neg - neg.astype(np.int64) * ~pos
 
 
 def _interval(P: np.ndarray, d: np.ndarray, tol: float):
@@ -85,29 +109,82 @@ def _interval(P: np.ndarray, d: np.ndarray, tol: float):
     return np.nanmin(vals, axis=1), np.nanmax(vals, axis=1)
 
 
-def _crossing(A: np.ndarray, B: np.ndarray, tol: float) -> np.ndarray:
-    """(K,) bool: non-coplanar triangles A[k], B[k] whose interiors cross (Möller 1997)."""
-    if len(A) == 0:
-        return np.zeros(0, bool)
-    nA, nB = _normals(A), _normals(B)
-    dA = _plane_distances(A, B, nB)
-    dB = _plane_distances(B, A, nA)
-    straddle = (
-        (dA > tol).any(axis=1) & (dA < -tol).any(axis=1) & (dB > tol).any(axis=1) & (dB < -tol).any(axis=1)
-    )
-    out = np.zeros(len(A), bool)
-    k = np.flatnonzero(straddle)
-    if len(k) == 0:
+class _State:
+    """Per-state geometry computed once: tile normals, in-plane edge axes, box-overlap pairs
+    with their mutual plane distances."""
+
+    def __init__(self, sheet: Sheet, faces_coords: np.ndarray, tol: float, pairs: np.ndarray | None = None):
+        self.fc = faces_coords
+        self.tol = tol
+        self.n = _normals(faces_coords)
+        if pairs is None:
+            pairs = candidate_pairs(faces_coords, tol)
+        self.pairs = pairs
+        self.shared = _shared_vertices(sheet, pairs) if len(pairs) else np.zeros(0, int)
+        a, b = pairs[:, 0], pairs[:, 1]
+        A, B = faces_coords[a], faces_coords[b]
+        self.dA = _plane_distances(A, B, self.n[b])  # A's corners vs B's plane
+        self.dB = _plane_distances(B, A, self.n[a])
+        self.coplanar = _all3(np.abs(self.dA) <= tol) & _all3(np.abs(self.dB) <= tol)
+
+    def crossing(self) -> np.ndarray:
+        """(K,) bool over ``pairs``: non-coplanar interiors that cross (Möller 1997)."""
+        tol = self.tol
+        dA, dB = self.dA, self.dB
+        out = np.zeros(len(self.pairs), bool)
+        straddle = (
+            (self.shared < 2)
+            & _any3(dA > tol) & _any3(dA < -tol)
+            & _any3(dB > tol) & _any3(dB < -tol)
+        )
+        k = np.flatnonzero(straddle)
+        if len(k) == 0:
+            return out
+        a, b = self.pairs[k, 0], self.pairs[k, 1]
+        D = np.cross(self.n[a], self.n[b])
+        D /= np.linalg.norm(D, axis=1, keepdims=True)
+        pA = np.einsum("kij,kj->ki", self.fc[a], D)
+        pB = np.einsum("kij,kj->ki", self.fc[b], D)
+        with np.errstate(all="ignore"):
+            a0, a1 = _interval(pA, dA[k], tol)
+            b0, b1 = _interval(pB, dB[k], tol)
+        out[k] = (np.minimum(a1, b1) - np.maximum(a0, b0)) > tol
         return out
-    D = np.cross(nA[k], nB[k])
-    D /= np.linalg.norm(D, axis=1, keepdims=True)
-    pA = np.einsum("kij,kj->ki", A[k], D)
-    pB = np.einsum("kij,kj->ki", B[k], D)
-    with np.errstate(all="ignore"):
-        a0, a1 = _interval(pA, dA[k], tol)
-        b0, b1 = _interval(pB, dB[k], tol)
-    out[k] = (np.minimum(a1, b1) - np.maximum(a0, b0)) > tol
-    return out
+
+    def overlapping(self) -> np.ndarray:
+        """(K,) bool over ``pairs``: coplanar with interiors overlapping in positive area (SAT)."""
+        out = np.zeros(len(self.pairs), bool)
+        cand = self.coplanar.copy()
+        if cand.any():
+            # A planar patch of positive area inside the boxes' intersection needs two thick sides.
+            a, b = self.pairs[cand, 0], self.pairs[cand, 1]
+            lo = np.maximum(_min3(self.fc[a]), _min3(self.fc[b]))
+            hi = np.minimum(_max3(self.fc[a]), _max3(self.fc[b]))
+            thick = (hi - lo) > self.tol
+            cand[cand] = (thick[:, 0] & thick[:, 1]) | (thick[:, 1] & thick[:, 2]) | (thick[:, 0] & thick[:, 2])
+        k = np.flatnonzero(cand)
+        if len(k) == 0:
+            return out
+        a, b = self.pairs[k, 0], self.pairs[k, 1]
+        A, B = self.fc[a], self.fc[b]
+        n = self.n[a]
+        edges = np.concatenate([np.roll(A, -1, axis=1) - A, np.roll(B, -1, axis=1) - B], axis=1)  # (K,6,3)
+        axes = np.cross(n[:, None, :], edges)
+        axes /= np.sqrt((axes * axes).sum(axis=2))[:, :, None]
+        pa = axes @ A.transpose(0, 2, 1)  # (K, 6 axes, 3 corners)
+        pb = axes @ B.transpose(0, 2, 1)
+        mx = lambda p: np.maximum(np.maximum(p[..., 0], p[..., 1]), p[..., 2])
+        mn = lambda p: np.minimum(np.minimum(p[..., 0], p[..., 1]), p[..., 2])
+        overlap = np.minimum(mx(pa), mx(pb)) - np.maximum(mn(pa), mn(pb))
+        out[k] = (overlap > self.tol).all(axis=1)
+        return out
+
+    def sides(self, mask: np.ndarray) -> np.ndarray:
+        """Layer side of b relative to a's oriented plane for the masked pairs (see layer_side)."""
+        a, b = self.pairs[mask, 0], self.pairs[mask, 1]
+        s = _side(self.dB[mask], self.tol)
+        t = -_side(self.dA[mask], self.tol) * np.sign(np.einsum("ki,ki->k", self.n[a], self.n[b])).astype(np.int64)
+        return np.where(s != 0, s, t)
 
 
 def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
@@ -116,48 +193,14 @@ def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL) 
     Edge-sharing tiles are skipped (a hinge within ±180° cannot make them cross); coplanar
     stacked tiles only touch. O(F log F + K) for K box-overlapping pairs.
     """
-    pairs = candidate_pairs(faces_coords, tol)
-    if len(pairs):
-        pairs = pairs[_shared_vertices(sheet, pairs) < 2]
-    if len(pairs) == 0:
-        return np.zeros((0, 2), dtype=np.int64)
-    hit = _crossing(faces_coords[pairs[:, 0]], faces_coords[pairs[:, 1]], tol)
-    return pairs[hit]
-
-
-def _coplanar_overlapping(faces_coords: np.ndarray, pairs: np.ndarray, tol: float) -> np.ndarray:
-    """(K,) bool: pairs lying in one plane with interiors that overlap in positive area."""
-    A, B = faces_coords[pairs[:, 0]], faces_coords[pairs[:, 1]]
-    nA, nB = _normals(A), _normals(B)
-    cop = (np.abs(_plane_distances(A, B, nB)) <= tol).all(axis=1) & (
-        np.abs(_plane_distances(B, A, nA)) <= tol
-    ).all(axis=1)
-    out = np.zeros(len(pairs), bool)
-    k = np.flatnonzero(cop)
-    if len(k) == 0:
-        return out
-    A, B, n = A[k], B[k], nA[k]
-    # Separating axis theorem in the common plane: the six in-plane edge normals.
-    ok = np.ones(len(k), bool)
-    for T in (A, B):
-        for e in range(3):
-            edge = T[:, (e + 1) % 3] - T[:, e]
-            axis = np.cross(n, edge)
-            axis /= np.linalg.norm(axis, axis=1, keepdims=True)
-            pa = np.einsum("kij,kj->ki", A, axis)
-            pb = np.einsum("kij,kj->ki", B, axis)
-            overlap = np.minimum(pa.max(1), pb.max(1)) - np.maximum(pa.min(1), pb.min(1))
-            ok &= overlap > tol
-    out[k] = ok
-    return out
+    st = _State(sheet, faces_coords, tol)
+    return st.pairs[st.crossing()]
 
 
 def coplanar_overlaps(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
     """(K, 2) pairs of tiles stacked in one plane with overlapping interiors (flat-fold layers)."""
-    pairs = candidate_pairs(faces_coords, tol)
-    if len(pairs) == 0:
-        return pairs
-    return pairs[_coplanar_overlapping(faces_coords, pairs, tol)]
+    st = _State(sheet, faces_coords, tol)
+    return st.pairs[st.overlapping()]
 
 
 def layer_side(faces_coords: np.ndarray, pairs: np.ndarray, tol: float = TOL) -> np.ndarray:
@@ -166,15 +209,11 @@ def layer_side(faces_coords: np.ndarray, pairs: np.ndarray, tol: float = TOL) ->
     0 when b is in a's plane or straddles it; then a's side of b's plane is used (turned into
     a's frame by the relative orientation of the normals) when that is definite.
     """
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
     A, B = faces_coords[pairs[:, 0]], faces_coords[pairs[:, 1]]
     nA, nB = _normals(A), _normals(B)
-
-    def side(d):
-        pos, neg = (d > tol).any(axis=1), (d < -tol).any(axis=1)
-        return np.where(pos & ~neg, 1, np.where(neg & ~pos, -1, 0))
-
-    s = side(_plane_distances(B, A, nA))
-    t = -side(_plane_distances(A, B, nB)) * np.sign(np.einsum("ki,ki->k", nA, nB)).astype(int)
+    s = _side(_plane_distances(B, A, nA), tol)
+    t = -_side(_plane_distances(A, B, nB), tol) * np.sign(np.einsum("ki,ki->k", nA, nB)).astype(np.int64)
     return np.where(s != 0, s, t)
 
 
@@ -199,9 +238,20 @@ class LayerOrder:
         c.prev, c.pairs, c.required = self.prev, self.pairs.copy(), self.required.copy()
         return c
 
-    def update(self, faces_coords: np.ndarray):
-        """Advance to a new state; returns a violating tile pair (a, b) or None."""
-        now = coplanar_overlaps(self.sheet, faces_coords, self.tol)
+    def update(self, faces_coords: np.ndarray, state: "_State | None" = None, body: np.ndarray | None = None):
+        """Advance to a new state; returns a violating tile pair (a, b) or None.
+
+        ``state`` is the state's precomputed geometry; with ``body`` (F,) rigid-body labels
+        (tiles whose relative placement did not change since the previous state share a
+        label) ``state`` need only hold pairs of different bodies: pairs inside one body keep
+        their previous status.
+        """
+        if state is None:
+            state = _State(self.sheet, faces_coords, self.tol)
+        now = state.pairs[state.overlapping()]
+        if body is not None and len(self.pairs):
+            same = body[self.pairs[:, 0]] == body[self.pairs[:, 1]]
+            now = np.concatenate([self.pairs[same], now])
         n = self.sheet.num_faces
         key_now = now[:, 0] * n + now[:, 1]
         key_old = self.pairs[:, 0] * n + self.pairs[:, 1]
@@ -223,6 +273,29 @@ class LayerOrder:
             req[new] = layer_side(self.prev, now[new], self.tol)
         self.prev, self.pairs, self.required = faces_coords, now, req
         return bad
+
+
+def faces_coords(design, fold_angles_deg: np.ndarray) -> np.ndarray:
+    """(F, 3, 3) tile corners of ``design``'s sheet folded at ``fold_angles_deg`` (root fixed)."""
+    from .folded_state import tile_transforms
+
+    sheet = design.sheet
+    R, t = tile_transforms(sheet, np.deg2rad(fold_angles_deg), design.root_tile)
+    flat = np.zeros((sheet.num_vertices, 3))
+    flat[:, :2] = sheet.vertices_coords
+    return (R @ flat[sheet.faces_vertices].transpose(0, 2, 1) + t[:, :, None]).transpose(0, 2, 1)
+
+
+def rigid_bodies(sheet: Sheet, before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """(F,) labels: tiles joined by hinges whose angle did not change move as one rigid body."""
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    h = sheet.hinges
+    keep = h[before[h] == after[h]]
+    ef = sheet.edges_faces
+    g = coo_matrix((np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(sheet.num_faces,) * 2)
+    return connected_components(g, directed=False)[1]
 
 
 class Penetration(NamedTuple):
@@ -247,18 +320,32 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1) -> Penetrati
     sheet = design.sheet
     order = LayerOrder(sheet, tol)
     A = motion.fold_angles
+    prev = None
+    bodies_cache: dict = {}
     for k in range(len(A)):
         frames = [A[k]]
         if substeps > 1 and k > 0:
             frames = [A[k - 1] + (A[k] - A[k - 1]) * (s / substeps) for s in range(1, substeps + 1)]
         for a in frames:
-            fc = folded_state(design, a).faces_coords
-            hit = penetrating_pairs(sheet, fc, tol)
+            fc = faces_coords(design, a)
+            pairs = candidate_pairs(fc, tol)
+            body = None
+            if prev is not None:
+                # Pairs inside one rigid body keep the status they had at the previous state.
+                changed = (prev != a).tobytes()
+                if changed not in bodies_cache:
+                    bodies_cache.clear()
+                    bodies_cache[changed] = rigid_bodies(sheet, prev, a)
+                body = bodies_cache[changed]
+                pairs = pairs[body[pairs[:, 0]] != body[pairs[:, 1]]]
+            st = _State(sheet, fc, tol, pairs)
+            hit = st.pairs[st.crossing()]
             if len(hit):
                 return Penetration(k, (int(hit[0, 0]), int(hit[0, 1])))
-            bad = order.update(fc)
+            bad = order.update(fc, st, body)
             if bad is not None:
                 return Penetration(k, bad)
+            prev = a
     return None
 
 

@@ -159,6 +159,19 @@ def closure_terms(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | None = N
     return P, W
 
 
+def closure_error_batch(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | None = None) -> np.ndarray:
+    """(T,) largest ``‖Π Rot − I‖_F`` over the vertices ``rows`` for each row of ``rho`` (T, E)."""
+    edges = linkage.edges if rows is None else linkage.edges[rows]
+    dirs = linkage.directions if rows is None else linkage.directions[rows]
+    T = len(rho)
+    ang = np.where(edges[None] >= 0, rho[:, np.maximum(edges, 0)], 0.0)  # (T, n, D)
+    R = rotations(np.broadcast_to(dirs, (T,) + dirs.shape), ang)
+    P = R[:, :, 0]
+    for k in range(1, edges.shape[1]):
+        P = P @ R[:, :, k]
+    return np.linalg.norm(P - np.eye(3), axis=(2, 3)).max(axis=1, initial=0.0)
+
+
 def log_vee(F: np.ndarray) -> np.ndarray:
     """Rotation vectors of rotations ``F`` (n, 3, 3): the log map, robust up to angle π."""
     v = 0.5 * np.stack([F[:, 2, 1] - F[:, 1, 2], F[:, 0, 2] - F[:, 2, 0], F[:, 1, 0] - F[:, 0, 1]], axis=1)
@@ -298,6 +311,46 @@ class _Flow:
         g = self.weights[free] * rho[free]
         return -(g - _System.min_norm(C, C @ g))
 
+    def segment(self, rho: np.ndarray, free: np.ndarray):
+        """Samples of an exact straight segment of the flow, or None.
+
+        When the projected direction keeps the closure exact (a rigid rotation of part of the
+        sheet about one line — the usual case when one folded line unfolds), the flow is a
+        straight line in angle space until a crease reaches 0 or ±π or the energy stops
+        decreasing along it. Such a segment is sampled at ``max_step`` and accepted when every
+        sample closes to the corrector tolerance (one batched evaluation).
+        """
+        if len(free) == 0:
+            return None
+        d = self.direction(rho, free)
+        size = np.abs(d).max(initial=0.0)
+        if size < 1e-10:
+            return None
+        r, w = rho[free], self.weights[free]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            to_zero = np.where(r * d < 0, -r / d, np.inf)
+            to_pi = np.where(d != 0, (np.sign(d) * _PI - r) / d, np.inf)
+        events = np.concatenate([to_zero[to_zero > 1e-12], to_pi[to_pi > 1e-12]])
+        curv = float((w * d * d).sum())
+        alpha = min(events.min(initial=np.inf), -(w * r * d).sum() / curv if curv > 0 else np.inf)
+        if not np.isfinite(alpha) or alpha * size < 2.5 * self.max_step:
+            return None
+        n = int(math.ceil(alpha * size / self.max_step))
+        t = np.linspace(0.0, alpha, n + 1)[1:]
+        states = np.repeat(rho[None], n, axis=0)
+        states[:, free] += t[:, None] * d[None]
+        err = closure_error_batch(self.linkage, states, self.system.rows)
+        if err.max(initial=0.0) > self.tol:
+            return None
+        # land exactly on the event
+        last = states[-1]
+        zero = np.abs(last[free]) < 1e-9
+        last[free[zero]] = 0.0
+        at_pi = np.abs(np.abs(last[free]) - _PI) < 1e-9
+        last[free[at_pi]] = np.sign(last[free[at_pi]]) * _PI
+        self.steps += n
+        return list(states), free[~at_pi]
+
     def step(self, rho: np.ndarray, free: np.ndarray):
         """One predictor–corrector step; returns ``(rho, free)`` or None when stuck.
 
@@ -431,6 +484,7 @@ class _Planner:
     max_steps: int
     progress: Callable[[float], None] | None
     max_backtracks: int = 64
+    segments: bool = True
     releases: list = field(default_factory=list)
     backtracks: int = 0
 
@@ -517,6 +571,12 @@ class _Planner:
                 return path
             if len(path) > self.max_steps:
                 self.fail(rho, free, f"no flat state after {self.max_steps} steps")
+            seg = flow.segment(rho, free) if self.segments else None
+            if seg is not None:
+                states, free = seg
+                path.extend(states)
+                rho = path[-1]
+                continue
             res = flow.step(rho, free)
             if res is not None:
                 rho, free = res
@@ -604,6 +664,7 @@ def continuous_plan(
     lookahead_steps: int = 2,
     weights: np.ndarray | None = None,
     check_penetration: bool = True,
+    segments: bool = True,
 ) -> Motion:
     """A rigid folding motion from flat to ``design`` (paper §3.2, DESIGN §3.2).
 
@@ -615,7 +676,8 @@ def continuous_plan(
     sample closes to ≤ 1e-10. With ``check_penetration`` the whole motion is checked for
     crossing tiles (:func:`planner.collision.motion_penetration`).
 
-    ``weights`` (E,) weighs each crease in ``E = ½ Σ w ρ²``. ``progress`` gets fractions in
+    ``weights`` (E,) weighs each crease in ``E = ½ Σ w ρ²``. ``segments`` takes exact straight
+    stretches of the flow (rigid rotations about one line) in one batched step. ``progress`` gets fractions in
     [0, 1]. Raises :class:`PlanningError` when no motion is found (stuck, a ±180° sign no motion
     reaches, or penetration), naming the configuration reached and the blocking vertices.
     Cost: O(steps × (vertices + solve)); a 1° cap gives ~180 steps per flat fold.
@@ -635,7 +697,7 @@ def continuous_plan(
         )
     w = np.ones(sheet.num_edges) if weights is None else np.asarray(weights, float)
     flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
-    planner = _Planner(design, flow, lookahead_steps, max_steps, progress)
+    planner = _Planner(design, flow, lookahead_steps, max_steps, progress, segments=segments)
     path = planner.run(rho0)
     A = np.rad2deg(np.array(path[::-1]))
     A[0] = 0.0
