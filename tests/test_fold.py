@@ -278,10 +278,40 @@ def test_frames_with_only_coordinates_and_foreign_meshes():
     d = Design.from_creases("flap", 2, 2, [Crease((0, 1), (2, 1), 90)])
     doc = json.loads(write_fold(d))
     del doc["file_frames"][0]["edges_foldAngle"]
-    # Without its own angles the frame inherits frame 0's; coordinates map to sheet vertices.
+    # Without its own angles the frame's angles come from its coordinates.
     ff = read_fold_frames(json.dumps(doc), "f.fold")
-    assert np.array_equal(ff.frames[0].fold_angles, d.fold_angles)
-    assert np.allclose(ff.frames[0].vertices_coords, folded_state(d).vertices_coords)
+    (frame,) = ff.frames
+    assert frame.angles_from == "coordinates"
+    assert np.allclose(frame.fold_angles, d.fold_angles, atol=1e-9)
+    assert np.allclose(frame.vertices_coords, folded_state(d).vertices_coords)
     doc["file_frames"][0]["edges_vertices"] = doc["edges_vertices"][:-1]
     with pytest.raises(FormatError, match="frame 1: this frame's edges_vertices differ"):
         read_fold_frames(json.dumps(doc), "f.fold")
+
+
+def test_motion_given_by_coordinates_only():
+    d = Design.from_creases("pleat", 4, 3, [Crease((1, 0), (1, 3), 150), Crease((2, 0), (2, 3), -150)])
+    times = np.linspace(0, 1, 4)
+    m = Motion(d, times, times[:, None] * d.fold_angles[None, :], np.zeros(4))
+    doc = json.loads(write_motion_fold(m))
+    for f in doc["file_frames"]:
+        del f["edges_foldAngle"]
+    t, angles = read_fold_frames(json.dumps(doc), "m.fold").motion_angles()
+    assert np.array_equal(t, times)
+    assert np.allclose(angles, m.fold_angles, atol=1e-9)
+
+
+def test_frame_vertices_inside_file_faces_are_placed_by_the_face():
+    # diagonal-cp's unit square becomes a 2 × 2 sheet; lattice (1, 1), the crease's midpoint, and
+    # the side midpoints are no file vertices: the file's faces place them.
+    doc = json.loads(text("fold-spec/diagonal-cp.fold"))
+    folded = json.loads(text("fold-spec/diagonal-folded.fold"))["vertices_coords"]
+    doc["file_frames"] = [{"frame_classes": ["foldedForm"], "frame_parent": 0, "frame_inherit": True, "vertices_coords": folded}]
+    ff = read_fold_frames(json.dumps(doc), "d.fold")
+    (frame,) = ff.frames
+    s = ff.design.sheet
+    X = frame.vertices_coords
+    assert not np.isnan(X).any()
+    assert np.allclose(X[s.vertex_index(1, 1)], [0.5, 0.5, 0])
+    assert np.allclose(X[s.vertex_index(2, 1)], [0.5, 0.0, 0])  # reflected across x + y = 1
+    assert np.allclose(frame.fold_angles, ff.design.fold_angles)  # +180 from the "V" assignment

@@ -679,10 +679,12 @@ def read_fold(text: str, filename: str = "<fold>") -> Design:
 class FoldFrame:
     """One frame other than the crease pattern, mapped onto the design's sheet.
 
-    ``fold_angles`` (E,) degrees per sheet edge (hinges the file does not cover are 0) when the
-    frame has ``edges_foldAngle`` (its own or inherited); ``vertices_coords`` (V, 3) per sheet
-    vertex (NaN where the file has no vertex) when it has 3-D coordinates; ``time`` from
-    ``selffold:time`` or ``frame_time`` when present.
+    ``fold_angles`` (E,) degrees per sheet edge: from the frame's own ``edges_foldAngle``
+    (``angles_from == "file"``; hinges no file edge covers are 0), else derived from its 3-D
+    coordinates (``"coordinates"``; NaN on hinges whose tiles are not known), else None.
+    ``vertices_coords`` (V, 3) per sheet vertex, NaN where neither a file vertex nor a file face
+    places it, when the frame has its own coordinates. ``time`` from ``selffold:time`` or
+    ``frame_time`` when present.
     """
 
     index: int
@@ -690,27 +692,118 @@ class FoldFrame:
     fold_angles: np.ndarray | None
     vertices_coords: np.ndarray | None
     time: float | None = None
+    angles_from: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
 class FoldFrames:
+    """The imported design and the file's other frames (see :func:`read_fold_frames`)."""
+
     design: Design
     frames: list
 
+    def motion_angles(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(times (T,), fold_angles (T, E))`` of the frames that carry angles, in file order.
 
-def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
-    """The imported design plus every other frame as angles or 3-D coordinates on its sheet.
+        Times come from the frames when all have one, else are spread evenly over [0, 1].
+        """
+        frames = [f for f in self.frames if f.fold_angles is not None]
+        if not frames:
+            return np.zeros(0), np.zeros((0, self.design.sheet.num_edges))
+        times = [f.time for f in frames]
+        t = np.array(times, float) if all(x is not None for x in times) else np.linspace(0.0, 1.0, len(frames))
+        return t, np.stack([f.fold_angles for f in frames])
 
-    Frames are returned in file order, without the crease-pattern frame. A frame whose mesh
-    (``edges_vertices`` / number of vertices) differs from the crease pattern's is refused.
+
+def edges_fold_angle_from_coords(sheet: Sheet, vertices_coords: np.ndarray, signs: np.ndarray | None = None) -> np.ndarray:
+    """Fold angle (degrees) of every edge from 3-D vertex positions (FOLD's rule, DESIGN §2).
+
+    Crossing hinge u→v into the tile on its left rotates that tile by +ρ about u→v, so with
+    n_L, n_R the tiles' normals and d the folded direction of u→v, ρ = atan2((n_R × n_L)·d,
+    n_R·n_L). At ±180° the coordinates cannot tell mountain from valley: ``signs`` (E,) (e.g.
+    from ``edges_assignment``) decides there; without it +180 is returned. NaN where a tile
+    corner is unknown; boundary edges 0.
     """
-    imp = import_fold(text, filename)
-    cp = imp.frames[imp.frame]
+    X = np.asarray(vertices_coords, float)
+    fv = sheet.faces_vertices
+    p = X[fv]  # (F, 3, 3)
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    ef, ev = sheet.edges_faces, sheet.edges_vertices
+    out = np.zeros(sheet.num_edges)
+    h = sheet.hinges
+    nl, nr = n[ef[h, 0]], n[ef[h, 1]]
+    d = X[ev[h, 1]] - X[ev[h, 0]]
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    rho = np.degrees(np.arctan2(np.einsum("ij,ij->i", np.cross(nr, nl), d), np.einsum("ij,ij->i", nr, nl)))
+    if signs is not None:
+        flat = np.abs(np.abs(rho) - 180.0) < 1e-6
+        sg = np.asarray(signs, float)[h]
+        rho = np.where(flat & (sg != 0), 180.0 * np.sign(sg), rho)
+    out[h] = rho
+    return out
+
+
+def _lattice_coords(imp: "FoldImport", c3: np.ndarray, faces) -> np.ndarray:
+    """3-D position of every lattice vertex: from the file vertex there, else from the affine
+    map of the file face that contains it (a face is rigid, so the map is exact)."""
     sheet = imp.design.sheet
     lat = imp.vertices_lattice
     li = np.round(lat).astype(np.int64)
     on = (np.abs(lat - li) * imp.fit.unit[None, :] <= imp.fit.tolerance).all(1)
     on &= (li[:, 0] >= 0) & (li[:, 0] <= sheet.nx) & (li[:, 1] >= 0) & (li[:, 1] <= sheet.ny)
+    X = np.full((sheet.num_vertices, 3), np.nan)
+    X[sheet.vertex_index(li[on, 0], li[on, 1])] = c3[on]
+    missing = np.flatnonzero(np.isnan(X[:, 0]))
+    if len(missing) and faces:
+        q = sheet.vertices_coords[missing].astype(float)
+        for f in faces:
+            if not len(missing):
+                break
+            poly = lat[f]
+            lo, hi = poly.min(0) - 1e-9, poly.max(0) + 1e-9
+            cand = np.flatnonzero(((q >= lo) & (q <= hi)).all(1))
+            if not len(cand):
+                continue
+            inside = _in_polygon(q[cand], poly)
+            if not inside.any():
+                continue
+            A, *_ = np.linalg.lstsq(np.c_[poly, np.ones(len(poly))], c3[f], rcond=None)
+            hit = cand[inside]
+            X[missing[hit]] = np.c_[q[hit], np.ones(len(hit))] @ A
+            keep = np.ones(len(missing), bool)
+            keep[hit] = False
+            missing, q = missing[keep], q[keep]
+    return X
+
+
+def _in_polygon(pts: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> np.ndarray:
+    """Points inside or on a simple polygon (even-odd rule plus an on-edge test)."""
+    x, y = pts[:, 0:1], pts[:, 1:2]
+    a, b = poly, np.roll(poly, -1, axis=0)
+    ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+    crosses = ((ay > y) != (by > y)) & (x < (bx - ax) * (y - ay) / np.where(by == ay, 1, by - ay) + ax)
+    inside = crosses.sum(1) % 2 == 1
+    cross = (bx - ax) * (y - ay) - (by - ay) * (x - ax)
+    within = (np.minimum(ax, bx) - eps <= x) & (x <= np.maximum(ax, bx) + eps) & (np.minimum(ay, by) - eps <= y) & (y <= np.maximum(ay, by) + eps)
+    on_edge = ((np.abs(cross) <= eps * (1 + np.hypot(bx - ax, by - ay))) & within).any(1)
+    return inside | on_edge
+
+
+def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
+    """The imported design plus every other frame as fold angles (and 3-D coordinates) on its sheet.
+
+    For a user-supplied motion (DESIGN §3: "A user may also supply the motion (FOLD
+    ``file_frames``)"): frames are returned in file order without the crease-pattern frame. A
+    frame that only moves the vertices gets its angles from the coordinates
+    (:func:`edges_fold_angle_from_coords`; the sign at ±180° from its ``edges_assignment``). A
+    frame whose mesh (``edges_vertices``, number of vertices) differs from the crease pattern's
+    is refused. Checking that the frames close and start flat is the caller's job.
+    """
+    imp = import_fold(text, filename)
+    cp = imp.frames[imp.frame]
+    sheet = imp.design.sheet
+    faces = cp.get("faces_vertices")
     out = []
     for i, f in enumerate(imp.frames):
         if i == imp.frame:
@@ -718,25 +811,44 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
         fw = f"{filename}: frame {i}"
         if f.get("edges_vertices") != cp.get("edges_vertices"):
             raise FormatError("this frame's edges_vertices differ from the crease pattern's", fw)
-        angles = coords = None
-        if f.get("edges_foldAngle") is not None:
-            a, _ = _edge_angles(f, len(imp.edges_hinges), fw)
-            angles = np.zeros(sheet.num_edges)
-            for k, hs in enumerate(imp.edges_hinges):
-                if len(hs) and not np.isnan(a[k]):
-                    angles[hs[hs >= 0]] = a[k]
-            angles[~sheet.edges_is_hinge] = 0.0
-        if "vertices_coords" in f and f.get("vertices_coords") is not cp.get("vertices_coords"):
+        angles = coords = source = None
+        own = lambda key: key in f and f[key] is not cp.get(key)  # noqa: E731
+        if own("vertices_coords"):
             c = _array(f, "vertices_coords", fw, width=(2, 3))
-            if len(c) != len(lat):
-                raise FormatError(f"vertices_coords has {len(c)} vertices, the crease pattern {len(lat)}", fw)
+            if len(c) != len(imp.vertices_lattice):
+                raise FormatError(
+                    f"vertices_coords has {len(c)} vertices, the crease pattern {len(imp.vertices_lattice)}", fw
+                )
             c3 = np.zeros((len(c), 3))
             c3[:, : c.shape[1]] = c
-            coords = np.full((sheet.num_vertices, 3), np.nan)
-            coords[sheet.vertex_index(li[on, 0], li[on, 1])] = c3[on]
+            coords = _lattice_coords(imp, c3, faces)
+        if own("edges_foldAngle") or (own("edges_foldAngles") and "edges_foldAngle" not in f):
+            a, _ = _edge_angles(f, len(imp.edges_hinges), fw)
+            angles = _on_sheet(sheet, imp.edges_hinges, a)
+            source = "file"
+        elif coords is not None:
+            signs = None
+            if isinstance(f.get("edges_assignment"), list):  # own or inherited: the direction at ±180°
+                letters = f["edges_assignment"]
+                per_edge = np.array([{"M": -1.0, "V": 1.0}.get(x, 0.0) if isinstance(x, str) else 0.0 for x in letters])
+                signs = _on_sheet(sheet, imp.edges_hinges, per_edge)
+            angles = edges_fold_angle_from_coords(sheet, coords, signs)
+            source = "coordinates"
         t = f.get("selffold:time", f.get("frame_time"))
-        out.append(FoldFrame(i, tuple(f.get("frame_classes") or ()), angles, coords, float(t) if _is_num(t) else None))
+        out.append(
+            FoldFrame(i, tuple(f.get("frame_classes") or ()), angles, coords, float(t) if _is_num(t) else None, source)
+        )
     return FoldFrames(imp.design, out)
+
+
+def _on_sheet(sheet: Sheet, edges_hinges: list, values: np.ndarray) -> np.ndarray:
+    """Per-file-edge values spread onto the sheet edges each file edge covers (others 0)."""
+    out = np.zeros(sheet.num_edges)
+    for k, hs in enumerate(edges_hinges):
+        if len(hs) and not np.isnan(values[k]):
+            out[hs[hs >= 0]] = values[k]
+    out[~sheet.edges_is_hinge] = 0.0
+    return out
 
 
 # --------------------------------------------------------------------------------------------
