@@ -88,8 +88,8 @@ class ViewPlan:
 
     ``groups`` are dicts ``{"id", "edges": [edge index…], "angles": [deg…], "signature"}``;
     ``actuators`` dicts with ``"edge"`` (edge model) or ``"tile"``/``"vertex"``/``"edge"``
-    (thread model); ``threads`` dicts with ``"group"`` and ``"vertices"`` (the route as vertex
-    indices) and optional ``"over"`` (+1 on the top surface / −1 below, one per vertex).
+    (thread model); ``threads`` dicts ``{"group", "vertex", "holes": [[tile, corner]…],
+    "crosses": [[edge, +1 top / −1 bottom]…]}`` (``crosses[k]`` lies between holes k and k+1).
     """
 
     nx: int
@@ -162,7 +162,7 @@ class ViewPlan:
     def from_plan(cls, plan) -> "ViewPlan":
         """From a ``planner.pipeline.Plan`` (its motions, ``plan_json`` and phase times)."""
         pj = plan.plan_json
-        sheet = plan.motions[0].design.sheet
+        sheet = getattr(plan, "sheet", None) or plan.motions[0].design.sheet
         hinge_edge = _hinge_lookup(sheet)
         groups = []
         for g in pj.get("groups", []):
@@ -185,6 +185,9 @@ class ViewPlan:
                     dk = names.index(d) if isinstance(d, str) and d in names else d
                     if dk == k and isinstance(p, int) and 0 <= p < n_phases:
                         fire[p].append(gi)
+            for p, ph in enumerate(pj["designs"][k].get("phases", []) if n_phases else []):
+                if "groups" in ph:  # the pipeline lists each phase's groups itself
+                    fire[p] = [gid_index[g] for g in ph["groups"] if g in gid_index]
             phase_groups.append(fire)
         actuators = [_actuator(a, hinge_edge, gid_index) for a in pj.get("actuators", [])]
         threads = [_thread(t, sheet, gid_index) for t in pj.get("threads", [])]
@@ -269,12 +272,12 @@ def _phase_times(plan, k: int) -> list[float]:
 def _actuator(a: dict, hinge_edge, gid_index) -> dict | None:
     if not isinstance(a, dict):
         return None
-    out = {"kind": a.get("kind", a.get("type", "edge"))}
+    out = {"kind": a.get("kind", "thread" if "thread" in a else "edge")}
     if "hinge" in a:
         out["edge"] = hinge_edge(a["hinge"])
     elif "edge" in a and isinstance(a["edge"], list):
         out["edge"] = hinge_edge(a["edge"])
-    for key in ("tile", "group"):
+    for key in ("thread", "group"):
         if key in a:
             out[key] = a[key]
     if "corner" in a or "vertex" in a:
@@ -283,16 +286,30 @@ def _actuator(a: dict, hinge_edge, gid_index) -> dict | None:
 
 
 def _thread(t: dict, sheet, gid_index) -> dict | None:
-    if not isinstance(t, dict):
-        return None
-    pts = t.get("route") or t.get("vertices") or t.get("path")
-    if not pts:
+    """plan.json's thread (holes as tile + corner, crosses as hinge + side) as sheet indices:
+    ``{"group", "vertex", "holes": [[tile, corner k]…], "crosses": [[edge, ±1]…]}``."""
+    if not isinstance(t, dict) or "holes" not in t:
         return None
     try:
-        verts = [int(sheet.vertex_index(int(p[0]), int(p[1]))) for p in pts]
-    except (TypeError, ValueError, IndexError):
+        tiles = _tile_lookup(sheet)
+        fv = sheet.faces_vertices
+        holes = []
+        for h in t["holes"]:
+            f = tiles[tuple(sorted(int(sheet.vertex_index(*p)) for p in h["tile"]))]
+            v = int(sheet.vertex_index(*h["corner"]))
+            holes.append([int(f), int(np.flatnonzero(fv[f] == v)[0])])
+        crosses = []
+        for c in t.get("crosses", []):
+            (a, b), (p, q) = c["hinge"]
+            crosses.append([int(sheet.edge_at((a, b), (p, q))), 1 if c.get("side") == "top" else -1])
+        vertex = int(sheet.vertex_index(*t["vertex"])) if "vertex" in t else None
+    except (KeyError, TypeError, ValueError, IndexError):
         return None
-    return {"group": t.get("group"), "vertices": verts, "over": t.get("over")}
+    return {"group": t.get("group"), "vertex": vertex, "holes": holes, "crosses": crosses}
+
+
+def _tile_lookup(sheet) -> dict:
+    return {tuple(sorted(int(x) for x in f)): k for k, f in enumerate(sheet.faces_vertices.tolist())}
 
 
 # ============================================================================ geometry
@@ -328,6 +345,26 @@ class SheetGeometry:
         n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
         off = lift * n[:, None, :]
         return np.concatenate([p + off, p - off]).astype(np.float32)
+
+    def thread_route(self, faces_coords, holes, crosses, vertex=None, inset=0.22, lift=0.05) -> np.ndarray:
+        """(2H − 1, 3) points: hole, crossing, hole, … for one thread around its vertex."""
+        fc = faces_coords
+        pts = []
+        fv, ev = self.sheet.faces_vertices, self.sheet.edges_vertices
+        for k, (f, c) in enumerate(holes):
+            corner = fc[f, c]
+            pts.append(corner + inset * (fc[f].mean(axis=0) - corner))
+            if k < len(crosses):
+                e, side = crosses[k]
+                g = self.edge_face[e]
+                n = np.cross(fc[g, 1] - fc[g, 0], fc[g, 2] - fc[g, 0])
+                n /= max(np.linalg.norm(n), 1e-12)
+                ku, kv = self.edge_corners[e]
+                pu, pv = fc[g, ku], fc[g, kv]
+                if vertex is not None and ev[e, 1] == vertex:
+                    pu, pv = pv, pu
+                pts.append(pu + inset * (pv - pu) + side * lift * n)
+        return np.asarray(pts, float)
 
     def points(self, faces_coords: np.ndarray, vertices: np.ndarray) -> np.ndarray:
         """World position of lattice vertices (from the first tile found at each)."""
@@ -568,7 +605,7 @@ class ClientView:
         self._phase_text()
         try:
             self.client.camera.up_direction = (0.0, 0.0, 1.0)
-            self.client.camera.position = (0.55 * n, -1.25 * n, 1.05 * n)
+            self.client.camera.position = (0.4 * n, -0.95 * n, 0.85 * n)
             self.client.camera.look_at = (0.0, 0.0, 0.15 * n)
         except Exception:
             pass
@@ -612,19 +649,23 @@ class ClientView:
 
     def _add_threads(self, fc):
         self.handles["threads"] = []
+        self.drawn_threads = []
         pal = np.array(GROUP_PALETTE, np.uint8)
         gid = {g["id"]: i for i, g in enumerate(self.plan.groups)}
         for i, th in enumerate(self.plan.threads):
             pts = self._thread_points(fc, th)
+            if len(pts) < 2:
+                continue
             c = tuple(int(x) for x in pal[gid.get(th.get("group"), i) % len(pal)])
             h = self.client.scene.add_spline_catmull_rom(f"/plan/thread{i}", pts, color=c, thickness=2.5, thickness_units="screen")
             h.visible = bool(self.threads_cb.value)
             self.handles["threads"].append(h)
+            self.drawn_threads.append(th)
 
     def _thread_points(self, fc, th) -> np.ndarray:
-        p = self.geom.points(fc, np.asarray(th["vertices"], int))
-        over = th.get("over") or [1] * len(p)
-        return p + 0.03 * np.asarray(over, float)[:, None] * np.array([0.0, 0.0, 1.0])
+        """The route: through each hole (a tile corner pulled towards the tile's centre), over
+        (top) or under (bottom) each hinge crossed between two holes (paper §5)."""
+        return self.geom.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
 
     def _phase_text(self):
         d = self.plan.designs[self.k]
@@ -653,7 +694,7 @@ class ClientView:
             self.handles["creases"].points = g.segments(fc, self.crease_edges)
             if "actuators" in self.handles:
                 self.handles["actuators"].points = g.segments(fc, self.act_edges, lift=0.03)[: len(self.act_edges)].mean(axis=1)
-            for h, th in zip(self.handles.get("threads", []), self.plan.threads):
+            for h, th in zip(self.handles.get("threads", []), self.drawn_threads):
                 h.points = self._thread_points(fc, th)
         self._phase_text()
         self.frames += 1

@@ -276,19 +276,23 @@ function renderMetrics(plan, pj) {
   section("per design");
   for (const d of pj.designs || []) row(`${d.name} (${d.orientation || "id"}${d.scale && d.scale !== 1 ? ", ×" + d.scale : ""})`,
                                         `${(d.phases || []).length} phases`, "");
-  // Best (the plan's) against worst orientation when the planner reports both (paper Table V).
-  const best = m.best || null, worst = m.worst || (pj.orientation_search && pj.orientation_search.worst) || null;
-  section(worst ? "totals — chosen vs worst orientation" : "totals");
-  const scalar = Object.entries(m).filter(([, v]) => typeof v !== "object" || v === null);
-  for (const [k, v] of scalar) {
-    const w = worst && typeof worst === "object" && k in worst ? worst[k] : (worst && worst.metrics ? worst.metrics[k] : "");
-    row(METRIC_LABELS[k] || k.replace(/_/g, " "), best && k in best ? best[k] : v, w === undefined ? "" : w);
-  }
+  section("totals");
   for (const [k, v] of Object.entries(m)) {
-    if (typeof v !== "object" || v === null || k === "best" || k === "worst") continue;
-    section(k.replace(/_/g, " "));
-    if (Array.isArray(v)) row("", v.map(fmt).join(", "), "");
-    else for (const [kk, vv] of Object.entries(v)) row(kk.replace(/_/g, " "), typeof vv === "object" ? JSON.stringify(vv) : vv, "");
+    if (typeof v === "object" && v !== null) continue;
+    row(METRIC_LABELS[k] || k.replace(/_/g, " "), v, "");
+  }
+  // Best against worst orientation of every objective (the paper's Table V).
+  const rep = plan.report || pj.report || null;
+  if (rep && typeof rep === "object" && Object.keys(rep).length) {
+    section("orientation search — best vs worst");
+    t.append(el("tr", {}, el("th", { text: "" }), el("th", { class: "num", text: "best" }), el("th", { class: "num", text: "worst" })));
+    for (const [k, r] of Object.entries(rep)) {
+      if (!r || typeof r !== "object" || !("best" in r)) continue;
+      const tr = el("tr", {}, el("th", { text: METRIC_LABELS[r.metric] || (r.metric || k).replace(/_/g, " ") }),
+                    el("td", { class: "num", text: fmt(r.best), title: (r.best_orientations || []).join(" ") }),
+                    el("td", { class: "num", text: fmt(r.worst), title: (r.worst_orientations || []).join(" ") }));
+      t.append(tr);
+    }
   }
 }
 

@@ -342,10 +342,9 @@ def _pipeline():
 def test_real_pipeline_in_worker_processes(tmp_path):
     """The default worker pool (spawned processes) runs planner.pipeline.plan on a sample."""
     _pipeline()
-    samples = pytest.importorskip("planner.samples")
-    assert "tray" in samples.sample_names()
     with TestClient(create_app(tmp_path, workers=1), raise_server_exceptions=False) as client:
-        r = client.post("/api/plans", json={"designs": ["tray"], "model": "edge", "objective": "none", "epsilon": 5})
+        did = upload(client, write_design_json(tray4()).encode(), "tray.json").json()["id"]
+        r = client.post("/api/plans", json={"designs": [did], "model": "edge", "objective": "none", "epsilon": 5})
         assert r.status_code == 202
         final, _ = wait_plan(client, r.json()["id"], timeout=120)
         assert final["status"] == "done", final["error"]

@@ -30,7 +30,7 @@ def test_view_plan_round_trip():
     groups = [{"id": 1, "edges": [3], "angles": [90.0], "signature": [[0, 0]]}]
     v = ViewPlan.from_motions([linear_motion(a), linear_motion(b)], phase_times=[[0.5], []],
                               phase_groups=[[[0], []], [[]]], groups=groups,
-                              threads=[{"group": 1, "vertices": [0, 1, 2], "over": [1, -1, 1]}])
+                              threads=[{"group": 1, "vertex": 6, "holes": [[0, 1], [1, 2]], "crosses": [[3, 1]]}])
     w = ViewPlan.from_bytes(v.to_bytes())
     assert (w.nx, w.ny, w.model, w.groups, w.threads) == (4, 4, "edge", tuple(groups), v.threads)
     for x, y in zip(v.designs, w.designs):
