@@ -75,22 +75,40 @@ def _sweep_rows(x: np.ndarray, width: float) -> np.ndarray:
     return starts
 
 
-def _sweep_columns(x: np.ndarray, width: float) -> np.ndarray:
-    """The same sweep for all rows at once, one vectorised step per sample time: O(C·T)."""
+def _sweep_blocks(x: np.ndarray, width: float, block: int = 32) -> np.ndarray:
+    """The same sweep for all rows at once, ``block`` samples per row per vectorised step.
+
+    Each step gathers the next ``block`` samples of every unfinished row, takes running extrema
+    from its current step's range, and moves the row to its first violation (a new step starts
+    there) or past the block. O(C·T) work in O(max steps + T / block) numpy steps.
+    """
     C, T = x.shape
-    cols = np.ascontiguousarray(x.T)
-    starts = np.zeros((T, C), dtype=bool)
-    starts[0] = True
-    hi, lo = cols[0].copy(), cols[0].copy()
-    for t in range(1, T):
-        v = cols[t]
-        np.maximum(hi, v, out=hi)
-        np.minimum(lo, v, out=lo)
-        cut = starts[t]
-        np.greater(hi - lo, width, out=cut)
-        np.copyto(hi, v, where=cut)
-        np.copyto(lo, v, where=cut)
-    return starts.T.copy()
+    starts = np.zeros((C, T), dtype=bool)
+    starts[:, 0] = True
+    # Pad with each row's last sample: it lies within the range once processed, so the padding
+    # never starts a step.
+    xp = np.concatenate([x, np.repeat(x[:, -1:], block, axis=1)], axis=1)
+    ar = np.arange(block)
+    hi, lo = x[:, 0].copy(), x[:, 0].copy()
+    cur = np.ones(C, dtype=np.int64)
+    rows = np.flatnonzero(cur < T)
+    while len(rows):
+        blk = xp[rows[:, None], cur[rows, None] + ar]
+        rh = np.maximum(np.maximum.accumulate(blk, axis=1), hi[rows, None])
+        rl = np.minimum(np.minimum.accumulate(blk, axis=1), lo[rows, None])
+        bad = (rh - rl) > width
+        cut = bad.any(axis=1)
+        first = bad.argmax(axis=1)
+        at = cur[rows] + first
+        c_rows, c_at = rows[cut], at[cut]
+        starts[c_rows, c_at] = True
+        hi[c_rows] = lo[c_rows] = x[c_rows, c_at]
+        cur[c_rows] = c_at + 1
+        n_rows = rows[~cut]
+        hi[n_rows], lo[n_rows] = rh[~cut, -1], rl[~cut, -1]
+        cur[n_rows] += block
+        rows = rows[cur[rows] < T]
+    return starts
 
 
 def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -> np.ndarray:
@@ -104,7 +122,7 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     Returns ``starts`` (C, T) bool: True where a new step begins (always at sample 0).
     O(C·T): rows that repeat (a long crease split into hinges, symmetric creases) are swept once;
     few distinct rows are swept one by one (``method="rows"``), many all at once, vectorised over
-    rows one sample time at a time (``method="columns"``). Both give the same result.
+    rows a block of samples at a time (``method="blocks"``). Both give the same result.
     """
     x = np.atleast_2d(np.asarray(samples, dtype=float))
     C, T = x.shape
@@ -120,7 +138,7 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     width = 2.0 * float(epsilon) + _SLACK
     if method == "rows" or (method == "auto" and C <= _ROWS_CUTOFF):
         return _sweep_rows(x, width)
-    return _sweep_columns(x, width)
+    return _sweep_blocks(x, width)
 
 
 def fewest_steps(samples, epsilon: float) -> np.ndarray:

@@ -69,7 +69,7 @@ def test_step_values_within_epsilon_and_change_only_at_steps(walk, eps):
 def test_row_and_column_sweeps_agree(seed, C, T, eps):
     rng = np.random.default_rng(seed)
     x = np.round(rng.normal(size=(C, T)).cumsum(axis=1) * 3)  # integer steps: many exact ties
-    assert np.array_equal(greedy_segments(x, eps, "rows"), greedy_segments(x, eps, "columns"))
+    assert np.array_equal(greedy_segments(x, eps, "rows"), greedy_segments(x, eps, "blocks"))
 
 
 def test_duplicate_rows_segment_like_distinct_rows():
