@@ -29,6 +29,7 @@ pauses and phases are vectorised over creases and samples.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
@@ -251,8 +252,13 @@ class PhasePlan:
         """The same plan on the sheet turned by a D4 element: a permutation of hinges (paper §6)."""
         if orientation == "id":
             return self
-        perm = self.design.sheet.orientation(orientation).edges
-        return self._mapped(self.design.oriented(orientation), lambda e, a: (perm[e], a))
+        d = self.design
+        o = sheet_orientation(d.sheet, orientation)
+        a = np.zeros_like(d.fold_angles)
+        a[o.edges] = d.fold_angles  # as Design.oriented, with the cached permutation
+        root = None if d.root is None else int(o.faces[d.root])
+        design = Design(d.name, d.sheet, a, d.description, root)
+        return self._mapped(design, lambda e, ang: (o.edges[e], ang))
 
     def refined(self, s: int) -> "PhasePlan":
         """The same plan on the s-times finer sheet: each hinge's fold goes to its s sub-hinges."""
@@ -260,6 +266,12 @@ class PhasePlan:
             return self
         fine = self.design.sheet.refinement_edges(s)
         return self._mapped(self.design.refined(s), lambda e, a: (fine[e].ravel(), np.repeat(a, s)))
+
+
+@lru_cache(maxsize=256)
+def sheet_orientation(sheet, name: str):
+    """``sheet.orientation(name)``, cached: orientation search applies each element many times."""
+    return sheet.orientation(name)
 
 
 def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:

@@ -271,10 +271,18 @@ def orientation_search(phase_plans: Sequence[PhasePlan], objective: str = "actua
     ``objective`` is ``"actuators"`` (edge actuators), ``"groups"`` or ``"biedges"``
     (bidirectional hinges). Returns the optimum and the worst value with an orientation per
     design that attains each. Exact: equals the brute force over all 8^k combinations (see
-    :func:`brute_force_orientations`), typically visiting a small fraction of them.
+    :func:`brute_force_orientations`), typically scoring a small fraction of them.
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}")
+    return orientation_searches(phase_plans, (objective,))[objective]
+
+
+def orientation_searches(
+    phase_plans: Sequence[PhasePlan], objectives: Sequence[str] = OBJECTIVES
+) -> dict[str, OrientationSearch]:
+    """:func:`orientation_search` for several objectives, sharing the oriented plans."""
+    for objective in objectives:
+        if objective not in OBJECTIVES:
+            raise ValueError(f"unknown objective {objective!r}; use one of {', '.join(OBJECTIVES)}")
     phase_plans = list(phase_plans)
     sheet = phase_plans[0].design.sheet
     choices, options = _search_space(phase_plans)
@@ -285,26 +293,29 @@ def orientation_search(phase_plans: Sequence[PhasePlan], objective: str = "actua
     size = [int(o.any.sum(axis=1).max()) for o in opts]
     order = [0] + sorted(range(1, k), key=lambda d: (-size[d], d))
     root = _State(np.zeros(E, bool), np.zeros(E, bool), np.zeros(E, bool), np.zeros(A, bool), np.zeros((A, W), np.uint64))
-    results = {}
-    nodes = 0
-    for sense in (1, -1):
-        value, combo, n = _branch_and_bound(opts, order, objective, sense, root)
-        nodes += n
-        names = [None] * k
-        for depth, o in enumerate(combo):
-            names[order[depth]] = opts[order[depth]].names[o]
-        results[sense] = (tuple(names), int(value))
     total = int(np.prod([len(pp.design.sheet.allowed_orientations) for pp in phase_plans]))
-    return OrientationSearch(
-        objective,
-        results[1][0],
-        results[1][1],
-        results[-1][0],
-        results[-1][1],
-        nodes,
-        total,
-        tuple(len(c.names) for c in choices),
-    )
+    out = {}
+    for objective in objectives:
+        results = {}
+        nodes = 0
+        for sense in (1, -1):
+            value, combo, n = _branch_and_bound(opts, order, objective, sense, root)
+            nodes += n
+            names = [None] * k
+            for depth, o in enumerate(combo):
+                names[order[depth]] = opts[order[depth]].names[o]
+            results[sense] = (tuple(names), int(value))
+        out[objective] = OrientationSearch(
+            objective,
+            results[1][0],
+            results[1][1],
+            results[-1][0],
+            results[-1][1],
+            nodes,
+            total,
+            tuple(len(c.names) for c in choices),
+        )
+    return out
 
 
 def reduced_combinations(phase_plans: Sequence[PhasePlan]):

@@ -26,7 +26,7 @@ from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
-from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_search, reduced_combinations
+from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
 from .sheet import Sheet
 
 __all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
@@ -224,7 +224,7 @@ def plan(
     # 4. Orientation search (exact) for every objective, for the report.
     report_progress("orientation search", 0.78)
     t0 = time.perf_counter()
-    searches: dict[str, OrientationSearch | dict] = {o: orientation_search(scaled, o) for o in OBJECTIVES}
+    searches: dict[str, OrientationSearch] = orientation_searches(scaled, OBJECTIVES)
     timings["orientation"] = time.perf_counter() - t0
     thread_search = None
     if model == "thread":

@@ -1,0 +1,184 @@
+"""Benchmark: discrete planner, groups and orientation search beside the paper's Tables II, III, V.
+
+Run by hand: ``python bench/bench_discrete.py [--repeat N] [--synthetic]``. Prints tables.
+
+* Table II (discrete planner, 22–27 ms per 8 × 8 design on the paper's machine): phase plans of
+  the sample designs' continuous motions (or, without samples / with ``--synthetic``, staged
+  simple-fold motions). Target ≤ 2 ms per 8 × 8 design.
+* Table III (multi-design planner, 1.6 ms; 45–73 ms with orientation optimisation): groups of
+  three designs (target ≤ 1 ms) and the exact orientation search for k = 3 (≤ 10 ms) and k = 6
+  (≤ 1 s), with the paper's brute force over 8^k for comparison.
+* Table V (airplane + boat + table: 76–92 edge actuators, 5–7 groups, 10–26 bidirectional edges
+  over best/worst orientations): best and worst of each objective.
+* Scaling: the same staged pleat designs on 8 × 8 … 64 × 64 (target: 64 × 64 within 80× of 8 × 8,
+  i.e. linear in hinges — 64 × 64 has 64× the hinges).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from planner.design import Crease, Design  # noqa: E402
+from planner.discrete import phase_plan  # noqa: E402
+from planner.groups import group_plan, scaled_phase_plans  # noqa: E402
+from planner.motion import Motion  # noqa: E402
+from planner.orientation import OBJECTIVES, brute_force_orientations, orientation_search  # noqa: E402
+
+
+def timed(fn, repeat: int) -> tuple[float, object]:
+    """Median wall time in ms over ``repeat`` runs (after one warm-up) and the last result."""
+    out = fn()
+    ts = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        out = fn()
+        ts.append((time.perf_counter() - t0) * 1e3)
+    return statistics.median(ts), out
+
+
+# ------------------------------------------------------------------ synthetic designs
+def line(n: int, kind: str, c: int):
+    if kind == "h":
+        return (0, c), (n, c)
+    if kind == "v":
+        return (c, 0), (c, n)
+    lo, hi = max(0, -c), min(n, n - c)
+    return (lo, lo + c), (hi, hi + c)
+
+
+def staged(name: str, n: int, lines: list, rng, T: int = 360) -> Motion:
+    """Parallel full-length line folds, each on its own time window (every sample closes)."""
+    design = Design.from_creases(name, n, n, [Crease(*line(n, k, c), a) for k, c, a in lines])
+    t = np.linspace(0, 1, T)
+    a = np.zeros((T, design.sheet.num_edges))
+    for kind, c, angle in lines:
+        part = Design.from_creases("x", n, n, [Crease(*line(n, kind, c), angle)])
+        t0 = rng.uniform(0, 0.7)
+        frac = np.clip((t - t0) / rng.uniform(0.05, 0.3), 0, 1)
+        a += np.outer(frac, part.fold_angles)
+    # a little planner-like noise so trajectories of one line are not bit-identical
+    noise = rng.normal(scale=1e-9, size=a.shape) * (a != 0)
+    a[1:-1] += noise[1:-1]
+    return Motion(design, t, a, np.zeros(T))
+
+
+def synthetic_set(n: int, rng, k: int = 7) -> list[Motion]:
+    kinds = ["h", "v", "d", "h", "v", "d", "h"]
+    out = []
+    for i in range(k):
+        kind = kinds[i % len(kinds)]
+        cs = range(2 - n + 2, n - 2, 2) if kind == "d" else range(1, n)
+        cs = [c for c in cs if rng.random() < 0.6] or [list(cs)[0]]
+        lines = [(kind, int(c), float(rng.choice([-180, -90, 90, 180]))) for c in cs]
+        out.append(staged(f"{kind}-pleats-{i}", n, lines, rng))
+    return out
+
+
+def sample_motions() -> list[Motion] | None:
+    try:
+        from planner.continuous import continuous_plan
+        from planner.samples import load_sample, sample_names
+    except ImportError:
+        return None
+    out = []
+    for name in sample_names():
+        d = load_sample(name)
+        t0 = time.perf_counter()
+        try:
+            m = continuous_plan(d)
+        except Exception as e:  # report and go on: this bench is about the discrete stages
+            print(f"  (continuous plan of {name} failed: {e})")
+            continue
+        print(f"  continuous plan {name}: {m.num_samples} samples, {time.perf_counter() - t0:.2f} s")
+        out.append(m)
+    return out or None
+
+
+# ------------------------------------------------------------------------------ tables
+def table_discrete(motions, repeat):
+    print("\nTable II — discrete planner per design (paper: 22–27 ms; target ≤ 2 ms per 8 × 8)")
+    print(f"{'design':<16s} {'sheet':>7s} {'samples':>7s} {'creases':>7s} {'steps':>6s} {'phases':>6s} {'ms':>8s}")
+    plans = []
+    for m in motions:
+        ms, pp = timed(lambda: phase_plan(m), repeat)
+        plans.append(pp)
+        s = m.design.sheet
+        print(f"{m.design.name:<16s} {f'{s.nx}×{s.ny}':>7s} {m.num_samples:7d} {len(pp.steps.edges):7d} "
+              f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {ms:8.3f}")
+    return plans
+
+
+def table_multi(plans, repeat, names, triple):
+    print("\nTable III — multi-design planner (paper: 1.6 ms; 45–73 ms with orientation optimisation)")
+    _, _, scaled = scaled_phase_plans([plans[i] for i in triple])
+    ms, gp = timed(lambda: group_plan(scaled), repeat)
+    print(f"groups of {' + '.join(names[i] for i in triple)}: {ms:.3f} ms (target ≤ 1 ms), metrics {gp.metrics}")
+    print(f"\n{'k':>2s} {'objective':<10s} {'best':>5s} {'worst':>6s} {'nodes':>7s} {'space':>7s} {'ms':>9s}  best orientations")
+    for k in (3, 6):
+        idx = (list(triple) + [i for i in range(len(plans)) if i not in triple])[:k]
+        if len(idx) < k:
+            idx = (idx * k)[:k]
+        _, _, sc = scaled_phase_plans([plans[i] for i in idx])
+        total = 0.0
+        for obj in OBJECTIVES:
+            ms, r = timed(lambda: orientation_search(sc, obj), max(1, repeat // 4))
+            total += ms
+            print(f"{k:2d} {obj:<10s} {r.best_value:5d} {r.worst_value:6d} {r.nodes:7d} {r.combinations:7d} {ms:9.2f}  {' '.join(r.best)}")
+        print(f"   all three objectives, best and worst: {total:.1f} ms (target k=3 ≤ 10 ms, k=6 ≤ 1 s per objective)")
+    _, _, sc = scaled_phase_plans([plans[i] for i in triple])
+    t0 = time.perf_counter()
+    brute = brute_force_orientations(sc)
+    print(f"brute force over 8^3 (the paper's method), all objectives: {(time.perf_counter() - t0) * 1e3:.1f} ms → {brute}")
+    print("\nTable V — best / worst per objective (paper, airplane+boat+table: actuators 76–92, groups 5–7, biedges 10–26)")
+    for obj in OBJECTIVES:
+        r = orientation_search(sc, obj)
+        print(f"  {obj:<10s} best {r.best_value:4d} ({' '.join(r.best)})   worst {r.worst_value:4d} ({' '.join(r.worst)})")
+
+
+def table_scaling(repeat):
+    print("\nScaling — staged pleat designs, three per sheet (target: 64 × 64 within 80× of 8 × 8)")
+    print(f"{'sheet':>7s} {'hinges':>7s} {'creases':>8s} {'discrete ms':>12s} {'groups ms':>10s} {'search ms':>10s} {'total':>9s} {'× 8×8':>7s}")
+    base = None
+    for n in (8, 16, 32, 64):
+        rng = np.random.default_rng(n)
+        motions = synthetic_set(n, rng, k=3)
+        hinges = len(motions[0].design.sheet.hinges)
+        creases = sum(len(m.design.creases) for m in motions)
+        r = max(3, repeat // (n // 8))
+        d_ms, plans = timed(lambda: [phase_plan(m) for m in motions], r)
+        g_ms, _ = timed(lambda: group_plan(plans), r)
+        s_ms, _ = timed(lambda: orientation_search(plans, "actuators"), max(1, r // 2))
+        total = d_ms + g_ms + s_ms
+        base = base or total
+        print(f"{f'{n}×{n}':>7s} {hinges:7d} {creases:8d} {d_ms:12.2f} {g_ms:10.2f} {s_ms:10.2f} {total:9.2f} {total / base:7.1f}")
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeat", type=int, default=20)
+    ap.add_argument("--synthetic", action="store_true", help="use staged simple-fold motions, not the samples")
+    args = ap.parse_args(argv)
+    motions = None if args.synthetic else sample_motions()
+    if motions is None:
+        print("using synthetic staged simple-fold motions (8 × 8)")
+        motions = synthetic_set(8, np.random.default_rng(0))
+    names = [m.design.name for m in motions]
+    triple = [names.index(n) for n in ("airplane", "boat", "table") if n in names]
+    if len(triple) < 3:
+        triple = [0, 1, 2][: len(motions)]
+    plans = table_discrete(motions, args.repeat)
+    if len(plans) >= 3:
+        table_multi(plans, args.repeat, names, triple)
+    table_scaling(args.repeat)
+
+
+if __name__ == "__main__":
+    main()
