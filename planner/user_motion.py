@@ -1,0 +1,286 @@
+"""User-supplied folding motions: read, validate, and use in place of the computed plan (issue 3).
+
+Two formats are accepted.
+
+**FOLD** (``*.fold``): ``file_frames`` after the crease pattern, each with its own
+``edges_foldAngle`` or 3-D ``vertices_coords`` (read by
+:func:`planner.formats.fold.read_fold_frames`; at ±180° the sign comes from
+``edges_assignment``). Frame times come from ``selffold:time`` / ``frame_time`` when every frame
+has one, else they are spread evenly. The file's grid may be the design's or a coarser one that
+the design refines by an integer factor.
+
+**CSV** (``*.csv``), one row per frame::
+
+    # comments and blank lines are ignored
+    time,(1,1)-(3,1),(3,1)-(3,3),1 3 3 3
+    0,0,0,0
+    0.5,45,45,45
+    1,90,90,90
+
+The header is ``time`` then one column per crease, named by its lattice endpoints as
+``(i0,j0)-(i1,j1)`` (the commas inside the parentheses do not split columns; quoting is allowed)
+or ``i0 j0 i1 j1``. A long straight crease stands for all the unit hinges on it. Cells are fold
+angles in degrees (valley > 0, DESIGN §2); hinges not listed stay at 0. Times must increase.
+
+Validation (:func:`validate_motion`), in this order, each failure a one-line error naming the
+frame (file frame index, or CSV line) and the vertex, hinge or tiles:
+
+1. every angle lies in [−180°, 180°];
+2. every frame is on the constraint manifold: its largest vertex closure ``‖Π Rot − I‖_F`` is at
+   most ``closure_tol`` (default 1e-6, what angles written with six decimals reach). Each frame
+   is then *polished* by Newton steps on its folded hinges to ≤ 1e-10 (moving no angle by more
+   than 1e-3°), so the resulting :class:`Motion` closes as tightly as a computed one;
+3. it starts flat (every angle within ``end_tol`` = 0.01° of 0) and ends at the design (every
+   angle within 0.01°); both end frames are then set exactly;
+4. consecutive frames further apart than ``max_gap`` degrees on some hinge are joined by
+   interpolated frames, each projected back onto the manifold (refused when that fails);
+5. no tiles pass through each other anywhere
+   (:func:`planner.collision.motion_penetration`, including the layer order of flat stacks).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+
+from .continuous import CORRECTOR_TOL, _Flow, closure_error, sheet_linkage
+from .design import Design, unit_hinges
+from .errors import DesignError, FormatError, PlanningError
+from .motion import Motion
+
+#: Default largest closure residual accepted in a user frame before polishing.
+USER_CLOSURE_TOL = 1e-6
+#: How close (degrees) the first frame must be to flat and the last to the design.
+END_TOL = 0.01
+#: Largest per-hinge change (degrees) between consecutive frames before frames are inserted.
+MAX_GAP = 2.0
+
+
+def _split(line: str) -> list[str]:
+    """Split a CSV line on commas outside parentheses and quotes."""
+    out, cur, depth, quote = [], [], 0, None
+    for ch in line:
+        if quote:
+            if ch == quote:
+                quote = None
+            else:
+                cur.append(ch)
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "(":
+            depth += 1
+            cur.append(ch)
+        elif ch == ")":
+            depth -= 1
+            cur.append(ch)
+        elif ch == "," and depth == 0:
+            out.append("".join(cur).strip())
+            cur = []
+        else:
+            cur.append(ch)
+    out.append("".join(cur).strip())
+    return out
+
+
+_PAREN = re.compile(r"^\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)\s*-\s*\(\s*(-?\d+)\s*,\s*(-?\d+)\s*\)$")
+_SPACED = re.compile(r"^(-?\d+)\s+(-?\d+)\s+(-?\d+)\s+(-?\d+)$")
+
+
+def _hinge_column(design: Design, name: str, where: str) -> list[int]:
+    m = _PAREN.match(name) or _SPACED.match(name)
+    if not m:
+        raise FormatError(f"column {name!r} is not a hinge name like (1,1)-(3,1) or '1 1 3 1'", where)
+    i0, j0, i1, j1 = (int(x) for x in m.groups())
+    try:
+        return unit_hinges(design.sheet, (i0, j0), (i1, j1), f"column {name}")
+    except DesignError as e:
+        raise FormatError(e.message, f"{where}: {e.where}") from None
+
+
+def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **options) -> Motion:
+    """A validated :class:`Motion` from a CSV time × hinge table (format in the module doc)."""
+    rows, header, header_line = [], None, 0
+    for n, raw in enumerate(text.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        cells = _split(line)
+        if header is None:
+            header, header_line = cells, n
+            continue
+        rows.append((n, cells))
+    if header is None:
+        raise FormatError("empty CSV: expected a header 'time,<hinge>,…'", filename)
+    if header[0].lower() != "time":
+        raise FormatError(f"the first column must be 'time', got {header[0]!r}", f"{filename}: line {header_line}")
+    cols = [_hinge_column(design, h, f"{filename}: line {header_line}") for h in header[1:]]
+    seen: dict[int, str] = {}
+    for name, hs in zip(header[1:], cols):
+        for e in hs:
+            if e in seen:
+                raise FormatError(
+                    f"{design.sheet.edge_label(e)} is in columns {seen[e]!r} and {name!r}",
+                    f"{filename}: line {header_line}",
+                )
+            seen[e] = name
+    if not rows:
+        raise FormatError("the CSV has a header but no frames", filename)
+    E = design.sheet.num_edges
+    times = np.zeros(len(rows))
+    angles = np.zeros((len(rows), E))
+    for r, (n, cells) in enumerate(rows):
+        if len(cells) != len(header):
+            raise FormatError(f"expected {len(header)} cells, got {len(cells)}", f"{filename}: line {n}")
+        try:
+            vals = [float(c) for c in cells]
+        except ValueError:
+            bad = next(c for c in cells if not _is_float(c))
+            raise FormatError(f"cell {bad!r} is not a number", f"{filename}: line {n}") from None
+        if not all(math.isfinite(v) for v in vals):
+            raise FormatError("cells must be finite numbers", f"{filename}: line {n}")
+        times[r] = vals[0]
+        for hs, v in zip(cols, vals[1:]):
+            angles[r, hs] = v
+    names = [f"{filename}: line {n}" for n, _ in rows]
+    return validate_motion(design, times, angles, names=names, where=filename, **options)
+
+
+def _is_float(s: str) -> bool:
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **options) -> Motion:
+    """A validated :class:`Motion` from a FOLD file's ``file_frames`` (module doc)."""
+    from .formats.fold import read_fold_frames
+
+    ff = read_fold_frames(text, filename)
+    frames = [f for f in ff.frames if f.fold_angles is not None]
+    if not frames:
+        raise FormatError("no frame after the crease pattern carries fold angles or 3-D coordinates", filename)
+    times, angles = ff.motion_angles()
+    src, dst = ff.design.sheet, design.sheet
+    if src != dst:
+        s = dst.nx // src.nx if src.nx else 0
+        if s < 1 or src.refine(s) != dst:
+            raise FormatError(
+                f"the motion is on a {src.nx}×{src.ny} sheet, the design on {dst.nx}×{dst.ny}", filename
+            )
+        fine = np.zeros((len(angles), dst.num_edges))
+        fine[:, src.refinement_edges(s)] = angles[:, :, None]
+        angles = fine
+    names = [f"{filename}: frame {f.index}" for f in frames]
+    bad = np.argwhere(np.isnan(angles))
+    if len(bad):
+        k, e = bad[0]
+        raise FormatError(f"the fold angle of {dst.edge_label(e)} cannot be told from the coordinates", names[k])
+    return validate_motion(design, times, angles, names=names, where=filename, **options)
+
+
+def validate_motion(
+    design: Design,
+    times,
+    fold_angles,
+    *,
+    names: list[str] | None = None,
+    where: str = "motion",
+    closure_tol: float = USER_CLOSURE_TOL,
+    end_tol: float = END_TOL,
+    max_gap: float = MAX_GAP,
+    check_penetration: bool = True,
+) -> Motion:
+    """Check a motion ``fold_angles`` (T, E) degrees at ``times`` (T,) and return it as a Motion.
+
+    See the module docstring for the checks and the tolerances. Raises
+    :class:`FormatError` for malformed data and :class:`PlanningError` for a motion that is
+    not a valid rigid folding motion to ``design``.
+    """
+    from .collision import describe_penetration, motion_penetration, tile_label
+
+    sheet = design.sheet
+    A = np.array(fold_angles, dtype=float)
+    t = np.array(times, dtype=float)
+    T = len(A)
+    names = names or [f"{where}: frame {k}" for k in range(T)]
+    if A.ndim != 2 or A.shape[1] != sheet.num_edges or len(t) != T:
+        raise FormatError(f"expected (T, {sheet.num_edges}) angles and T times", where)
+    if T < 2:
+        raise FormatError("a motion needs at least two frames (flat and the design)", where)
+    if (np.diff(t) <= 0).any():
+        k = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise FormatError(f"time {t[k]:g} does not increase", names[k])
+    over = np.abs(A) > 180.0 + 1e-9
+    if over.any():
+        k, e = np.argwhere(over)[0]
+        raise PlanningError(f"{sheet.edge_label(e)} is at {A[k, e]:g}°, beyond ±180°", names[k])
+    A[:, ~sheet.edges_is_hinge] = 0.0
+    link = sheet_linkage(sheet)
+    moving = np.flatnonzero(np.abs(A).max(axis=0) > 0)
+    flow = _Flow(link, np.union1d(moving, design.creases), np.ones(sheet.num_edges), math.radians(max_gap))
+    for k in range(T):
+        rad = np.deg2rad(A[k])
+        err = closure_error(link, rad)
+        if len(err) and err.max() > closure_tol:
+            v = int(np.argmax(err))
+            raise PlanningError(
+                f"frame is off the constraint manifold: vertex {link.vertex_names[v]} does not close "
+                f"(residual {err.max():.3g} > {closure_tol:g})",
+                names[k],
+            )
+        if len(err) and err.max() > CORRECTOR_TOL:
+            free = np.flatnonzero(np.abs(A[k]) > 0)
+            free = free[np.abs(A[k, free]) < 180.0]
+            fixed = flow.correct(rad, free)
+            if fixed is None or np.degrees(np.abs(fixed - rad)).max() > 1e-3:
+                raise PlanningError("frame is close to closing but cannot be polished onto the manifold", names[k])
+            A[k] = np.degrees(fixed)
+    if np.abs(A[0]).max() > end_tol:
+        e = int(np.argmax(np.abs(A[0])))
+        raise PlanningError(f"the motion does not start flat: {sheet.edge_label(e)} is at {A[0, e]:g}°", names[0])
+    gap = np.abs(A[-1] - design.fold_angles)
+    if gap.max() > end_tol:
+        e = int(np.argmax(gap))
+        raise PlanningError(
+            f"the motion does not end at the design: {sheet.edge_label(e)} is at {A[-1, e]:g}°, "
+            f"the design has {design.fold_angles[e]:g}°",
+            names[-1],
+        )
+    A[0] = 0.0
+    A[-1] = design.fold_angles
+    # Join frames that are far apart with interpolated frames projected onto the manifold.
+    out_A, out_t, out_src = [A[0]], [t[0]], [0]
+    for k in range(1, T):
+        n = int(math.ceil(np.abs(A[k] - A[k - 1]).max() / max_gap))
+        for s in range(1, n):
+            a = A[k - 1] + (A[k] - A[k - 1]) * (s / n)
+            free = np.flatnonzero((np.abs(a) > 0) & (np.abs(a) < 180.0))
+            fixed = flow.correct(np.deg2rad(a), free)
+            if fixed is None or np.degrees(np.abs(fixed - np.deg2rad(a))).max() > max_gap:
+                raise PlanningError(
+                    f"frames {names[k - 1]!r} and {names[k]!r} are too far apart to join on the constraint manifold",
+                    where,
+                )
+            out_A.append(np.degrees(fixed))
+            out_t.append(t[k - 1] + (t[k] - t[k - 1]) * (s / n))
+            out_src.append(k)
+        out_A.append(A[k])
+        out_t.append(t[k])
+        out_src.append(k)
+    A2, t2 = np.array(out_A), np.array(out_t)
+    t2 = (t2 - t2[0]) / (t2[-1] - t2[0])
+    closure = np.array([closure_error(link, np.deg2rad(a)).max(initial=0.0) for a in A2])
+    info = {"strategy": "user-supplied", "source": where, "frames": T, "samples": len(A2)}
+    motion = Motion(design, t2, A2, closure, info)
+    if check_penetration:
+        pen = motion_penetration(motion)
+        if pen is not None:
+            a, b = pen.pair
+            raise PlanningError(
+                f"{tile_label(sheet, a)} and {tile_label(sheet, b)} pass through each other", names[out_src[pen.sample]]
+            )
+    return motion

@@ -1,0 +1,188 @@
+"""Tile–tile penetration (planner/collision.py): single states and motions."""
+
+import numpy as np
+import pytest
+
+from planner.collision import (
+    LayerOrder,
+    candidate_pairs,
+    coplanar_overlaps,
+    motion_penetration,
+    penetrating_pairs,
+    tile_label,
+)
+from planner.continuous import simple_fold_design
+from planner.design import Crease, Design
+from planner.folded_state import folded_state, vertex_closure
+from planner.motion import Motion
+from planner.sheet import sheet_for
+
+
+def _two_tiles(A, B):
+    """A 3 × 1 sheet's tiles 0 and 5 (no shared vertex) placed at A and B, the others far away."""
+    sheet = sheet_for(3, 1)
+    fc = np.zeros((sheet.num_faces, 3, 3))
+    for f in range(sheet.num_faces):
+        fc[f] = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]]) + 100.0 * (f + 1)
+    fc[0], fc[5] = A, B
+    return sheet, fc
+
+
+def _segment_hits_interior(p, q, T, eps=1e-9):
+    """Independent oracle: segment pq crosses the open triangle T (Möller–Trumbore)."""
+    e1, e2 = T[1] - T[0], T[2] - T[0]
+    d = q - p
+    h = np.cross(d, e2)
+    a = e1 @ h
+    if abs(a) < 1e-12:
+        return False
+    f = 1.0 / a
+    s = p - T[0]
+    u = f * (s @ h)
+    qv = np.cross(s, e1)
+    v = f * (d @ qv)
+    t = f * (e2 @ qv)
+    return u > eps and v > eps and u + v < 1 - eps and eps < t < 1 - eps
+
+
+def test_random_pairs_match_edge_through_interior_oracle():
+    """For generic non-coplanar triangles, interiors cross iff an edge of one pierces the other."""
+    rng = np.random.default_rng(7)
+    agree = hits = 0
+    for _ in range(1500):
+        A, B = rng.normal(size=(3, 3)), rng.normal(size=(3, 3)) * 0.8 + 0.3
+        sheet, fc = _two_tiles(A, B)
+        got = len(penetrating_pairs(sheet, fc)) > 0
+        want = any(_segment_hits_interior(X[i], X[(i + 1) % 3], Y) for X, Y in ((A, B), (B, A)) for i in range(3))
+        agree += got == want
+        hits += want
+    assert hits > 200  # the sample exercises both answers
+    assert agree == 1500
+
+
+def test_shared_vertex_crossing_and_touching():
+    sheet = sheet_for(2, 2)
+    # Tiles 0 and 3 share lattice vertex (1, 1)? Find two tiles sharing exactly one vertex.
+    fv = sheet.faces_vertices
+    a, b = next((i, j) for i in range(len(fv)) for j in range(i + 1, len(fv)) if len(set(fv[i]) & set(fv[j])) == 1)
+    v = (set(fv[a]) & set(fv[b])).pop()
+    fc = np.zeros((sheet.num_faces, 3, 3))
+    for f in range(sheet.num_faces):
+        fc[f] = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]]) + 50.0 * (f + 1)
+    ia, ib = list(fv[a]).index(v), list(fv[b]).index(v)
+    # crossing: both fans through the origin, B's plane cuts A's interior
+    A = np.array([[0, 0, 0], [2, -1, 0], [2, 1, 0]], float)
+    B = np.array([[0, 0, 0], [1, 0, -1], [1, 0, 1]], float)
+    fc[a] = np.roll(A, ia, axis=0)
+    fc[b] = np.roll(B, ib, axis=0)
+    assert {tuple(p) for p in penetrating_pairs(sheet, fc).tolist()} == {(min(a, b), max(a, b))}
+    # touching only at the vertex: B rotated away from A's wedge
+    fc[b] = np.roll(np.array([[0, 0, 0], [-1, 0, -1], [-1, 0, 1]], float), ib, axis=0)
+    assert len(penetrating_pairs(sheet, fc)) == 0
+
+
+def test_flat_fold_stack_touches_but_does_not_penetrate():
+    d = simple_fold_design("half", 4, 4, [("x", 2, 180)])
+    fc = folded_state(d).faces_coords
+    assert len(penetrating_pairs(d.sheet, fc)) == 0
+    stacked = coplanar_overlaps(d.sheet, fc)
+    # every tile of one half lies on its mirror image in the other
+    assert len(stacked) >= d.sheet.num_faces // 2
+    assert len(coplanar_overlaps(d.sheet, folded_state(d, np.zeros(d.sheet.num_edges)).faces_coords)) == 0
+
+
+def test_folded_states_without_crossing():
+    for folds in ([("x", 2, 180), ("y", 2, 180)], [("x", 4, 180), ("y", 4, -180), ("d", 0, 180), ("x", 2, 90)]):
+        n = 8 if folds[0][1] == 4 else 4
+        d = simple_fold_design("s", n, n, folds)
+        assert len(penetrating_pairs(d.sheet, folded_state(d).faces_coords)) == 0
+
+
+def test_overfolded_flaps_are_caught():
+    """5 × 1 strip, flaps of width 2 hinged at x = 2 and x = 3: at +150° they lean in and cross."""
+    sheet = sheet_for(5, 1)
+    d = Design.from_creases("strip", 5, 1, [Crease((2, 0), (2, 1), 150), Crease((3, 0), (3, 1), 150)])
+    hit = penetrating_pairs(sheet, folded_state(d).faces_coords)
+    assert len(hit) > 0
+    xs = sheet.vertices_coords[sheet.faces_vertices[hit]][..., 0]  # (K, 2 tiles, 3 corners)
+    assert ((xs[:, 0].max(axis=1) <= 2) & (xs[:, 1].min(axis=1) >= 3)).all()
+    ok = d.with_angles(np.where(d.fold_angles != 0, 60.0, 0.0))  # flaps lean outwards
+    assert len(penetrating_pairs(sheet, folded_state(ok).faces_coords)) == 0
+
+
+def test_broad_phase_finds_every_overlapping_box():
+    rng = np.random.default_rng(3)
+    fc = rng.uniform(0, 6, size=(120, 3, 3))
+    got = {tuple(p) for p in candidate_pairs(fc, 0.0).tolist()}
+    lo, hi = fc.min(axis=1), fc.max(axis=1)
+    want = {
+        (i, j)
+        for i in range(120)
+        for j in range(i + 1, 120)
+        if ((lo[i] <= hi[j]) & (lo[j] <= hi[i])).all()
+    }
+    assert got == want
+
+
+def _strip_motion(order):
+    """3 × 1 strip; crease x=1 (left flap L) and x=2 (right flap R) both valley to +180.
+
+    ``order`` lists (crease, start, stop) moves; each move is sampled every 5°.
+    """
+    sheet = sheet_for(3, 1)
+    eL, eR = sheet.edge_at((1, 0), (1, 1)), sheet.edge_at((2, 0), (2, 1))
+    d = Design.from_creases("strip", 3, 1, [Crease((1, 0), (1, 1), 180), Crease((2, 0), (2, 1), 180)])
+    a = np.zeros(sheet.num_edges)
+    rows = [a.copy()]
+    for which, start, stop in order:
+        e = eL if which == "L" else eR
+        for x in np.linspace(start, stop, int(abs(stop - start) / 5) + 1)[1:]:
+            a[e] = x
+            rows.append(a.copy())
+    A = np.array(rows)
+    closure = np.array([vertex_closure(sheet, np.deg2rad(r)).max(initial=0.0) for r in A])
+    return Motion(d.with_angles(A[-1]), np.linspace(0, 1, len(A)), A, closure)
+
+
+def test_layers_sweeping_through_a_flat_stack_are_caught():
+    # L folds onto the middle, R folds on top of L, then L unfolds: it must pass through R.
+    bad = _strip_motion([("L", 0, 180), ("R", 0, 180), ("L", 180, 0)])
+    pen = motion_penetration(bad)
+    assert pen is not None
+    sheet = bad.design.sheet
+    left = {f for f in range(sheet.num_faces) if sheet.vertices_coords[sheet.faces_vertices[f]][:, 0].max() <= 1}
+    right = {f for f in range(sheet.num_faces) if sheet.vertices_coords[sheet.faces_vertices[f]][:, 0].min() >= 2}
+    a, b = pen.pair
+    assert {a, b} & left and {a, b} & right
+    assert np.abs(bad.fold_angles[pen.sample - 1]).max() == 180  # the first step out of the stack
+    assert "tile (" in tile_label(sheet, a)
+    # Unfolding in the reverse order (R first) is a valid motion.
+    good = _strip_motion([("L", 0, 180), ("R", 0, 180), ("R", 180, 0), ("L", 180, 0)])
+    assert motion_penetration(good) is None
+
+
+def test_wrapping_a_hinge_through_180_is_caught():
+    bad = _strip_motion([("L", 0, 180), ("L", 180, 180)])
+    A = np.vstack([bad.fold_angles, bad.fold_angles[-1] * np.where(bad.fold_angles[-1] == 180, -1, 1)])
+    A[-1] = np.where(A[-2] == 180, -175, A[-2])
+    closure = np.zeros(len(A))
+    m = Motion(bad.design.with_angles(A[-1]), np.linspace(0, 1, len(A)), A, closure)
+    assert motion_penetration(m) is not None
+
+
+def test_layer_order_is_time_symmetric():
+    bad = _strip_motion([("L", 0, 180), ("R", 0, 180), ("L", 180, 0)])
+    rev = Motion(bad.design, bad.times, bad.fold_angles[::-1], bad.closure[::-1])
+    assert motion_penetration(rev) is not None
+    order = LayerOrder(bad.design.sheet)
+    found = [order.update(folded_state(bad.design, a).faces_coords) for a in bad.fold_angles]
+    assert any(x is not None for x in found)
+
+
+def test_large_stack():
+    d = simple_fold_design("s", 16, 16, [("x", 8, 180), ("y", 8, 180), ("x", 4, 180)])
+    fc = folded_state(d).faces_coords
+    assert len(penetrating_pairs(d.sheet, fc)) == 0
+    # 8 layers over every point of the 4 × 8 image: each tile overlaps the 7 others above it
+    stacked = coplanar_overlaps(d.sheet, fc)
+    assert len(stacked) >= d.sheet.num_faces * 7 // 2
