@@ -92,41 +92,35 @@ _NORMALS = np.array([[0.0, 1.0], [1.0, 0.0], [1.0, -1.0], [1.0, 1.0]])
 
 
 def _merge_collinear(P, Q, cls, angle, tol):
-    """Merge touching collinear pieces of equal angle into maximal segments.
+    """Merge touching collinear pieces of equal angle into maximal segments (vectorised).
 
     Returns (P, Q, cls, index of one source segment) of the merged segments.
     """
+    if not len(P):
+        return P.reshape(0, 2), Q.reshape(0, 2), np.zeros(0, int), np.zeros(0, int)
     d = _AXES[cls]
-    t0, t1 = (P * d).sum(1) / (d * d).sum(1), (Q * d).sum(1) / (d * d).sum(1)
+    dd = (d * d).sum(1)
+    t0, t1 = (P * d).sum(1) / dd, (Q * d).sum(1) / dd
     lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
     offset = (P * _NORMALS[cls]).sum(1)
-    # Group by (class, angle, line offset within tolerance), then sweep along the line.
-    order = np.lexsort((lo, np.round(offset / (4 * tol + 1e-300)), angle, cls))
-    outP, outQ, outC, outS = [], [], [], []
-    cur = None
-    for k in order:
-        key = (cls[k], angle[k])
-        if (
-            cur is not None
-            and cur[0] == key
-            and abs(offset[k] - cur[1]) <= 2 * tol
-            and lo[k] <= cur[3] + 2 * tol
-        ):
-            cur[3] = max(cur[3], hi[k])
-            continue
-        if cur is not None:
-            outP.append(cur[4] + cur[2] * _AXES[cur[0][0]])
-            outQ.append(cur[4] + cur[3] * _AXES[cur[0][0]])
-            outC.append(cur[0][0])
-            outS.append(cur[5])
-        base = P[k] - t0[k] * d[k]  # point of the line at parameter 0
-        cur = [key, offset[k], lo[k], hi[k], base, k]
-    if cur is not None:
-        outP.append(cur[4] + cur[2] * _AXES[cur[0][0]])
-        outQ.append(cur[4] + cur[3] * _AXES[cur[0][0]])
-        outC.append(cur[0][0])
-        outS.append(cur[5])
-    return np.array(outP).reshape(-1, 2), np.array(outQ).reshape(-1, 2), np.array(outC, int), np.array(outS, int)
+    line = np.round(offset / (4 * tol))
+    # Sort by line (class, angle, offset), then along it; a run restarts where the line changes
+    # or a piece starts beyond everything before it on the line.
+    order = np.lexsort((lo, line, angle, cls))
+    c, a, ln, l, h = cls[order], angle[order], line[order], lo[order], hi[order]
+    new_line = np.r_[True, (c[1:] != c[:-1]) | (a[1:] != a[:-1]) | (ln[1:] != ln[:-1])]
+    group = np.cumsum(new_line) - 1
+    span = float(max(np.abs(lo).max(), np.abs(hi).max()) * 2 + 1)
+    reach = np.maximum.accumulate(h + group * span) - group * span
+    start = new_line | np.r_[True, l[1:] > reach[:-1] + 2 * tol]
+    run = np.cumsum(start) - 1
+    first = np.flatnonzero(start)
+    run_lo = l[first]
+    run_hi = np.maximum.reduceat(h, first)
+    src = order[first]
+    base = P[src] - t0[src, None] * d[src]  # the line's point at parameter 0
+    dc = d[src]
+    return base + run_lo[:, None] * dc, base + run_hi[:, None] * dc, cls[src], src
 
 
 def _angle_text(d: np.ndarray) -> str:
@@ -240,22 +234,25 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
     # The unit is fitted from a noisy width: a coordinate x inherits (x / W) of its error.
     ok = (np.abs(H / u - m) * u <= tol_n * (1 + H / W)) & (m >= 1) & (m <= MAX_SIDE)
     grow = 1 + pts / W  # (K, 2)
-    best_bad, best = None, None
-    for chunk in np.array_split(np.flatnonzero(ok), max(1, len(pts) * int(ok.sum()) // 4_000_000 + 1)):
-        if not len(chunk):
-            continue
-        r = pts[None, :, :] / u[chunk, None, None]
-        ri = np.round(r)
-        fits = (np.abs(r - ri) * u[chunk, None, None] <= tol_n[chunk, None, None] * grow[None]).all(-1)
-        parity = ~diag[None, :] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
-        allgood = (fits & parity).all(1)
-        if allgood.any():
-            best = int(chunk[np.argmax(allgood)])
+    # Candidate grids are eliminated block by block of points: few survive the first block.
+    cand = np.flatnonzero(ok)
+    best, killer = None, None
+    for start in range(0, max(len(pts), 1), 2048):
+        if not len(cand):
             break
-        nbad = (~fits).sum(1)
-        c = int(np.argmin(nbad))
-        if best_bad is None or nbad[c] < best_bad[0]:
-            best_bad = (nbad[c], fits[c])
+        blk = slice(start, start + 2048)
+        r = pts[None, blk, :] / u[cand, None, None]
+        ri = np.round(r)
+        fits = (np.abs(r - ri) * u[cand, None, None] <= tol_n[cand, None, None] * grow[None, blk]).all(-1)
+        parity = ~diag[None, blk] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+        alive = (fits & parity).all(1)
+        if not alive.any():
+            c = int(np.argmin((~fits).sum(1)))
+            misfit = np.flatnonzero(~fits[c])
+            killer = start + int(misfit[0]) if len(misfit) else None
+        cand = cand[alive]
+    if len(cand):
+        best = int(cand[0])
     if best is not None:
         return best + 1, int(m[best]), origin, np.array([u[best], u[best]]), float(tol_n[best]), False
 
@@ -273,8 +270,9 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
             f"most {MAX_SIDE} × {MAX_SIDE}",
             None,
         )
-    _, fits_c = best_bad
-    k = int(np.flatnonzero(~fits_c)[0])
+    if killer is None:  # cannot happen: at twice a fitting grid every diagonal has even parity
+        raise _FitFailure("the diagonals do not lie on the alternating box-pleat diagonals", None)
+    k = killer
     raise _FitFailure(
         f"the creases do not lie on any box-pleat grid of at most {MAX_SIDE} squares across the "
         f"{W:.6g} × {H:.6g} sheet (e.g. {lab(owner[k])} ends at {fmt(pts[k] + origin)}, "
@@ -347,75 +345,87 @@ def fit_box_pleat_grid(
 
 
 def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarray, tol: float) -> list:
-    """For each segment (lattice coordinates), the sheet edges it covers.
+    """For each segment (lattice coordinates), the sheet edges it covers (vectorised).
 
-    A unit edge is covered when a probe point on it (at 0.382 of its length, away from crossings)
-    lies on the segment; pieces of a split hinge therefore all map to that one hinge.
+    A unit edge is covered when a probe point on it (at 0.382 of its length, away from crossings
+    and midpoints) lies on the segment, so pieces of a split hinge all map to that one hinge.
+    Edges off the sheet's hinges (a diagonal of the wrong parity) are reported as -1.
     """
-    out = [np.zeros(0, dtype=np.int64) for _ in range(len(lp))]
+    N = len(lp)
     d = lq - lp
     cls = _direction_class(d, max(tol, 1e-9) * 4)
-    for k in np.flatnonzero(use):
-        c = cls[k]
-        if c < 0:
-            continue
-        a = _AXES[c]
-        # Lattice line through the segment as base + t·a, t integer at lattice points.
-        x, y = lp[k]
-        base = {0: (0.0, round(y)), 1: (round(x), 0.0), 2: (0.0, round(y - x)), 3: (0.0, round(y + x))}[c]
-        line = np.array(base, dtype=float)
-        ti = 1 if c == 1 else 0
-        lo, hi = sorted((float(lp[k][ti]), float(lq[k][ti])))
-        steps = np.arange(math.floor(lo - 1e-9), math.ceil(hi + 1e-9))
-        probe = steps + 0.382
-        inside = (probe >= lo - tol) & (probe <= hi + tol)
-        s = steps[inside]
-        if not len(s):
-            continue
-        a_pts = line[None, :] + s[:, None] * a[None, :]
-        b_pts = a_pts + a[None, :]
-        ai, bi = np.round(a_pts).astype(np.int64), np.round(b_pts).astype(np.int64)
-        on = (
-            (ai >= 0).all(1) & (bi >= 0).all(1) & (ai[:, 0] <= sheet.nx) & (bi[:, 0] <= sheet.nx)
-            & (ai[:, 1] <= sheet.ny) & (bi[:, 1] <= sheet.ny)
-        )
-        e = np.full(len(ai), -1)
-        e[on] = sheet.edge_indices(
-            sheet.vertex_index(ai[on, 0], ai[on, 1]), sheet.vertex_index(bi[on, 0], bi[on, 1])
-        )
-        out[k] = e
+    sel = np.flatnonzero(use & (cls >= 0))
+    c = cls[sel]
+    x, y = lp[sel, 0], lp[sel, 1]
+    # The lattice line through each segment as base + t·axis, t integer at lattice points.
+    base = np.zeros((len(sel), 2))
+    base[c == 0, 1] = np.round(y[c == 0])
+    base[c == 1, 0] = np.round(x[c == 1])
+    base[c == 2, 1] = np.round(y[c == 2] - x[c == 2])
+    base[c == 3, 1] = np.round(y[c == 3] + x[c == 3])
+    ti = (c == 1).astype(int)
+    ta = lp[sel, ti] if len(sel) else np.zeros(0)
+    tb = lq[sel, ti] if len(sel) else np.zeros(0)
+    lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
+    first = np.ceil(lo - 0.382 - tol).astype(np.int64)
+    last = np.floor(hi - 0.382 + tol).astype(np.int64)
+    count = np.maximum(last - first + 1, 0)
+    owner = np.repeat(np.arange(len(sel)), count)
+    step = first[owner] + (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count))
+    axis = _AXES[c[owner]]
+    a_pts = np.round(base[owner] + step[:, None] * axis).astype(np.int64)
+    b_pts = a_pts + axis.astype(np.int64)
+    on = (
+        (a_pts >= 0).all(1) & (b_pts >= 0).all(1) & (a_pts[:, 0] <= sheet.nx) & (b_pts[:, 0] <= sheet.nx)
+        & (a_pts[:, 1] <= sheet.ny) & (b_pts[:, 1] <= sheet.ny)
+    )
+    e = np.full(len(owner), -1, dtype=np.int64)
+    e[on] = sheet.edge_indices(
+        sheet.vertex_index(a_pts[on, 0], a_pts[on, 1]), sheet.vertex_index(b_pts[on, 0], b_pts[on, 1])
+    )
+    out = [np.zeros(0, dtype=np.int64) for _ in range(N)]
+    for k, part in zip(sel, np.split(e, np.cumsum(count)[:-1])):
+        out[k] = part
     return out
 
 
 def design_from_fit(fit: GridFit, angles: np.ndarray, labels, name: str, description: str, where: str) -> Design:
-    """Assign each segment's angle to the hinges it covers; errors name the segment."""
+    """Assign each segment's angle to the hinges it covers (vectorised); errors name the segment.
+
+    Two segments covering one hinge must agree on its angle; a folding segment must not lie on
+    the boundary or on a diagonal of the wrong parity.
+    """
     sheet = fit.sheet
+    counts = np.array([len(h) for h in fit.segment_hinges], dtype=np.int64)
+    seg = np.repeat(np.arange(len(counts)), counts)
+    e = np.concatenate(fit.segment_hinges) if len(seg) else np.zeros(0, dtype=np.int64)
+    ang = np.asarray(angles, float)[seg]
+    bad = np.flatnonzero(e < 0)
+    if len(bad):
+        raise DesignError(
+            f"{labels(seg[bad[0]])} runs along a diagonal that is not a hinge of the "
+            f"{sheet.nx}×{sheet.ny} box-pleat grid",
+            where,
+        )
+    bad = np.flatnonzero((ang < -180.0) | (ang > 180.0))
+    if len(bad):
+        raise DesignError(f"{labels(seg[bad[0]])} has fold angle {ang[bad[0]]:g}, outside [-180, 180]", where)
+    bad = np.flatnonzero(~sheet.edges_is_hinge[e] & (ang != 0))
+    if len(bad):
+        raise DesignError(f"{labels(seg[bad[0]])} lies on the sheet boundary but has fold angle {ang[bad[0]]:g}", where)
+    order = np.lexsort((seg, e))
+    e, ang, seg = e[order], ang[order], seg[order]
+    same = np.r_[False, e[1:] == e[:-1]]
+    clash = np.flatnonzero(same & np.r_[False, ang[1:] != ang[:-1]])
+    if len(clash):
+        k = clash[0]
+        raise DesignError(
+            f"{sheet.edge_label(e[k])} is covered by {labels(seg[k - 1])} (angle {ang[k - 1]:g}) and "
+            f"{labels(seg[k])} (angle {ang[k]:g}): inconsistent angles",
+            where,
+        )
     a = np.zeros(sheet.num_edges)
-    owner = np.full(sheet.num_edges, -1)
-    for k, hs in enumerate(fit.segment_hinges):
-        if not len(hs):
-            continue
-        if (hs < 0).any():
-            raise DesignError(
-                f"{labels(k)} runs along a diagonal that is not a hinge of the {sheet.nx}×{sheet.ny} "
-                f"box-pleat grid",
-                where,
-            )
-        ang = float(angles[k])
-        if not -180.0 <= ang <= 180.0:
-            raise DesignError(f"{labels(k)} has fold angle {ang:g}, outside [-180, 180]", where)
-        bnd = hs[~sheet.edges_is_hinge[hs]]
-        if len(bnd) and ang != 0:
-            raise DesignError(f"{labels(k)} lies on the sheet boundary but has fold angle {ang:g}", where)
-        for e in hs:
-            if owner[e] >= 0 and a[e] != ang:
-                raise DesignError(
-                    f"{sheet.edge_label(e)} is covered by {labels(owner[e])} (angle {a[e]:g}) and "
-                    f"{labels(k)} (angle {ang:g}): inconsistent angles",
-                    where,
-                )
-            if owner[e] < 0 or ang != 0:
-                a[e], owner[e] = ang, k
+    a[e] = ang
     a[~sheet.edges_is_hinge] = 0.0
     description = " ".join(t for t in (description, fit.describe()) if t)
     return Design(name=name, sheet=sheet, fold_angles=a, description=description)
@@ -462,6 +472,15 @@ def _array(frame: dict, key: str, where: str, dtype=float, width=None, required=
     if not isinstance(value, list):
         raise FormatError(f"{key} must be a list", where)
     if width is not None:
+        try:
+            fast = np.array(value)
+        except ValueError:  # ragged rows
+            fast = None
+        if (
+            fast is not None and fast.ndim == 2 and fast.shape[1] in width and fast.dtype.kind in "iuf"
+            and np.isfinite(fast).all()
+        ) or (fast is not None and fast.size == 0):
+            return fast.astype(dtype).reshape(len(value), -1)
         for k, row in enumerate(value):
             if not isinstance(row, list) or len(row) not in width or not all(_is_num(x) for x in row):
                 raise FormatError(f"{key}[{k}] must be a list of {'/'.join(map(str, width))} numbers, got {json.dumps(row)[:60]}", where)

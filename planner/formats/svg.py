@@ -316,7 +316,10 @@ def _attr_float(node: _Node, key: str, where: str, default=None) -> float:
         if default is None:
             raise FormatError(f"<{node.tag}> is missing {key}", where)
         return default
-    v = re.sub(r"(px)?\s*$", "", v.strip())
+    try:
+        x = float(v)
+    except ValueError:
+        v = re.sub(r"(px)?\s*$", "", v.strip())
     try:
         x = float(v)
     except ValueError:
@@ -373,7 +376,8 @@ def svg_segments(text: str, filename: str = "<svg>"):
         st = _style(node, rules)
         if st.get("display", "").strip() == "none" or st.get("visibility", "").strip() in ("hidden", "collapse"):
             return
-        M = M @ _transform(node.attrs.get("transform"), where)
+        if node.attrs.get("transform"):
+            M = M @ _transform(node.attrs["transform"], where)
         style = dict(inherited)
         for key in ("stroke", "stroke-opacity"):
             if key in st:
@@ -387,13 +391,18 @@ def svg_segments(text: str, filename: str = "<svg>"):
         if not polys:
             return
         stroke = style.get("stroke")
-        try:
-            rgb = _color(stroke) if stroke is not None else None
-        except ValueError:
-            raise FormatError(f"cannot read stroke colour {stroke!r}", where) from None
-        if rgb is None:
+        if stroke is None:
             return  # unstroked shapes (fills, backgrounds) draw no lines
-        kind = _kind(rgb)
+        if stroke not in kinds_of:
+            try:
+                rgb = _color(stroke)
+            except ValueError:
+                raise FormatError(f"cannot read stroke colour {stroke!r}", where) from None
+            kinds_of[stroke] = None if rgb is None else (_kind(rgb) or "?")
+        kind = kinds_of[stroke]
+        if kind is None:
+            return
+        kind = None if kind == "?" else kind
         label = f"<{node.tag}> at line {node.line}"
         if kind is None:
             raise FormatError(
@@ -408,16 +417,19 @@ def svg_segments(text: str, filename: str = "<svg>"):
             pts = np.array(poly, float).reshape(-1, 2)
             if len(pts) < 2:
                 continue
-            h = np.c_[pts, np.ones(len(pts))] @ M.T
-            for a, b in zip(h[:-1, :2], h[1:, :2]):
-                P.append(a)
-                Q.append(b)
-                kinds.append(kind)
-                opac.append(alpha)
-                labels.append(label)
+            h = pts @ M[:2, :2].T + M[:2, 2]
+            P.append(h[:-1])
+            Q.append(h[1:])
+            n = len(h) - 1
+            kinds.extend([kind] * n)
+            opac.extend([alpha] * n)
+            labels.extend([label] * n)
 
+    kinds_of: dict = {}
     walk(root, np.eye(3), {}, decimal.Decimal(1), 0)
-    return np.array(P).reshape(-1, 2), np.array(Q).reshape(-1, 2), kinds, opac, labels
+    if not P:
+        return np.zeros((0, 2)), np.zeros((0, 2)), kinds, opac, labels
+    return np.concatenate(P), np.concatenate(Q), kinds, opac, labels
 
 
 def read_svg(text: str, filename: str = "<svg>") -> Design:
