@@ -126,7 +126,7 @@ def _check_motion(design: Design, motion: Motion, k: int) -> Motion:
             f"{design.sheet.nx}×{design.sheet.ny}",
             f"motion {k} ({design.name})",
         )
-    if motion.num_samples < 2 or np.any(motion.fold_angles[0] != 0):
+    if motion.num_samples < 2 or not np.allclose(motion.fold_angles[0], 0.0, atol=1e-6):
         raise DesignError("a motion must have at least two samples and start flat", f"motion {k} ({design.name})")
     last = motion.fold_angles[-1]
     if not np.allclose(last, design.fold_angles, atol=1e-6):
@@ -324,7 +324,11 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
 
 
 def _report(searches: dict, thread_search: dict | None) -> dict:
-    """Best and worst value of every objective (the paper's Table V), with orientations."""
+    """Best and worst value of every objective (the paper's Table V), with orientations.
+
+    In the thread model ``actuators`` is the thread count (metric ``threads``) and the edge
+    model's count moves to ``edge_actuators``.
+    """
     rep = {}
     for o in OBJECTIVES:
         s = searches[o]
@@ -338,7 +342,9 @@ def _report(searches: dict, thread_search: dict | None) -> dict:
             "combinations": s.combinations,
         }
     if thread_search is not None:
-        rep["threads"] = {
+        # In the thread model the actuators objective counts threads (one actuator each).
+        rep["edge_actuators"] = rep.pop("actuators")
+        rep["actuators"] = {
             "metric": "threads",
             "best": thread_search["best"],
             "worst": thread_search["worst"],

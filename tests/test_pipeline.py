@@ -203,7 +203,9 @@ def test_thread_model_puts_threads_in_plan_json():
     assert doc["model"] == "thread"
     assert doc["metrics"]["threads"] == len(doc["threads"]) == p.threading.num_threads > 0
     assert doc["metrics"]["actuators"] == doc["metrics"]["threads"] == len(doc["actuators"])
-    assert doc["report"]["threads"]["best"] == doc["metrics"]["threads"]
+    assert doc["report"]["actuators"]["metric"] == "threads"
+    assert doc["report"]["actuators"]["best"] == doc["metrics"]["threads"]
+    assert doc["report"]["edge_actuators"]["best"] <= doc["metrics"]["edge_actuators"]
     assert "threads.svg" in p.files()
     from planner.threading import validate_threading
 
