@@ -218,3 +218,30 @@ def test_progress_is_reported_in_order():
     plan(designs, motions=motions, progress=lambda stage, f: seen.append((stage, f)))
     fr = [f for _, f in seen]
     assert fr == sorted(fr) and fr[-1] == 1.0 and seen[-1][0] == "done"
+
+
+def test_thread_model_orientation_equals_brute_force_over_all_combinations():
+    """The thread count has no bound, so the reduced space is enumerated: its best and worst
+    equal threading every one of the 8^k combinations."""
+    import itertools
+
+    from planner.groups import group_plan
+    from planner.threading import NoThreadingError, threading
+
+    a_lines = [("h", 1, 180.0), ("h", 2, -180.0)]
+    b_lines = [("v", 1, -180.0)]
+    a, b = lines_design("a", 4, a_lines), lines_design("b", 4, b_lines)
+    ma = staged_motion(a, a_lines, [(0.0, 0.3), (0.4, 0.8)], 4)
+    mb = staged_motion(b, b_lines, [(0.2, 0.6)], 4)
+    p = plan([a, b], model="thread", motions=[ma, mb])
+    plans = [phase_plan(m, DEFAULT_EPSILON) for m in (ma, mb)]
+    counts = []
+    for combo in itertools.product(ORIENTATIONS, repeat=2):
+        gp = group_plan([pp.oriented(o) for pp, o in zip(plans, combo)])
+        try:
+            counts.append(threading(gp.sheet, [list(g.folds) for g in gp.groups]).num_threads)
+        except NoThreadingError:
+            pass
+    rep = p.report["actuators"]
+    assert (rep["best"], rep["worst"]) == (min(counts), max(counts))
+    assert p.metrics["threads"] == min(counts)
