@@ -943,7 +943,7 @@ def _dumps(doc: dict) -> str:
 def _dump_value(v, indent: int = 2) -> str:
     if isinstance(v, list) and v and isinstance(v[0], list):
         pad = " " * (indent + 2)
-        return "[\n" + ",\n".join(pad + json.dumps(r) for r in v) + "\n" + " " * indent + "]"
+        return "[\n" + ",\n".join(pad + json.dumps(r, separators=(",", ":")) for r in v) + "\n" + " " * indent + "]"
     return json.dumps(v, ensure_ascii=False)
 
 
