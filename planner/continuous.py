@@ -567,7 +567,11 @@ class _Planner:
         backtracks = 0
         while True:
             if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
-                path.append(np.zeros_like(rho))
+                # snap the last (nearly flat) sample to exactly flat
+                if len(path) > 1:
+                    path[-1] = np.zeros_like(rho)
+                else:
+                    path.append(np.zeros_like(rho))
                 return path
             if len(path) > self.max_steps:
                 self.fail(rho, free, f"no flat state after {self.max_steps} steps")

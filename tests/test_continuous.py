@@ -1,0 +1,217 @@
+"""Continuous planner (planner/continuous.py): kinematic oracles, the tray, simple-fold stacks."""
+
+import math
+
+import numpy as np
+import pytest
+
+from helpers import tray4
+from planner.collision import motion_penetration
+from planner.continuous import (
+    closure_error,
+    continuous_plan,
+    folded_line_groups,
+    pattern_linkage,
+    rigid_unfold,
+    simple_fold_design,
+    star_linkage,
+)
+from planner.design import Crease, Design
+from planner.errors import PlanningError
+from planner.folded_state import folded_state, vertex_closure
+
+
+# ------------------------------------------------------------------ degree-4 vertex laws
+def _sectors(rng):
+    a = rng.uniform(0.15, 1.45)
+    b = rng.uniform(0.15, 1.45)
+    if abs(a - b) < 0.05:
+        b = a + 0.1
+    return a, b
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_degree4_mode_I_tan_law(seed):
+    """DESIGN §3.2: sectors (α, β, π−α, π−β); mode I ρ3 = ρ1, ρ4 = −ρ2, tan(ρ2/2) = −p tan(ρ1/2)."""
+    rng = np.random.default_rng(seed)
+    a, b = _sectors(rng)
+    link = star_linkage(np.degrees([a, b, math.pi - a, math.pi - b]))
+    p = math.cos((a + b) / 2) / math.cos((a - b) / 2)
+    r1 = rng.uniform(0.5, 2.9) * rng.choice([-1, 1])
+    r2 = 2 * math.atan(-p * math.tan(r1 / 2))
+    path = rigid_unfold(link, np.array([r1, r2, r1, -r2]))
+    A = path.fold_angles
+    assert path.reached_flat and np.all(A[-1] == 0)
+    assert len(A) > 20
+    assert np.abs(np.tan(A[:, 1] / 2) + p * np.tan(A[:, 0] / 2)).max() < 1e-6
+    assert np.abs(A[:, 2] - A[:, 0]).max() < 1e-6
+    assert np.abs(A[:, 3] + A[:, 1]).max() < 1e-6
+    assert max(closure_error(link, r).max() for r in A) < 1e-8
+    assert np.degrees(np.abs(np.diff(A, axis=0))).max() < 3.0
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_degree4_mode_II_tan_law(seed):
+    """Mode II: ρ3 = −ρ1, ρ4 = ρ2, tan(ρ1/2) = q tan(ρ2/2), q = sin((α−β)/2)/sin((α+β)/2)."""
+    rng = np.random.default_rng(100 + seed)
+    a, b = _sectors(rng)
+    link = star_linkage(np.degrees([a, b, math.pi - a, math.pi - b]))
+    q = math.sin((a - b) / 2) / math.sin((a + b) / 2)
+    r2 = rng.uniform(0.5, 2.9) * rng.choice([-1, 1])
+    r1 = 2 * math.atan(q * math.tan(r2 / 2))
+    path = rigid_unfold(link, np.array([r1, r2, -r1, r2]))
+    A = path.fold_angles
+    assert path.reached_flat
+    assert np.abs(np.tan(A[:, 0] / 2) - q * np.tan(A[:, 1] / 2)).max() < 1e-6
+    assert np.abs(A[:, 2] + A[:, 0]).max() < 1e-6
+    assert np.abs(A[:, 3] - A[:, 1]).max() < 1e-6
+
+
+def test_box_pleat_degree4_reference():
+    """α = 45°, β = 90°: ρ1 = 90° gives (90, −45, 90, 45), and the flow keeps p = √2 − 1."""
+    link = star_linkage([45, 90, 135, 90])
+    rho = np.radians([90, -45, 90, 45])
+    assert closure_error(link, rho).max() < 1e-14
+    A = rigid_unfold(link, rho).fold_angles
+    assert np.abs(np.tan(A[:, 1] / 2) + (math.sqrt(2) - 1) * np.tan(A[:, 0] / 2)).max() < 1e-6
+
+
+def _miura(n=4, shift=0.6, h=1.0):
+    """An n × n grid of Miura-ori vertices: straight rows y = j·h, zigzag columns offset by ``shift``."""
+    idx = lambda i, j: i * n + j  # noqa: E731
+    xy = np.array([[i + (j % 2) * shift, j * h] for i in range(n) for j in range(n)], float)
+    ev, kind = [], []
+    for i in range(n):
+        for j in range(n):
+            if i + 1 < n:
+                ev.append((idx(i, j), idx(i + 1, j)))
+                kind.append(("straight", i, j))
+            if j + 1 < n:
+                ev.append((idx(i, j), idx(i, j + 1)))
+                kind.append(("zigzag", i, j))
+    interior = [idx(i, j) for i in range(1, n - 1) for j in range(1, n - 1)]
+    boundary = [
+        (k == "zigzag" and i in (0, n - 1)) or (k == "straight" and j in (0, n - 1)) for k, i, j in kind
+    ]
+    return xy, np.array(ev), kind, interior, np.array(boundary)
+
+
+def test_miura_cell_follows_its_law():
+    """Miura-ori (α = β): |tan(ρ_straight/2)| = cos α |tan(ρ_zigzag/2)| at every vertex, every sample."""
+    xy, ev, kind, interior, boundary = _miura()
+    link = pattern_linkage(xy, ev, interior)
+    alpha = math.atan2(1.0, 0.6)  # sector between a straight crease and a zigzag crease
+    rz = 2.4
+    rs = 2 * math.atan(math.cos(alpha) * math.tan(rz / 2))
+    rho = np.array(
+        [rz * (-1) ** i if k == "zigzag" else -rs * (-1) ** (i + j) for k, i, j in kind], float
+    )
+    rho[boundary] = 0.0
+    assert closure_error(link, rho).max() < 1e-12
+    A = rigid_unfold(link, rho).fold_angles
+    z = np.array([k == "zigzag" for k, _, _ in kind]) & ~boundary
+    s = np.array([k == "straight" for k, _, _ in kind]) & ~boundary
+    tz, ts = np.abs(np.tan(A[:, z] / 2)), np.abs(np.tan(A[:, s] / 2))
+    assert np.ptp(tz, axis=1).max() < 1e-6 and np.ptp(ts, axis=1).max() < 1e-6
+    assert np.abs(ts - math.cos(alpha) * tz[:, :1]).max() < 1e-6
+    assert np.all(A[-1] == 0) and len(A) > 50
+
+
+# ------------------------------------------------------------------ the tray
+def _interp(motion, edge, value, others):
+    """Angles of ``others`` where ``edge`` passes ``value`` (linear between bracketing samples)."""
+    a = motion.fold_angles[:, edge]
+    k = int(np.flatnonzero((a[:-1] - value) * (a[1:] - value) <= 0)[0])
+    t = (value - a[k]) / (a[k + 1] - a[k])
+    return [(1 - t) * motion.fold_angles[k, e] + t * motion.fold_angles[k + 1, e] for e in others]
+
+
+@pytest.mark.parametrize("branch", ["inside", "outside"])
+def test_tray_unfolds_on_its_branch(branch):
+    d = tray4(branch)
+    m = continuous_plan(d)
+    s = d.sheet
+    wall = s.edge_at((1, 1), (2, 1))
+    side, diag, other = s.edge_at((0, 1), (1, 1)), s.edge_at((0, 0), (1, 1)), s.edge_at((1, 0), (1, 1))
+    A = m.fold_angles
+    assert np.all(A[0] == 0) and np.array_equal(A[-1], d.fold_angles)
+    assert m.closure.max() <= 1e-8
+    sign = 1 if branch == "inside" else -1
+    # the diagonal keeps the sign it was given all the way (it never wraps through ±180°)
+    assert np.all(sign * A[1:, diag] < 0)
+    got = _interp(m, wall, 60.0, [side, diag, other])
+    want = [108.7, -120.0, 108.7] if branch == "inside" else [-26.9, 120.0, -26.9]
+    assert np.allclose(got, want, atol=0.1), got
+    assert motion_penetration(m) is None
+
+
+# ------------------------------------------------------------------ simple-fold stacks
+STACKS = [
+    (4, [("x", 2, 180), ("y", 2, -180), ("x", 1, 90)]),
+    (4, [("d", 0, 180), ("x", 2, 180), ("y", 2, 90)]),
+    (8, [("x", 4, 180), ("y", 4, 180), ("d", 0, 180), ("x", 2, 90)]),
+    (8, [("y", 4, -180), ("x", 4, 180), ("x", 2, -180), ("y", 2, 90)]),
+    (8, [("a", 8, 180), ("x", 4, 180), ("y", 2, 90)]),
+    (12, [("x", 6, 180), ("y", 6, -180), ("x", 3, 180), ("y", 3, 90)]),
+    (16, [("x", 8, 180), ("y", 8, 180), ("x", 4, -180), ("y", 4, 180), ("x", 2, 90)]),
+]
+
+
+@pytest.mark.parametrize("n,folds", STACKS, ids=[f"{n}x{n}-{len(f)}folds" for n, f in STACKS])
+def test_simple_fold_stacks_unfold(n, folds):
+    d = simple_fold_design("stack", n, n, folds)
+    assert folded_state(d).max_closure < 1e-9
+    m = continuous_plan(d, check_penetration=False)
+    A = m.fold_angles
+    assert np.all(A[0] == 0) and np.array_equal(A[-1], d.fold_angles)
+    assert np.abs(A).max() <= 180.0
+    assert np.abs(np.diff(A, axis=0)).max() <= 3.0
+    assert np.all(np.diff(m.times) >= 0) and m.times[0] == 0 and m.times[-1] == 1
+    closure = [vertex_closure(d.sheet, np.radians(a)).max() for a in A]
+    assert max(closure) <= 1e-8
+    # only the design's creases ever move
+    moving = np.flatnonzero(np.abs(A).max(axis=0) > 0)
+    assert set(moving) <= set(d.creases)
+    assert motion_penetration(m) is None
+
+
+def test_flipped_180_sign_is_reported_unreachable():
+    """Fold in half, then in half again with the same valley on both layers: it closes, but
+    Maekawa fails at the centre and no penetration-free motion reaches it."""
+    d = simple_fold_design("quarter", 4, 4, [("x", 2, 180), ("y", 2, 180)])
+    s = d.sheet
+    a = d.fold_angles.copy()
+    for i in range(4):
+        a[s.edge_at((i, 2), (i + 1, 2))] = 180.0
+    bad = d.with_angles(a)
+    assert folded_state(bad).max_closure < 1e-9
+    with pytest.raises(PlanningError) as err:
+        continuous_plan(bad)
+    msg = str(err.value)
+    assert "cannot unfold" in msg and "(2,2)" in msg
+    assert err.value.configuration.shape == (s.num_edges,)
+
+
+def test_open_design_is_refused():
+    d = Design.from_creases("bad", 2, 2, [Crease((1, 1), (2, 1), 90)])
+    with pytest.raises(PlanningError, match="does not close"):
+        continuous_plan(d)
+
+
+def test_flat_design_and_progress():
+    d = Design.from_creases("flat", 2, 2, [])
+    m = continuous_plan(d)
+    assert m.num_samples >= 1 and np.all(m.fold_angles == 0)
+    seen = []
+    d = simple_fold_design("half", 4, 4, [("x", 2, 90)])
+    m = continuous_plan(d, progress=seen.append)
+    assert seen and seen[-1] == 1.0 and all(b >= a for a, b in zip(seen, seen[1:]))
+    assert m.info["steps"] > 0 and m.info["wall_time_s"] > 0 and "strategy" in m.info
+
+
+def test_folded_line_groups_of_a_stack():
+    d = simple_fold_design("s", 8, 8, [("x", 4, 180), ("y", 4, 180), ("d", 0, 180)])
+    groups = folded_line_groups(d, np.radians(d.fold_angles), d.creases)
+    # the x = 4 and y = 4 creases land on one line after the diagonal fold; the diagonals on another
+    assert sorted(len(g) for g in groups) == [16, 16]
+    assert sum(len(g) for g in groups) == len(d.creases)
