@@ -282,9 +282,8 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     interval is a pause if every crease is stationary on it; the first (flat) and last (design)
     intervals are pauses by definition. Phase i runs from pause i to pause i + 1 and lists the
     creases whose value changes in between, with the median of their samples during pause i + 1
-    rounded to an actuator angle (where a crease moves for the last time, the design's own angle, rounded). Ties round
-    away from zero.
-    O(C·T·log T) for C creases and T samples.
+    rounded to an actuator angle (in the phase where a crease moves for the last time, the
+    design's own angle, rounded). Ties round away from zero. O(C·T) for C creases, T samples.
     """
     steps = step_functions(motion, epsilon)
     v, times = steps.values, motion.times
