@@ -1,0 +1,99 @@
+"""PNG pictures of a folded state (matplotlib's mplot3d, Agg backend, imported lazily).
+
+Tiles are drawn with the sheet's two sides in two colours (top side, the +z side of the flat
+sheet, in warm paper; bottom side in grey-blue), so layers folded over show which way they face.
+Creases are drawn along their folded position in the paper's colours: mountain red, valley blue
+(DESIGN §2). mplot3d sorts polygons by depth one by one, so stacked coincident layers can show
+either colour; it is a picture, not a proof — the tests check the geometry.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from .folded_state import FoldedState
+
+TOP_COLOUR = "#f2d49b"
+BOTTOM_COLOUR = "#9fb4c9"
+MOUNTAIN_COLOUR = "#d62728"
+VALLEY_COLOUR = "#1f5fd6"
+
+
+def _view_direction(elev: float, azim: float) -> np.ndarray:
+    e, a = np.deg2rad(elev), np.deg2rad(azim)
+    return np.array([np.cos(e) * np.cos(a), np.cos(e) * np.sin(a), np.sin(e)])
+
+
+def render_png(
+    state: FoldedState,
+    path: str | Path,
+    title: str | None = None,
+    view: tuple[float, float] = (25.0, -60.0),
+    size: tuple[float, float] = (5.0, 4.2),
+    dpi: int = 110,
+) -> Path:
+    """Draw ``state`` to the PNG file ``path`` and return the path.
+
+    ``view`` = (elevation, azimuth) in degrees, as matplotlib's ``view_init``. A tile whose top
+    side faces the camera is drawn in ``TOP_COLOUR``, otherwise ``BOTTOM_COLOUR``.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+
+    sheet = state.design.sheet
+    faces = state.faces_coords  # (F, 3, 3)
+    normals = state.tile_rotations[:, :, 2]  # image of the flat sheet's +z (the top side)
+    towards_camera = normals @ _view_direction(*view) > 0
+    colours = np.where(towards_camera, TOP_COLOUR, BOTTOM_COLOUR)
+
+    polys, fills, edges = list(faces), list(colours), ["#6b5a3a"] * len(faces)
+    angles = state.design.fold_angles
+    creases = np.flatnonzero(angles != 0)
+    if len(creases):
+        # Creases as thin ribbons on both tiles, lifted towards the camera, in the same
+        # collection as the tiles so mplot3d depth-sorts them with the tiles (lines would not be).
+        cam = _view_direction(*view)
+        col = np.where(angles[creases] < 0, MOUNTAIN_COLOUR, VALLEY_COLOUR)
+        for side in (0, 1):
+            f = sheet.edges_faces[creases, side]
+            ev = sheet.edges_vertices[creases]
+            fv = sheet.faces_vertices[f]
+            P = faces[f, np.argmax(fv == ev[:, :1], axis=1)]
+            Q = faces[f, np.argmax(fv == ev[:, 1:], axis=1)]
+            n = normals[f] * np.sign(normals[f] @ cam)[:, None]
+            centre = faces[f].mean(axis=1)
+            inward = centre - (P + Q) / 2
+            inward /= np.linalg.norm(inward, axis=1, keepdims=True)
+            lift = 0.012 * n
+            w = 0.045 * inward
+            ribbons = np.stack([P + lift, Q + lift, Q + w + lift, P + w + lift], axis=1)
+            polys += list(ribbons)
+            fills += list(col)
+            edges += list(col)
+
+    fig = plt.figure(figsize=size, dpi=dpi)
+    ax = fig.add_subplot(projection="3d")
+    poly = Poly3DCollection(polys, facecolors=fills, edgecolors=edges, linewidths=0.25, alpha=1.0)
+    ax.add_collection3d(poly)
+
+    lo, hi = faces.reshape(-1, 3).min(axis=0), faces.reshape(-1, 3).max(axis=0)
+    centre, half = (lo + hi) / 2, max((hi - lo).max() / 2, 0.5)
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.view_init(*view)
+    ax.set_axis_off()
+    if title:
+        ax.set_title(title)
+    fig.subplots_adjust(0, 0, 1, 0.93 if title else 1)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path

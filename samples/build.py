@@ -1,0 +1,188 @@
+"""Regenerate the sample designs ``samples/*.json`` (and their pictures) from authoring recipes.
+
+    python samples/build.py            # write samples/*.json
+    python samples/build.py --images   # also docs/img/<name>.png and docs/samples.md
+
+Each sample is a list of the safe building blocks of :mod:`planner.authoring` — simple folds of
+the whole stack, pleats and box corners — so a rigid motion from flat exists, and the designs
+reuse the same base lines (x, y = 2 and 6 on 8 × 8; the 4 × 4 tray is the 8 × 8 tray at half
+scale) so multi-design plans share hinges and groups, as the paper's do (An et al. 2011, §4).
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+if str(ROOT) not in sys.path:
+    sys.path.insert(0, str(ROOT))
+
+from planner.authoring import Box, Fold, Pleat, author  # noqa: E402
+
+#: name -> (nx, ny, operations, description, picture view (elev, azim))
+RECIPES = {
+    "tray": (
+        4,
+        4,
+        [Box((1, 1, 3, 3), 1, flaps="inside")],
+        "A 4 × 4 tray: a 2 × 2 base with walls one unit high on all four sides (valleys, +90°). "
+        "Each corner square folds in half along its diagonal (−180°) into a two-layer triangle "
+        "that tucks inside against the next wall (+180°) — the checked reference of DESIGN §2; "
+        "the sheet corner (0,0) lands on a wall-top midpoint.",
+        (28, -60),
+    ),
+    "tray8": (
+        8,
+        8,
+        [Box((2, 2, 6, 6), 2, flaps="inside")],
+        "The tray at 8 × 8: a 4 × 4 base with walls two units high and the corner flaps tucked "
+        "inside, exactly the 4 × 4 tray refined by 2 (every hinge of the tray becomes two), so "
+        "it shares every crease line with the tray and its base lines with the table.",
+        (28, -60),
+    ),
+    "cup": (
+        8,
+        8,
+        [Box((3, 3, 5, 5), 3, flaps="outside")],
+        "A cup that holds water: a 2 × 2 base and four walls three units high, closed at every "
+        "corner by the corner square folded into a two-layer flap. The flaps are taller than the "
+        "base is wide, so they fold against the outside of the walls (diagonal +180°, hinge "
+        "−180°); tucked inside they would sweep through the walls on the way (DESIGN §3 (d)). "
+        "Each flap reaches one unit past its wall, like a small fin.",
+        (24, -58),
+    ),
+    "table": (
+        8,
+        8,
+        [Box((2, 2, 6, 6), 2, flaps="outside", walls="down")],
+        "A table: a box turned upside down. The flat 4 × 4 top is the tray's base; its four "
+        "skirts fold down (mountains, −90°) and stand on one floor plane two units below, the "
+        "corner flaps folded flat against the outside of the skirts so each corner is a "
+        "three-layer leg. It shares the base lines x, y = 2, 6 with the 8 × 8 tray and the "
+        "elephant.",
+        (22, -60),
+    ),
+    "boat": (
+        8,
+        8,
+        [
+            Fold((8, 2), (0, 2), -180.0),
+            Fold((0, 6), (8, 6), -180.0),
+            Box((1, 3, 7, 5), 1, flaps="inside"),
+        ],
+        "A flat-bottomed boat (a punt): first the two outer strips fold under the sheet along "
+        "y = 2 and y = 6 (simple folds), then the doubled sheet folds into a long hull — a 6 × 2 "
+        "bottom with sides and ends one unit high, its corner flaps tucked inside. Every layer of "
+        "the hull carries the box's creases, with mountain and valley swapped on the layer lying "
+        "face down.",
+        (30, -65),
+    ),
+    "bench": (
+        8,
+        8,
+        [
+            Fold((1, 0), (1, 8), -90.0),
+            Fold((3, 8), (3, 0), 90.0),
+            Fold((5, 8), (5, 0), -180.0),
+        ],
+        "A bench from three parallel folds across the sheet: a front leg one unit high "
+        "(x = 1, mountain), a seat two units deep, a back rising two units above the seat "
+        "(x = 3, valley), and the rest of the sheet folded down behind the back (x = 5, −180°) "
+        "into the back legs, which reach the same floor as the front leg.",
+        (22, -35),
+    ),
+    "airplane": (
+        8,
+        8,
+        [
+            Fold((4, 8), (8, 4), 180.0),
+            Fold((8, 4), (4, 0), 180.0),
+            Fold((0, 4), (8, 4), 180.0),
+            Fold((8, 2), (0, 2), -90.0, only=(0, 0, 8, 4)),
+            Fold((8, 2), (0, 2), 90.0, only=(0, 4, 8, 8)),
+        ],
+        "A paper airplane of simple folds: the two corners of the nose edge fold to the centre "
+        "line (diagonal valleys), the sheet folds in half along the centre line with the flaps "
+        "inside, and the two wings fold out at 90° on either side of a fuselage two units deep — "
+        "the wing fold crosses every layer of the stack, mountain on some and valley on others.",
+        (18, -125),
+    ),
+    "elephant": (
+        8,
+        8,
+        [
+            Fold((0, 6), (8, 6), 180.0),
+            Box(
+                (2, 2, 6, 4),
+                2,
+                flaps=("outside", "extend", "extend", "outside"),
+                walls="down",
+                turn=("ccw", "ccw", "cw", "cw"),
+            ),
+        ],
+        "An elephant: a table-like body — a 4 × 2 back on skirts two units high standing on the "
+        "floor — whose head end carries two big ears: the front corner squares, instead of "
+        "folding against a wall, continue the face out sideways as triangles, their other half "
+        "folded under along the diagonal. The strip left over beyond the body first folds over "
+        "along y = 6 and doubles one flank.",
+        (22, -30),
+    ),
+}
+
+
+def build(name: str):
+    nx, ny, ops, description, _ = RECIPES[name]
+    return author(name, nx, ny, ops, description)
+
+
+def main(argv: list[str]) -> int:
+    from planner.formats.design_json import write_design_json
+
+    images = "--images" in argv
+    for name in RECIPES:
+        design = build(name)
+        (HERE / f"{name}.json").write_text(write_design_json(design), encoding="utf-8")
+        print(f"samples/{name}.json: {len(design.creases)} creased hinges")
+    if images:
+        write_images()
+    return 0
+
+
+def write_images() -> None:
+    from planner.folded_state import folded_state
+    from planner.render import render_png
+    from planner.samples import load_sample
+
+    lines = [
+        "# Sample designs",
+        "",
+        "The bundled samples (`selffold samples`; files in `samples/`, regenerated by "
+        "`python samples/build.py --images`). Each is built by the authoring helper "
+        "(`planner/authoring.py`) from simple folds of the whole stack, pleats and box corners, "
+        "every crease at ±90° or ±180°, and folds to a closed state (residual ≤ 1e-9) with no two "
+        "tiles crossing. Pictures are rendered by `planner/render.py`: the sheet's top side warm, "
+        "its bottom side grey-blue, mountains red, valleys blue.",
+        "",
+    ]
+    for name, (nx, ny, ops, description, view) in RECIPES.items():
+        design = load_sample(name)
+        state = folded_state(design)
+        render_png(state, ROOT / "docs" / "img" / f"{name}.png", title=f"{name} ({nx} × {ny})", view=view)
+        lines += [
+            f"## {name}",
+            "",
+            f"![{name}](img/{name}.png)",
+            "",
+            description,
+            f" {len(design.creases)} creased hinges; closure residual {state.max_closure:.1e}.",
+            "",
+        ]
+        print(f"docs/img/{name}.png")
+    (ROOT / "docs" / "samples.md").write_text("\n".join(lines), encoding="utf-8")
+    print("docs/samples.md")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
