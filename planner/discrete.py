@@ -131,15 +131,54 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
         return np.zeros((C, T), dtype=bool)
     # Creases often share a trajectory (a long crease split into hinges, symmetric creases):
     # segment each distinct row once.
+    width = 2.0 * float(epsilon) + _SLACK
     if C > 1:
-        key = x @ np.cos(np.arange(T) * 0.7548776662466927 + 0.5)  # generic weights; verified below
-        _, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+        weights = np.cos(np.arange(T) * 0.7548776662466927 + 0.5)  # generic; results verified
+        _, first, inverse = np.unique(x @ weights, return_index=True, return_inverse=True)
         if len(first) < C and np.array_equal(x[first][inverse], x):
             return greedy_segments(x[first], epsilon, method)[inverse]
-    width = 2.0 * float(epsilon) + _SLACK
+        # Planned motions give the hinges of one crease line trajectories equal up to round-off:
+        # sweep one row per near-equal class and keep its cuts for every member whose own sweep
+        # provably makes the same cuts (checked exactly below); sweep the others themselves.
+        _, first, inverse = np.unique(np.round(x, 6) @ weights, return_index=True, return_inverse=True)
+        if len(first) < C // 2:
+            starts = _sweep(x[first], width, method)[inverse]
+            bad = ~_same_sweep(x, starts, width)
+            if bad.any():
+                starts[bad] = _sweep(x[bad], width, method)
+            return starts
+    return _sweep(x, width, method)
+
+
+def _sweep(x: np.ndarray, width: float, method: str) -> np.ndarray:
+    C = len(x)
     if method == "rows" or (method == "auto" and C <= _ROWS_CUTOFF):
         return _sweep_rows(x, width)
     return _sweep_blocks(x, width)
+
+
+def _same_sweep(x: np.ndarray, starts: np.ndarray, width: float) -> np.ndarray:
+    """(C,) True where the greedy sweep of row ``x[c]`` cuts exactly at ``starts[c]``.
+
+    The sweep cuts at t iff the run since the last cut still fits before t and no longer fits
+    with t: so every step must fit, and every step extended by the next step's first sample
+    must not.
+    """
+    C, T = x.shape
+    flat = x.ravel()
+    seg = np.flatnonzero(starts.ravel())
+    hi = np.maximum.reduceat(flat, seg)
+    lo = np.minimum.reduceat(flat, seg)
+    fits = hi - lo <= width
+    row = seg // T
+    nxt = seg[1:]
+    inner = row[1:] == row[:-1]  # the next step is on the same row
+    ext_hi = np.maximum(hi[:-1], flat[nxt])
+    ext_lo = np.minimum(lo[:-1], flat[nxt])
+    overflows = np.ones(len(seg), dtype=bool)
+    overflows[:-1] = ~inner | (ext_hi - ext_lo > width)
+    ok = fits & overflows
+    return np.bincount(row, weights=~ok, minlength=C) == 0
 
 
 def fewest_steps(samples, epsilon: float) -> np.ndarray:

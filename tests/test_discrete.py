@@ -72,6 +72,19 @@ def test_row_and_column_sweeps_agree(seed, C, T, eps):
     assert np.array_equal(greedy_segments(x, eps, "rows"), greedy_segments(x, eps, "blocks"))
 
 
+@settings(max_examples=80, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([1.0, 2.5, 5.0]), st.sampled_from([0.0, 1e-9, 1e-7]))
+def test_near_equal_rows_segment_exactly_like_their_own_sweeps(seed, eps, noise):
+    """Rows equal up to round-off share one sweep only where that is provably exact: samples
+    on exact 2ε ties (integer walks) make the noise flip cuts, and those rows are redone."""
+    rng = np.random.default_rng(seed)
+    base = np.round(rng.normal(size=(3, 70)).cumsum(axis=1) * 2.5)
+    x = base[rng.integers(0, 3, size=30)] + rng.normal(scale=noise, size=(30, 70))
+    got = greedy_segments(x, eps)
+    want = np.stack([greedy_segments(x[r : r + 1], eps, "rows")[0] for r in range(len(x))])
+    assert np.array_equal(got, want)
+
+
 def test_duplicate_rows_segment_like_distinct_rows():
     rng = np.random.default_rng(1)
     base = rng.normal(size=(3, 50)).cumsum(axis=1) * 4
