@@ -59,20 +59,57 @@ def test_diagonal_cp_folds_to_diagonal_folded():
     assert on.all() and rigid_residual(ours, expected) < 1e-12
 
 
+def test_flat_folded_form_unfolds_to_the_crease_pattern():
+    # diagonal-folded.fold has no crease-pattern frame: its faces, laid flat, give it back.
+    cp = read_fold(text("fold-spec/diagonal-cp.fold"), "diagonal-cp.fold")
+    d = read_fold(text("fold-spec/diagonal-folded.fold"), "diagonal-folded.fold")
+    assert d.sheet == cp.sheet and np.array_equal(d.fold_angles, cp.fold_angles)
+
+
+def test_square_twist_unfolds_onto_an_8_grid_and_folds_back():
+    # Hull's rigidly folded square twist (3-D foldedForm only, 6 decimals): unfolded it is an
+    # 8 × 8 box-pleat pattern; the angles measured from its faces fold it back to its coordinates.
+    imp = import_fold(text("fold-spec/squaretwist.fold"), "squaretwist.fold")
+    d = imp.design
+    assert (d.sheet.nx, d.sheet.ny) == (8, 8) and len(d.creases) == 32
+    assert d.sheet.edges_is_diagonal[d.creases].sum() == 8  # the central diamond
+    a = np.abs(d.fold_angles[d.creases])
+    assert np.allclose(np.sort(np.unique(a.round(2))), [29.79, 65.41])
+    state = folded_state(d)
+    assert state.max_closure < 1e-5  # the file's 6 decimals
+    ours, on = folded_file_vertices(imp, state)
+    expected = np.array(json.loads(text("fold-spec/squaretwist.fold"))["vertices_coords"], float)
+    assert on.all() and rigid_residual(ours, expected) < 1e-5
+
+
 @pytest.mark.parametrize(
     "name, reason",
     [
-        ("fold-spec/simple.fold", "frame 0 is a 3-D folded form"),
-        ("fold-spec/squaretwist.fold", "frame 0 is a 3-D folded form"),
-        ("fold-spec/box.fold", "frame 0 is a 3-D folded form"),
-        ("fold-spec/diagonal-folded.fold", "frame 0 is a flat-folded form"),
+        # Unfolded, simple.fold is a parallelogram (a square with two triangles on adjacent sides).
+        ("fold-spec/simple.fold", "frame 0 (unfolded): boundary edge 5 from (1.41421, "),
+        ("fold-spec/simple.fold", "the sheet must be an axis-aligned rectangle"),
+        ("fold-spec/box.fold", "frame 0 (unfolded): creases at 22.5°, 67.5° are not on any box-pleat grid"),
     ],
 )
-def test_folded_forms_are_refused_with_the_reason(name, reason):
+def test_folded_forms_off_the_grid_are_refused_with_the_reason(name, reason):
     with pytest.raises(FormatError) as info:
         read_fold(text(name), Path(name).name)
-    assert str(info.value).startswith(Path(name).name + ": no crease pattern to import")
-    assert reason in str(info.value)
+    assert str(info.value).startswith(Path(name).name + ": ")
+    assert reason in str(info.value), str(info.value)
+
+
+def test_a_folded_form_that_does_not_unfold_is_refused():
+    # A pentagonal pyramid of five isosceles triangles: its apex carries less than 360° of
+    # paper, so laying the faces out around it puts vertex 1 at two places.
+    ring = [[np.cos(t), np.sin(t), 0.0] for t in np.linspace(0, 2 * np.pi, 6)[:-1]]
+    coords = [[0.0, 0.0, 1.0]] + ring
+    faces = [[0, 1 + k, 1 + (k + 1) % 5] for k in range(5)]
+    edges = [[0, 1 + k] for k in range(5)] + [[1 + k, 1 + (k + 1) % 5] for k in range(5)]
+    doc = fold_doc(coords, edges, ["U"] * 5 + ["B"] * 5, frame_classes=["foldedForm"], faces_vertices=faces)
+    with pytest.raises(FormatError) as info:
+        read_fold(doc, "cone.fold")
+    assert "no crease pattern to import" in str(info.value)
+    assert "does not unfold to a flat sheet" in str(info.value)
 
 
 def test_box_pleat_pyramid_is_on_a_51_grid():
