@@ -54,23 +54,29 @@ def tile_label(sheet: Sheet, f: int) -> str:
 
 
 def candidate_pairs(faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
-    """(K, 2) pairs ``i < j`` of tiles whose bounding boxes overlap (sweep and prune on x)."""
+    """(K, 2) pairs ``i < j`` of tiles whose bounding boxes overlap (sweep and prune).
+
+    The sweep runs along the axis on which the tiles spread most; the other two axes filter.
+    """
     lo = _min3(faces_coords) - tol
     hi = _max3(faces_coords) + tol
-    order = np.argsort(lo[:, 0], kind="stable")
-    xs = lo[order, 0]
-    end = np.searchsorted(xs, hi[order, 0], side="right")
+    ax = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
+    rest = [k for k in range(3) if k != ax]
+    order = np.argsort(lo[:, ax], kind="stable")
+    xs = lo[order, ax]
+    end = np.searchsorted(xs, hi[order, ax], side="right")
     start = np.arange(len(order)) + 1
     count = np.maximum(end - start, 0)
-    if count.sum() == 0:
+    total = int(count.sum())
+    if total == 0:
         return np.zeros((0, 2), dtype=np.int64)
     a = np.repeat(np.arange(len(order)), count)
-    offs = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
-    b = start[a] + offs
+    b = np.arange(total) - np.repeat(np.cumsum(count) - count - start, count)
     i, j = order[a], order[b]
-    keep = ((lo[i, 1:] <= hi[j, 1:]) & (lo[j, 1:] <= hi[i, 1:])).all(axis=1)
-    p = np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)[keep]
-    return p
+    r0, r1 = rest
+    keep = (lo[i, r0] <= hi[j, r0]) & (lo[j, r0] <= hi[i, r0]) & (lo[i, r1] <= hi[j, r1]) & (lo[j, r1] <= hi[i, r1])
+    i, j = i[keep], j[keep]
+    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
 
 
 def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
