@@ -181,6 +181,7 @@ def test_design_svg_design_is_exact(design):
     back = read_svg(write_svg(design), "r.svg")
     assert back.sheet == design.sheet
     assert np.array_equal(back.fold_angles, design.fold_angles)
+    assert back.name == design.name  # from <title>
 
 
 def test_export_colours_opacity_and_orientation():

@@ -120,7 +120,6 @@ def _merge_collinear(P, Q, cls, angle, tol):
     span = float(max(np.abs(lo).max(), np.abs(hi).max()) * 2 + 1)
     reach = np.maximum.accumulate(h + group * span) - group * span
     start = new_line | np.r_[True, l[1:] > reach[:-1] + 2 * tol]
-    run = np.cumsum(start) - 1
     first = np.flatnonzero(start)
     run_lo = l[first]
     run_hi = np.maximum.reduceat(h, first)

@@ -357,7 +357,10 @@ def svg_segments(text: str, filename: str = "<svg>"):
     ``P``, ``Q`` (N, 2) in the root's user space, y down; ``kind[k]`` is the Origami Simulator
     meaning of the stroke colour; ``labels[k]`` names the element and its line.
     """
-    root = _parse_xml(text, filename)
+    return _segments(_parse_xml(text, filename), filename)
+
+
+def _segments(root: _Node, filename: str):
     rules = _css_rules(root)
     P, Q, kinds, opac, labels = [], [], [], [], []
     M0 = np.eye(3)
@@ -398,13 +401,12 @@ def svg_segments(text: str, filename: str = "<svg>"):
                 rgb = _color(stroke)
             except ValueError:
                 raise FormatError(f"cannot read stroke colour {stroke!r}", where) from None
-            kinds_of[stroke] = None if rgb is None else (_kind(rgb) or "?")
+            kinds_of[stroke] = "none" if rgb is None else (_kind(rgb) or "unknown")
         kind = kinds_of[stroke]
-        if kind is None:
+        if kind == "none":
             return
-        kind = None if kind == "?" else kind
         label = f"<{node.tag}> at line {node.line}"
-        if kind is None:
+        if kind == "unknown":
             raise FormatError(
                 f"{label}: stroke colour {stroke} has no meaning in Origami Simulator's convention "
                 f"(red mountain, blue valley, black boundary, yellow facet, magenta undriven)",
@@ -439,19 +441,24 @@ def read_svg(text: str, filename: str = "<svg>") -> Design:
     boundary (black) must be the sheet's rectangle (or, when absent, the bounding box is used).
     Raises :class:`FormatError` naming the file and the element's line.
     """
-    P, Q, kinds, alpha, labels = svg_segments(text, filename)
+    root = _parse_xml(text, filename)
+    P, Q, kinds, alpha, labels = _segments(root, filename)
     if not len(P):
         raise FormatError("no stroked lines found (expected red, blue and black lines)", filename)
     sign = np.array([{"mountain": -1.0, "valley": 1.0}.get(k, 0.0) for k in kinds])
     angles = sign * np.array([float(_DEC.multiply(x, 180)) for x in alpha])
-    angles = np.where(sign == 0, 0.0, angles)
+    angles = np.where(sign == 0, 0.0, angles) + 0.0  # no -0.0 from a transparent mountain
     boundary = np.array([k == "boundary" for k in kinds])
     # SVG y points down: flip so the design is the picture seen with y up (module docstring).
     P, Q = P * [1.0, -1.0], Q * [1.0, -1.0]
     lab = lambda k: labels[k]  # noqa: E731
     fit = fit_box_pleat_grid(P, Q, angles, boundary, lab, filename, show=lambda p: p * [1.0, -1.0])
+    found = {c.tag: c.text.strip() for c in root.children if c.tag in ("title", "desc")}
+    title, desc = found.get("title", ""), found.get("desc", "")
     stem = re.sub(r"\.svg$", "", filename.rsplit("/", 1)[-1], flags=re.I)
-    return design_from_fit(fit, angles, lab, stem if stem and not stem.startswith("<") else "imported", "", filename)
+    name = title or (stem if stem and not stem.startswith("<") else "imported")
+    return design_from_fit(fit, angles, lab, name, desc, filename)
+
 
 
 # --------------------------------------------------------------------------------------------
