@@ -133,6 +133,10 @@ def test_read_design_bytes_dispatch_and_limits(tmp_path):
         read_design_bytes(b'{"name": "\xff"}', "x.json")
     with pytest.raises(FormatError, match="MB limit"):
         read_design_bytes(b" " * (5 * 2**20 + 1), "big.json")
+    fold = b'{"file_spec": 1.1, "vertices_coords": [[0, 0], [1, 0], [1, 1], [0, 1]], "edges_vertices": [[0, 1], [1, 2], [2, 3], [3, 0]], "edges_assignment": ["B", "B", "B", "B"]}'
+    assert read_design_bytes(fold, "square.json").sheet == sheet_for(1, 1)  # FOLD saved as .json
+    with pytest.raises(FormatError, match="this is a FOLD file"):
+        read_design_json(fold.decode(), "square.json")
     with pytest.raises(FormatError, match="unrecognised"):
         read_design_bytes(b"hello", "notes.txt")
     path = tmp_path / "tray.json"

@@ -60,7 +60,10 @@ def read_design_bytes(data: bytes, filename: str) -> Design:
         text = data.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         raise FormatError(f"not UTF-8 text (byte {e.start}: {data[e.start:e.start + 1]!r})", name) from None
-    reader = _READERS.get(PurePath(filename).suffix.lower()) or _sniff(text, name)
+    suffix = PurePath(filename).suffix.lower()
+    reader = _READERS.get(suffix) or _sniff(text, name)
+    if reader is read_design_json and suffix == ".json" and _sniff(text, name) is read_fold:
+        reader = read_fold  # a FOLD document saved as .json
     return reader(text, name)
 
 

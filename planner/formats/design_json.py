@@ -77,6 +77,8 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
         raise FormatError(f"expected a JSON object at the top level, got {type(doc).__name__}", filename)
     schema = doc.get("schema")
     if schema is None:
+        if "vertices_coords" in doc or "file_spec" in doc:
+            raise FormatError('this is a FOLD file, not a selffold design: give it the extension .fold', filename)
         raise FormatError(f'missing "schema" (expected "{SCHEMA}")', filename)
     if schema != SCHEMA:
         if isinstance(schema, str) and schema.startswith("selffold.design/"):
