@@ -13,7 +13,14 @@ from hypothesis import strategies as st
 from planner.design import Crease, Design
 from planner.errors import DesignError, FormatError
 from planner.folded_state import folded_state
-from planner.formats.fold import import_fold, read_fold, read_fold_frames, write_fold, write_motion_fold
+from planner.formats.fold import (
+    import_fold,
+    read_fold,
+    read_fold_frames,
+    read_motion_fold,
+    write_fold,
+    write_motion_fold,
+)
 from planner.motion import Motion
 from planner.sheet import sheet_for
 
@@ -336,6 +343,9 @@ def test_motion_given_by_coordinates_only():
     t, angles = read_fold_frames(json.dumps(doc), "m.fold").motion_angles()
     assert np.array_equal(t, times)
     assert np.allclose(angles, m.fold_angles, atol=1e-9)
+    back = read_motion_fold(json.dumps(doc), "m.fold")
+    assert np.array_equal(back.times, times) and np.allclose(back.fold_angles, m.fold_angles, atol=1e-9)
+    assert back.closure.max() < 1e-9  # parallel pleats close at every sample
 
 
 def test_frame_vertices_inside_file_faces_are_placed_by_the_face():

@@ -12,7 +12,7 @@ from pathlib import PurePath
 from ..design import Design
 from ..errors import FormatError
 from .design_json import read_design_json, write_design_json
-from .fold import import_fold, read_fold, read_fold_frames, write_fold, write_motion_fold
+from .fold import import_fold, read_fold, read_fold_frames, read_motion_fold, write_fold, write_motion_fold
 from .svg import read_svg, write_svg
 
 #: Largest design file accepted (bytes).
@@ -28,6 +28,7 @@ __all__ = [
     "read_design_json",
     "read_fold",
     "read_fold_frames",
+    "read_motion_fold",
     "read_svg",
     "write_design_json",
     "write_fold",

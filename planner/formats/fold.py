@@ -1021,6 +1021,32 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     return FoldFrames(imp.design, out)
 
 
+def read_motion_fold(text: str, filename: str = "<fold>"):
+    """A user-supplied motion (FOLD ``file_frames``) as a :class:`~planner.motion.Motion`.
+
+    The design is the file's crease pattern; the samples are the frames that carry angles (own
+    ``edges_foldAngle`` or measured from coordinates), with ``closure`` the largest vertex
+    residual of each. It is not checked here that the motion starts flat, ends at the design or
+    closes: that is the planner's validation. Raises :class:`FormatError` when no frame has
+    angles or a frame's angles cannot all be determined.
+    """
+    from ..folded_state import vertex_closure
+    from ..motion import Motion
+
+    ff = read_fold_frames(text, filename)
+    frames = [f for f in ff.frames if f.fold_angles is not None]
+    if not frames:
+        raise FormatError("no frame carries a folding motion (edges_foldAngle or 3-D vertices_coords)", filename)
+    for f in frames:
+        if np.isnan(f.fold_angles).any():
+            raise FormatError("some hinges of this frame cannot be placed from its coordinates", f"{filename}: frame {f.index}")
+    times, angles = ff.motion_angles()
+    if (np.diff(times) < 0).any():
+        raise FormatError("frame times must not decrease", filename)
+    closure = np.array([vertex_closure(ff.design.sheet, np.deg2rad(a)).max(initial=0.0) for a in angles])
+    return Motion(ff.design, times, angles, closure, {"source": filename, "frames": [f.index for f in frames]})
+
+
 def _on_sheet(sheet: Sheet, edges_hinges: list, values: np.ndarray) -> np.ndarray:
     """Per-file-edge values spread onto the sheet edges each file edge covers (others 0)."""
     out = np.zeros(sheet.num_edges)
