@@ -128,6 +128,18 @@ def test_svg_features_import_to_the_expected_design():
     assert angles_by_hinge(d) == angles_by_hinge(expected)
 
 
+def test_non_uniform_viewbox_is_applied():
+    # preserveAspectRatio="none" stretches the 100 × 100 user space onto 200 × 100.
+    t = (
+        '<svg xmlns="http://www.w3.org/2000/svg" width="200" height="100" viewBox="0 0 100 100" '
+        'preserveAspectRatio="none"><rect width="100" height="100" stroke="#000" fill="none"/>'
+        '<line x1="50" y1="0" x2="50" y2="100" stroke="#00f"/><line x1="0" y1="100" x2="50" y2="0" stroke="#f00"/></svg>'
+    )
+    d = read_svg(t, "v.svg")
+    assert (d.sheet.nx, d.sheet.ny) == (2, 1)
+    assert angles_by_hinge(d) == {((1, 0), (1, 1)): 180.0, ((0, 0), (1, 1)): -180.0}
+
+
 @pytest.mark.parametrize(
     "body, fragments",
     [
