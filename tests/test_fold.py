@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from planner.design import Crease, Design
@@ -239,6 +239,7 @@ def test_design_fold_design_is_exact(design):
     back = read_fold(write_fold(design), "r.fold")
     assert back.sheet == design.sheet
     assert np.array_equal(back.fold_angles, design.fold_angles)
+    assert back.name == design.name
 
 
 @st.composite
@@ -259,8 +260,24 @@ def valid_designs(draw):
     return d
 
 
+def _r90(p):  # quarter turn of the 4 × 4 sheet about its centre
+    return (4 - p[1], p[0])
+
+
+def tray() -> Design:
+    """DESIGN §2's checked reference: the 4 × 4 tray, corner flaps tucked inside."""
+    creases = [Crease((1, 1), (3, 1), 90), Crease((3, 1), (3, 3), 90), Crease((3, 3), (1, 3), 90), Crease((1, 3), (1, 1), 90)]
+    corner = [((1, 0), (1, 1), 90), ((0, 0), (1, 1), -180), ((0, 1), (1, 1), 180)]
+    for _ in range(4):
+        creases += [Crease(p, q, a) for p, q, a in corner]
+        corner = [(_r90(p), _r90(q), a) for p, q, a in corner]
+    return Design.from_creases("tray", 4, 4, creases)
+
+
 @settings(max_examples=40, deadline=None)
-@given(valid_designs(), st.integers(1, 4), st.floats(0.05, 50), st.floats(-100, 100), st.floats(-100, 100), st.booleans())
+@given(st.one_of(valid_designs(), st.just(tray())), st.integers(1, 4), st.floats(0.05, 50), st.floats(-100, 100), st.floats(-100, 100), st.booleans())
+@example(tray(), 4, 3.7, 12.5, -3.0, True)
+@example(tray(), 3, 0.37, -1.0, 7.25, False)
 def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, round3):
     """Any FOLD crease pattern on a box-pleat grid at scale ≤ 4 imports and folds to the same
     coordinates as its own foldedForm frame, up to a rigid motion."""

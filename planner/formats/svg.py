@@ -11,7 +11,7 @@ Geometry: ``<line>``, ``<path>`` (M/L/H/V/Z, absolute and relative, several subp
 (matrix/translate/scale/rotate/skewX/skewY). A root ``viewBox`` only changes the picture by a
 uniform scale and offset, which the grid fit ignores (with ``preserveAspectRatio="none"`` the
 non-uniform stretch is applied); nested ``<svg>`` viewports are treated as groups (their x, y
-and viewBox are not applied), ``<use>``, text and curves draw no creases. Lines that cross or meet mid-segment need no explicit
+and viewBox are not applied), ``<use>`` and text draw nothing, and curved path commands are refused. Lines that cross or meet mid-segment need no explicit
 splitting: each crease is mapped to every unit hinge it covers, so a crossing is simply a lattice
 vertex shared by both (DESIGN §1: on the grid, crossings of grid lines and diagonals of matching
 parity are lattice points).
