@@ -1,8 +1,10 @@
 """SVG crease patterns with Origami Simulator's conventions (DESIGN §4).
 
-Colours (Origami Simulator, Ghassaei et al.): red mountain, blue valley, black boundary, yellow
-facet / triangulation lines (flat), magenta undriven creases (flat on a self-folding sheet: a hinge
-without an actuator stays at 0), green cuts (refused: the sheet is one uncut rectangle). The fold
+Colours (Origami Simulator's ``typeForStroke``): red mountain, blue valley, black border, yellow
+triangulation / facet lines (flat), magenta "hinge", an undriven crease (flat on a self-folding
+sheet: a hinge without an actuator stays at 0), green cut (refused: the sheet is one uncut
+rectangle). Origami Simulator matches the pure colours exactly; shades near them are accepted
+here too, and any other stroke colour is refused with the element's line. The fold
 angle's magnitude is the stroke opacity × 180° (``opacity`` on the element and its ancestors,
 times ``stroke-opacity``, from attributes, ``style="…"`` or ``<style>`` class rules).
 
