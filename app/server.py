@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import logging
 import mimetypes
+import signal
 from contextlib import asynccontextmanager
 from importlib import metadata
 from pathlib import Path
@@ -35,8 +36,8 @@ from .store import Store
 
 log = logging.getLogger("selffold.server")
 
-#: Largest accepted upload (bytes). The 8 × 8 samples are ~10 kB; a 256 × 256 FOLD is ~5 MB.
-MAX_UPLOAD_BYTES = 8 * 1024 * 1024
+#: Largest accepted upload (bytes), the planner's own file limit (planner.formats.MAX_FILE_BYTES).
+MAX_UPLOAD_BYTES = 5 * 1024 * 1024
 #: Largest sheet side the web app plans on (the planner itself accepts up to MAX_SIDE).
 MAX_WEB_SIDE = 128
 
@@ -101,7 +102,7 @@ def _design_out(rec, design_dict: dict | None = None) -> dict:
 
 # ------------------------------------------------------------------------ the app
 def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process", workers: int = 2,
-               plan_fn: str | Callable = DEFAULT_PLAN_FN, public_url: str | None = None) -> FastAPI:
+               plan_fn: str | Callable = DEFAULT_PLAN_FN) -> FastAPI:
     """The FastAPI app on the database in ``data_dir`` (created if missing).
 
     ``viewer`` is an :class:`app.viewer.Viewer` (started and stopped with the app) or None.
@@ -119,8 +120,6 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         resumed = runner.resume()
         if resumed:
             log.info("re-running %d unfinished plan(s)", len(resumed))
-        if public_url:
-            print(f"selffold: open {public_url}", flush=True)
         try:
             yield
         finally:
@@ -349,6 +348,29 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
         data_dir = user_data_dir("selffold")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
     viewer = Viewer(host=host, port=viewer_port)
-    app = create_app(data_dir, viewer, workers=workers, public_url=f"http://{shown}:{port}/")
-    config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on")
-    uvicorn.Server(config).run()
+    app = create_app(data_dir, viewer, workers=workers)
+
+    class Server(uvicorn.Server):
+        async def startup(self, sockets=None):
+            await super().startup(sockets)
+            if self.started:  # listening: now the URL works
+                print(f"selffold: open http://{shown}:{port}/", flush=True)
+
+    # uvicorn shuts down gracefully on SIGINT/SIGTERM, then re-raises the signal to the handler
+    # that was installed before it; make that a quiet, successful exit.
+    def _stop(signum, frame):
+        raise _Stopped(signum)
+
+    previous = {sig: signal.signal(sig, _stop) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        Server(uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="on")).run()
+    except (_Stopped, KeyboardInterrupt):
+        pass
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h)
+    print("selffold: stopped", flush=True)
+
+
+class _Stopped(Exception):
+    """A stop signal that arrived (again) after uvicorn's graceful shutdown."""

@@ -18,6 +18,7 @@ URL (the page embeds ``/?websocket=ws://host:port/?plan=ID``), else the newest f
 
 from __future__ import annotations
 
+import contextlib
 import io
 import json
 import logging
@@ -737,7 +738,9 @@ class Viewer:
         if self.server is not None:
             return self
         self.store = store
-        self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
+        # viser prints its own URL banner; the app prints the one URL to open (the page).
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.server.gui.configure_theme(control_width="medium", show_logo=False, show_share_button=False)
         self.server.scene.set_up_direction("+z")
         self.server.on_client_connect(self._connect)
@@ -753,7 +756,8 @@ class Viewer:
             self._thread.join(timeout=2)
             self._thread = None
         if self.server is not None:
-            self.server.stop()
+            with contextlib.redirect_stdout(io.StringIO()):
+                self.server.stop()
             self.server = None
         self.clients.clear()
 

@@ -156,6 +156,13 @@ BAD_UPLOADS = [
     ("absurd sheet", "huge.json", design_doc(nx=100000, ny=4, creases=()), 422, ["sheet"]),
     ("too large for the web app", "big.json", design_doc(nx=200, ny=4, creases=()), 422, ["limit"]),
     ("non-integer sheet", "f.json", design_doc(nx=4.5, creases=()), 400, ["sheet.nx"]),
+    ("broken FOLD", "x.fold", b'{"vertices_coords": [[0,0],[1,0]], "edges_vertices": [[0,5]]}', 400, ["x.fold", "edges_vertices"]),
+    ("FOLD off any grid", "y.fold", json.dumps({"vertices_coords": [[0, 0], [3, 0], [3, 1], [0, 1]],
+                                                 "edges_vertices": [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2]],
+                                                 "edges_assignment": ["B"] * 4 + ["V"]}).encode(), 400, ["y.fold", "grid"]),
+    ("broken SVG", "x.svg", b"<svg", 400, ["x.svg", "XML"]),
+    ("SVG off the grid", "z.svg", b'<svg><line x1="0" y1="0" x2="1.3" y2="0.2" stroke="red"/></svg>', 400, ["z.svg", "grid"]),
+    ("unknown kind of file", "notes.txt", b"hello", 400, ["notes.txt"]),
 ]
 
 
@@ -168,6 +175,17 @@ def test_bad_uploads_are_4xx_with_detail_and_store_nothing(client, what, filenam
     for w in words:
         assert w in detail, (w, detail)
     assert client.get("/api/designs").json() == []
+
+
+def test_fold_upload_accepted(client):
+    # a unit square folded along its "/" diagonal: the 1 × 1 sheet with one valley hinge
+    fold = {"file_spec": 1.1, "vertices_coords": [[0, 0], [2, 0], [2, 2], [0, 2]],
+            "edges_vertices": [[0, 1], [1, 2], [2, 3], [3, 0], [0, 2]], "edges_assignment": ["B", "B", "B", "B", "V"]}
+    r = upload(client, json.dumps(fold).encode(), "square.fold")
+    assert r.status_code == 201, r.text
+    d = r.json()
+    assert d["sheet"] == {"nx": 1, "ny": 1} and d["validation"]["valleys"] == 1
+    assert d["design"]["creases"] == [{"from": [0, 0], "to": [1, 1], "angle": 180}]
 
 
 def test_oversize_upload_refused(client):
@@ -357,3 +375,40 @@ def test_real_pipeline_in_worker_processes(tmp_path):
         view = client.get(f"/api/plans/{final['id']}/view").json()
         (d,) = view["designs"]
         assert len(d["creases"]) == 20  # DESIGN §2 tray: 20 creased unit hinges
+
+
+# ------------------------------------------------------------------------ serve()
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGINT"])
+def test_serve_prints_one_url_and_stops_cleanly(tmp_path, sig):
+    """``serve`` runs API, page and viewer in one process; a signal stops both and frees the ports."""
+    import signal
+    import socket
+    import subprocess
+    import sys
+    import urllib.request
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    code = f"from app.server import serve; serve(port={port}, viewer_port=0, data_dir={str(tmp_path)!r})"
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        line = proc.stdout.readline()
+        assert line.strip() == f"selffold: open http://127.0.0.1:{port}/"
+        health = json.loads(urllib.request.urlopen(f"http://127.0.0.1:{port}/api/health", timeout=10).read())
+        assert health["status"] == "ok" and health["viewer"].startswith("http://127.0.0.1:")
+        vport = int(health["viewer"].rsplit(":", 1)[1].strip("/"))
+        assert urllib.request.urlopen(health["viewer"], timeout=10).status == 200
+        proc.send_signal(getattr(signal, sig))
+        out, err = proc.communicate(timeout=20)
+        assert proc.returncode == 0, err
+        assert out.strip() == "selffold: stopped"  # nothing but the one URL was printed before
+        assert "Traceback" not in err
+        for p in (port, vport):  # both ports are free again
+            with socket.socket() as s:
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+                s.bind(("127.0.0.1", p))
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
