@@ -60,7 +60,7 @@ def load_request_designs(request: dict) -> list:
 def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_PLAN_FN) -> str:
     """Run one queued plan to ``done`` or ``failed``; returns the final status.
 
-    Runs in a worker process (or thread). Progress is written at most ~10 times a second.
+    Runs in a worker process (or thread). Progress is written on every new stage and at most ~10 times a second within one.
     """
     from planner.errors import SelffoldError
 
@@ -72,12 +72,13 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
             return "skipped"
         rec = store.get_plan(plan_id)
         req = rec.request
-        last = [0.0]
+        last = [0.0, None]
 
         def progress(stage: str, fraction: float) -> None:
+            # A new stage is always written; within a stage at most ~10 updates a second.
             now = time.monotonic()
-            if now - last[0] >= 0.1 or fraction >= 1.0:
-                last[0] = now
+            if stage != last[1] or now - last[0] >= 0.1 or fraction >= 1.0:
+                last[0], last[1] = now, stage
                 store.set_progress(plan_id, stage, fraction)
 
         try:

@@ -6,8 +6,8 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
-#: Largest ε a plan accepts (degrees): beyond 90° every crease would be one step from flat.
-MAX_EPSILON = 90.0
+#: ε must stay below half the 90° between actuator angles (planner.pipeline.plan checks the same).
+MAX_EPSILON = 45.0
 #: Most designs one plan may combine (the orientation search is exponential in k).
 MAX_PLAN_DESIGNS = 8
 
@@ -52,7 +52,7 @@ class PlanRequest(BaseModel):
                                description="design ids (from POST /api/designs) or sample names")
     model: Literal["edge", "thread"] = "edge"
     objective: Literal["actuators", "groups", "biedges", "none"] = "actuators"
-    epsilon: float = Field(5.0, gt=0.0, le=MAX_EPSILON, description="discrete-plan tolerance in degrees")
+    epsilon: float = Field(5.0, gt=0.0, lt=MAX_EPSILON, description="discrete-plan tolerance in degrees, in (0, 45)")
 
 
 class PlanCreated(BaseModel):

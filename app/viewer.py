@@ -490,9 +490,10 @@ class ClientView:
     # ------------------------------------------------------------------- state
     def show_plan(self, plan_id: str | None):
         """Load a plan (None: the newest finished one) and draw its first design folded."""
-        if plan_id is None:
-            plan_id = self.viewer.latest_plan()
         plan = self.viewer.load(plan_id) if plan_id else None
+        if plan is None:  # none asked for, or an unknown id: the newest finished plan
+            plan_id = self.viewer.latest_plan()
+            plan = self.viewer.load(plan_id) if plan_id else None
         with self.lock:
             self.plan_id, self.plan, self.k, self.t, self.playing = (plan_id if plan else None), plan, 0, 1.0, False
             self._suppress = True
@@ -644,8 +645,10 @@ class ClientView:
             return
         self.act_edges = np.array([a["edge"] for a in acts], int)
         pts = self.geom.segments(fc, self.act_edges, lift=0.03)[: len(acts)].mean(axis=1)
+        col = np.tile(np.array((40, 40, 40), np.uint8), (len(acts), 1))
+        col[np.isin(self.act_edges, np.asarray(self.plan.bidirectional, int))] = BIDIRECTIONAL
         self.handles["actuators"] = self.client.scene.add_point_cloud(
-            "/plan/actuators", pts, colors=(20, 20, 20), point_size=0.12, point_shape="diamond")
+            "/plan/actuators", pts, colors=col, point_size=0.07, point_shape="diamond")
         self.handles["actuators"].visible = bool(self.actuators_cb.value)
 
     def _add_threads(self, fc):
@@ -658,7 +661,7 @@ class ClientView:
             if len(pts) < 2:
                 continue
             c = tuple(int(x) for x in pal[gid.get(th.get("group"), i) % len(pal)])
-            h = self.client.scene.add_spline_catmull_rom(f"/plan/thread{i}", pts, color=c, thickness=2.5, thickness_units="screen")
+            h = self.client.scene.add_spline_catmull_rom(f"/plan/thread{i}", pts, color=c, thickness=4.0, thickness_units="screen")
             h.visible = bool(self.threads_cb.value)
             self.handles["threads"].append(h)
             self.drawn_threads.append(th)

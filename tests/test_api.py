@@ -207,6 +207,7 @@ BAD_PLANS = [
     ({"designs": ["X"], "objective": "beauty"}, 422, "objective"),
     ({"designs": ["X"], "epsilon": -1}, 422, "epsilon"),
     ({"designs": ["X"], "epsilon": 1e9}, 422, "epsilon"),
+    ({"designs": ["X"], "epsilon": 45}, 422, "epsilon"),
     ({"designs": ["X"], "epsilon": "wide"}, 422, "epsilon"),
     ({"designs": ["X"], "colour": "red"}, 422, "colour"),
     ({"designs": ["X"] * 9}, 422, "designs"),
