@@ -1,7 +1,7 @@
 """app/viewer.py: the plan's view data, the mesh/line geometry, and per-browser scenes.
 
-The last tests connect headless Chromium to a live viser server (marked ``browser``; skipped
-when /usr/bin/chromium is missing).
+The last test connects two headless Chromium pages to a live viser server (marked ``browser``;
+skipped when /usr/bin/chromium is missing); tests/test_browser.py checks the rendered pixels.
 """
 
 import time
@@ -125,14 +125,12 @@ def test_two_browsers_have_their_own_scene_and_time(live_viewer):
             assert _wait(lambda: len(v.clients) == 2)
             c1, c2 = list(v.clients.values())
             assert c1.plan_id == c2.plan_id == "p1" and isinstance(c1, ClientView)
-            before = c1.client.get_render(240, 320)
             c1.set_time(0.0)  # flat
             assert c1.t == 0.0 and c2.t == 1.0  # the other browser keeps its time
             c1.step_phase(+1)
             assert c1.t == 0.5 and c1.current_phase() == 1
             c1.step_phase(-1)
             assert c1.t == 0.0
-            assert _wait(lambda: np.abs(c1.client.get_render(240, 320).astype(int) - before.astype(int)).sum() > 0, 20)
             # design selector and colour modes on one browser only
             c2.design_dd.value = c2.plan.designs[1].name
             assert _wait(lambda: c2.k == 1) and c1.k == 0
@@ -147,3 +145,34 @@ def test_two_browsers_have_their_own_scene_and_time(live_viewer):
             assert frames > 2
         finally:
             b.close()
+
+
+def test_view_plan_from_a_real_thread_plan():
+    """plan.json's threads, actuators, phases and groups map onto sheet indices the viewer draws."""
+    pipeline = pytest.importorskip("planner.pipeline")
+    from app.viewer import view_plan_bytes
+
+    p = pipeline.plan([tray4()], model="thread", objective="none", epsilon=5)
+    v = ViewPlan.from_bytes(view_plan_bytes(p))
+    pj = p.plan_json
+    assert v.model == "thread" and (v.nx, v.ny) == (p.sheet.nx, p.sheet.ny)
+    assert len(v.threads) == len(pj["threads"]) == p.metrics["threads"] > 0
+    assert len(v.actuators) == len(pj["actuators"])
+    (d,) = v.designs
+    assert [[v.groups[g]["id"] for g in ph] for ph in d.phase_groups] == [ph["groups"] for ph in pj["designs"][0]["phases"]]
+    assert d.phase_times == tuple(p.phases[0].pause_times)
+    assert np.array_equal(d.fold_angles, p.designs[0].fold_angles)
+    s = p.sheet
+    g = SheetGeometry(s)
+    fc = folded_state(p.designs[0]).faces_coords
+    for th, src in zip(v.threads, pj["threads"]):
+        assert len(th["holes"]) == len(src["holes"]) and len(th["crosses"]) == len(src["crosses"])
+        route = g.thread_route(fc, th["holes"], th["crosses"], th["vertex"], lift=0.05)
+        assert route.shape == (2 * len(th["holes"]) - 1, 3)
+        for k, (f, c) in enumerate(th["holes"]):
+            # each hole lies on its tile, next to the thread's vertex
+            n = np.cross(fc[f, 1] - fc[f, 0], fc[f, 2] - fc[f, 0])
+            assert abs(np.dot(route[2 * k] - fc[f, 0], n / np.linalg.norm(n))) < 1e-9
+            assert s.faces_vertices[f, c] == th["vertex"]
+        for k, (e, side) in enumerate(th["crosses"]):
+            assert side in (1, -1) and th["vertex"] in s.edges_vertices[e]
