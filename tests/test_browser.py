@@ -83,11 +83,19 @@ def test_upload_plan_metrics_download_and_viewer(live_app, tmp_path):
             errors = []
             page.on("pageerror", lambda e: errors.append(str(e)))
             page.goto(url + "/")
-            # Several files at once: one accepted, one refused with the server's message.
-            page.set_input_files("#file-input", [str(good), str(bad)])
+            # Drag and drop of several files at once: one accepted, one refused with the server's message.
+            page.evaluate("""([a, b]) => {
+                const dt = new DataTransfer();
+                dt.items.add(new File([a.text], a.name, {type: "application/json"}));
+                dt.items.add(new File([b.text], b.name, {type: "application/json"}));
+                const dz = document.getElementById("dropzone");
+                for (const type of ["dragenter", "dragover", "drop"])
+                    dz.dispatchEvent(new DragEvent(type, {dataTransfer: dt, bubbles: true, cancelable: true}));
+            }""", [{"name": good.name, "text": good.read_text()}, {"name": bad.name, "text": bad.read_text()}])
             page.wait_for_selector("#upload-messages li.err")
             page.wait_for_selector("#upload-messages li.ok")
             assert "broken.json" in page.inner_text("#upload-messages li.err")
+            assert "invalid JSON" in page.inner_text("#upload-messages li.err")
             assert "tray" in page.inner_text("#upload-messages li.ok")
             assert page.is_checked("#designs input[type=checkbox]")
             page.select_option("#objective", "none")
