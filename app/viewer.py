@@ -395,6 +395,7 @@ class ClientView:
         self.frames = 0
         self.handles: dict = {}
         self._suppress = False
+        self._camera_plan: str | None = None
         self._build_gui()
         self.show_plan(plan_id)
 
@@ -605,6 +606,9 @@ class ClientView:
         self.title.content = (f"**{d.name}** — plan `{self.plan_id}` · {plan.model} model · "
                               f"{len(plan.designs)} design(s) on {plan.nx}×{plan.ny}")
         self._phase_text()
+        if self._camera_plan == self.plan_id:
+            return  # switching design or colours keeps the user's camera
+        self._camera_plan = self.plan_id
         try:
             self.client.camera.up_direction = (0.0, 0.0, 1.0)
             self.client.camera.position = (0.4 * n, -0.95 * n, 0.85 * n)
