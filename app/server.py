@@ -89,14 +89,14 @@ def _read_design(data: bytes, filename: str):
     return design
 
 
-def _design_out(rec, design_dict: dict | None = None) -> dict:
+def _design_out(rec, include_design: bool = False) -> dict:
+    doc = json.loads(rec.design_json)
     out = models.DesignOut(
         id=rec.id, name=rec.name, filename=rec.filename, sheet=models.SheetSize(nx=rec.nx, ny=rec.ny),
-        validation=models.Validation(**rec.validation), created=rec.created,
-        description=(design_dict or {}).get("description", "") if design_dict else "",
+        validation=models.Validation(**rec.validation), created=rec.created, description=doc.get("description", ""),
     ).model_dump()
-    if design_dict is not None:
-        out["design"] = design_dict
+    if include_design:
+        out["design"] = doc  # the canonical selffold.design/1 document
     return out
 
 
@@ -217,7 +217,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         canonical = _design_json_bytes(design)
         rec = store.add_design(design.name, name, design.sheet.nx, design.sheet.ny, data, canonical,
                                validation.model_dump())
-        return _design_out(rec, json.loads(canonical))
+        return _design_out(rec, include_design=True)
 
     @app.get("/api/designs", tags=["designs"])
     def list_designs():
@@ -228,7 +228,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         rec = store.get_design(design_id)
         if rec is None:
             raise HTTPException(404, f"design {design_id!r} not found")
-        return _design_out(rec, json.loads(rec.design_json))
+        return _design_out(rec, include_design=True)
 
     @app.get("/api/designs/{design_id}/source", tags=["designs"])
     def get_design_source(design_id: str):

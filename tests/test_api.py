@@ -413,3 +413,28 @@ def test_serve_prints_one_url_and_stops_cleanly(tmp_path, sig):
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_random_uploads_never_500(tmp_path):
+    """Fuzz: whatever bytes arrive under whatever name, the answer is 201 or a 4xx with a detail."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    base = design_doc().decode()
+    docs = st.one_of(
+        st.binary(max_size=300),
+        st.text(max_size=200).map(str.encode),
+        # a valid document with a stretch of it replaced: mostly near-misses of the schema
+        st.tuples(st.integers(0, len(base)), st.integers(0, 20), st.text(max_size=12)).map(
+            lambda t: (base[: t[0]] + t[2] + base[t[0] + t[1]:]).encode()),
+    )
+    with make_client(tmp_path) as client:
+        @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+        @given(data=docs, ext=st.sampled_from([".json", ".fold", ".svg", ".txt", ""]))
+        def check(data, ext):
+            r = upload(client, data, "f" + ext)
+            assert r.status_code in (201, 400, 413, 422), (r.status_code, r.text)
+            if r.status_code != 201:
+                assert isinstance(r.json()["detail"], str) and r.json()["detail"]
+
+        check()
