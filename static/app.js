@@ -366,9 +366,12 @@ function renderPlot() {
     const bounds = [0, ...d.phase_times, 1];
     d.phase_times.forEach((t) => svg.append(el("line", { x1: x(t), x2: x(t), y1: T, y2: H - B, stroke: "#444",
                                                            "stroke-dasharray": "4 3", class: "phase-boundary" })));
-    for (let p = 0; p + 1 < bounds.length && d.phase_times.length; p++)
-      svg.append(el("text", { x: (x(bounds[p]) + x(bounds[p + 1])) / 2, y: T + 10, "text-anchor": "middle", "font-size": 11,
-                              fill: "#444", text: `phase ${p + 1}` }));
+    for (let p = 0; p + 1 < bounds.length && d.phase_times.length; p++) {
+      const fire = (d.phase_groups[p] || []).join(", ");
+      const label = el("text", { x: (x(bounds[p]) + x(bounds[p + 1])) / 2, y: T + 10, "text-anchor": "middle", "font-size": 11,
+                                 fill: "#444", text: `phase ${p + 1}` + (fire ? ` · group${fire.includes(",") ? "s" : ""} ${fire}` : "") });
+      svg.append(label);
+    }
     for (const c of d.creases) {
       const key = JSON.stringify(c.hinge);
       if (pick !== "all" && key !== pick) continue;
