@@ -260,8 +260,8 @@ def apply_fold(stack: Stack, op: Fold, where: str = "fold") -> Stack:
         raise DesignError(f"fold angle {op.angle:g} must be nonzero and within [-180, 180]", where)
     selected = _only_mask(stack.sheet, op.only)
     angles, moving = _crease_line(stack, op.start, op.end, op.angle, selected, where, segment=False)
-    if not moving.any():
-        raise DesignError("nothing lies on the left of the fold line", where)
+    if not moving.any() or moving.sum() == selected.sum():
+        raise DesignError("the fold line does not cross the stack (nothing, or everything, lies on its left)", where)
     if stack.flat and _is_half_turn(op.angle):
         A, b = _reflect(stack, moving, op.start, op.end)
         return Stack(stack.sheet, A, b, angles, True, stack.log + (op,))
@@ -291,27 +291,27 @@ def apply_pleat(stack: Stack, op: Pleat, where: str = "pleat") -> Stack:
     return Stack(st.sheet, A, b, angles, True, stack.log + (op,))
 
 
-def _per_corner(value, allowed: tuple[str, ...], what: str) -> tuple[str, str, str, str]:
+def _per_corner(value, allowed: tuple[str, ...], what: str, where: str) -> tuple[str, str, str, str]:
     values = (value,) * 4 if isinstance(value, str) else tuple(value)
     if len(values) != 4 or any(v not in allowed for v in values):
         raise DesignError(
             f"box {what} must be one of {', '.join(allowed)} or four of them (corners ccw from lower left), "
             f"got {value!r}",
-            "box",
+            where,
         )
     return values  # type: ignore[return-value]
 
 
-def box_creases(op: Box) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tuple[int, int], float]]:
     """The crease segments of a :class:`Box` in stack coordinates: (start, end, angle)."""
     x0, y0, x1, y1 = op.base
     h = op.height
     if op.walls not in ("up", "down"):
-        raise DesignError(f"box walls must be 'up' or 'down', got {op.walls!r}", "box")
-    flaps = _per_corner(op.flaps, ("inside", "outside", "extend"), "flaps")
-    turns = _per_corner(op.turn, ("ccw", "cw"), "turn")
+        raise DesignError(f"box walls must be 'up' or 'down', got {op.walls!r}", where)
+    flaps = _per_corner(op.flaps, ("inside", "outside", "extend"), "flaps", where)
+    turns = _per_corner(op.turn, ("ccw", "cw"), "turn", where)
     if not (x1 > x0 and y1 > y0 and h >= 1):
-        raise DesignError(f"box base {op.base} must have positive size and height ≥ 1", "box")
+        raise DesignError(f"box base {op.base} must have positive size and height ≥ 1", where)
     w = 1.0 if op.walls == "up" else -1.0
     out = [
         ((x0, y0), (x1, y0), 90.0 * w),
@@ -355,6 +355,7 @@ def apply_box(stack: Stack, op: Box, where: str = "box") -> Stack:
     The box must use the whole stack (its walls and corner squares reach the stack's edge):
     material beyond a wall's top would have to fold with the corner flaps; fold it away first.
     """
+    creases = box_creases(op, where)
     x0, y0, x1, y1 = op.base
     h = op.height
     fc = stack.faces_coords.reshape(-1, 2)
@@ -366,7 +367,7 @@ def apply_box(stack: Stack, op: Box, where: str = "box") -> Stack:
             where,
         )
     st = stack
-    for k, (p, q, a) in enumerate(box_creases(op)):
+    for k, (p, q, a) in enumerate(creases):
         _check_line(p, q, where)
         selected = np.ones(stack.sheet.num_faces, dtype=bool)
         new, _ = _crease_segment(st, p, q, a, selected, f"{where}, crease {k} ({p[0]},{p[1]})-({q[0]},{q[1]})")
