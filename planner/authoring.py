@@ -101,7 +101,8 @@ class Stack:
     ``tiles_matrix`` (F, 2, 2) and ``tiles_offset`` (F, 2) place each tile of the sheet in the
     stack plane (``x ↦ A x + b``, a lattice isometry, det A = +1 face up, −1 face down);
     ``fold_angles`` (E,) are the crease angles so far (degrees, valley > 0); ``flat`` is False
-    once some fold is not ±180° (the stack coordinates are then frozen).
+    once some fold is not ±180° (the stack coordinates are then frozen) and ``frozen_angles``
+    holds the angles at that moment, so later ±180° creases (a box's flaps) can be told apart.
     """
 
     sheet: Sheet
@@ -110,6 +111,7 @@ class Stack:
     fold_angles: np.ndarray
     flat: bool = True
     log: tuple = field(default=())
+    frozen_angles: np.ndarray | None = None
 
     @classmethod
     def flat_sheet(cls, nx: int, ny: int) -> "Stack":
@@ -121,6 +123,31 @@ class Stack:
     def facing(self) -> np.ndarray:
         """(F,) +1 for tiles lying face up in the stack, −1 face down."""
         return np.rint(np.linalg.det(self.tiles_matrix)).astype(int)
+
+    def layer_facing(self) -> np.ndarray:
+        """(F,) the facing a crease of the stack pattern meets on each tile: the stack facing,
+        flipped on the tiles that ±180° creases made after the stack was frozen turned over
+        (a box's corner flaps and what hangs from them). Parity along the dual spanning tree,
+        composed by pointer jumping."""
+        if self.frozen_angles is None:
+            return self.facing
+        from .folded_state import spanning_tree
+
+        s = self.sheet
+        flipped = (np.abs(np.abs(self.fold_angles) - 180.0) < _EPS) & (np.abs(self.frozen_angles) < _EPS)
+        root = self.design().root_tile
+        tree = spanning_tree(s, root)
+        par = np.where((tree.hinge >= 0) & flipped[np.maximum(tree.hinge, 0)], -1, 1)
+        anc = tree.parent.copy()
+        while (anc != root).any():
+            par = par * par[anc]
+            anc = anc[anc]
+        return self.facing * par
+
+    def frozen(self, fold_angles: np.ndarray, op) -> "Stack":
+        """The stack after a non-flat operation: same placement, new angles."""
+        frozen = self.fold_angles if self.frozen_angles is None else self.frozen_angles
+        return Stack(self.sheet, self.tiles_matrix, self.tiles_offset, fold_angles, False, self.log + (op,), frozen)
 
     @property
     def faces_coords(self) -> np.ndarray:
@@ -217,7 +244,7 @@ def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, w
             where,
         )
     angles = stack.fold_angles.copy()
-    angles[h[crease]] = angle * stack.facing[f0[crease]]
+    angles[h[crease]] = angle * stack.layer_facing()[f0[crease]]
     return angles, moving
 
 
@@ -265,7 +292,7 @@ def apply_fold(stack: Stack, op: Fold, where: str = "fold") -> Stack:
     if stack.flat and _is_half_turn(op.angle):
         A, b = _reflect(stack, moving, op.start, op.end)
         return Stack(stack.sheet, A, b, angles, True, stack.log + (op,))
-    return Stack(stack.sheet, stack.tiles_matrix, stack.tiles_offset, angles, False, stack.log + (op,))
+    return stack.frozen(angles, op)
 
 
 def apply_pleat(stack: Stack, op: Pleat, where: str = "pleat") -> Stack:
@@ -352,30 +379,42 @@ def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tupl
 def apply_box(stack: Stack, op: Box, where: str = "box") -> Stack:
     """A box with corner gadgets (see :class:`Box`), on every layer of the stack.
 
-    The box must use the whole stack (its walls and corner squares reach the stack's edge):
-    material beyond a wall's top would have to fold with the corner flaps; fold it away first.
+    The box's outline (the base grown by the wall height) must lie within the stack. Material
+    beyond it is allowed only past the top of a wall whose two corner flaps lie against that
+    wall: it continues the wall (a trunk, a flange) and the flaps' fold lines run on through it
+    to the edge of the stack. Anything else would not close and is refused.
     """
     creases = box_creases(op, where)
     x0, y0, x1, y1 = op.base
     h = op.height
     fc = stack.faces_coords.reshape(-1, 2)
     lo, hi = fc.min(axis=0), fc.max(axis=0)
-    if (lo[0], lo[1], hi[0], hi[1]) != (x0 - h, y0 - h, x1 + h, y1 + h):
+    if not (lo[0] <= x0 - h and lo[1] <= y0 - h and hi[0] >= x1 + h and hi[1] >= y1 + h):
         raise DesignError(
-            f"the box (base {op.base}, height {h}) must cover the whole stack, which spans "
-            f"({lo[0]:g},{lo[1]:g})-({hi[0]:g},{hi[1]:g}); fold the rest away first",
+            f"the box (base {op.base}, height {h}) does not fit in the stack, which spans "
+            f"({lo[0]:g},{lo[1]:g})-({hi[0]:g},{hi[1]:g})",
             where,
         )
+    extended = []
+    for p, q, a in creases:
+        if abs(a) == 180.0 and (p[0] == q[0] or p[1] == q[1]):
+            # A flap's fold line along a base-edge line: run it on to the stack's edge.
+            d = np.sign(np.subtract(q, p))
+            reach = [(hi[k] - q[k]) / d[k] if d[k] > 0 else (q[k] - lo[k]) / -d[k] for k in (0, 1) if d[k] != 0][0]
+            if reach > 0:
+                extended.append((q, tuple(np.add(q, d * reach).astype(int).tolist()), a))
     st = stack
-    for k, (p, q, a) in enumerate(creases):
+    facing = stack.layer_facing()  # all the box's creases meet the layers as they lie now
+    for k, (p, q, a) in enumerate(creases + extended):
         _check_line(p, q, where)
         selected = np.ones(stack.sheet.num_faces, dtype=bool)
-        new, _ = _crease_segment(st, p, q, a, selected, f"{where}, crease {k} ({p[0]},{p[1]})-({q[0]},{q[1]})")
-        st = Stack(st.sheet, st.tiles_matrix, st.tiles_offset, new, False, st.log)
-    return Stack(st.sheet, st.tiles_matrix, st.tiles_offset, st.fold_angles, False, stack.log + (op,))
+        label = f"{where}, crease {k} ({p[0]},{p[1]})-({q[0]},{q[1]})"
+        new, _ = _crease_segment(st, p, q, a, selected, label, facing, required=k < len(creases))
+        st = Stack(st.sheet, st.tiles_matrix, st.tiles_offset, new, st.flat, st.log, st.frozen_angles)
+    return stack.frozen(st.fold_angles, op)
 
 
-def _crease_segment(stack: Stack, p, q, angle, selected, where):
+def _crease_segment(stack: Stack, p, q, angle, selected, where, facing, required: bool = True):
     """Pull back one crease *segment* onto every layer: hinges whose image lies on it."""
     s = stack.sheet
     fc = stack.faces_coords
@@ -402,10 +441,10 @@ def _crease_segment(stack: Stack, p, q, angle, selected, where):
     tu, tv = (pu - pp) @ u, (pv - pp) @ u
     on &= (np.minimum(tu, tv) > -_EPS) & (np.maximum(tu, tv) < length + _EPS)
     on &= selected[f0] & selected[ef[h, 1]] & (np.abs(stack.fold_angles[h]) < _EPS)
-    if not on.any():
+    if not on.any() and required:
         raise DesignError("no hinge of the sheet lies on this crease", where)
     angles = stack.fold_angles.copy()
-    angles[h[on]] = angle * stack.facing[f0[on]]
+    angles[h[on]] = angle * facing[f0[on]]
     return angles, None
 
 

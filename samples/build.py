@@ -113,21 +113,17 @@ RECIPES = {
         8,
         8,
         [
-            Fold((0, 6), (8, 6), 180.0),
-            Box(
-                (2, 2, 6, 4),
-                2,
-                flaps=("outside", "extend", "extend", "outside"),
-                walls="down",
-                turn=("ccw", "ccw", "cw", "cw"),
-            ),
+            Fold((0, 4), (8, 4), 180.0),
+            Box((1, 1, 5, 3), 1, flaps="outside", walls="down", turn=("ccw", "ccw", "cw", "cw")),
+            Fold((6, 0), (6, 4), 90.0),
+            Fold((7, 0), (7, 4), 90.0),
         ],
-        "An elephant: a table-like body — a 4 × 2 back on skirts two units high standing on the "
-        "floor — whose head end carries two big ears: the front corner squares, instead of "
-        "folding against a wall, continue the face out sideways as triangles, their other half "
-        "folded under along the diagonal. The strip left over beyond the body first folds over "
-        "along y = 6 and doubles one flank.",
-        (22, -30),
+        "An elephant: the sheet folded in half, then a table-like body — a 4 × 2 back on legs "
+        "(skirts) one unit high, standing on the floor — and a trunk. The front corner flaps fold "
+        "against the face, so the sheet beyond the face hangs on from it as a trunk two units "
+        "long; the trunk bends forward along the floor and curls up at its tip. The flaps' fold "
+        "lines run on through the trunk, turning its side parts under it.",
+        (22, -40),
     ),
 }
 

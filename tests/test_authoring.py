@@ -147,6 +147,26 @@ def test_box_on_a_folded_stack_creases_every_layer():
     assert folded_state(d).max_closure < 1e-12
 
 
+def test_box_with_material_beyond_a_wall_continues_the_wall_like_a_trunk():
+    # Half folded under, a 4 × 2 box with its front flaps against the front wall; the sheet beyond
+    # the front wall (x > 6) hangs on as a trunk, then folds forward and up. The pattern creases on
+    # the trunk's side parts, turned over by the flaps, get the opposite sign.
+    ops = [
+        Fold((0, 4), (8, 4)),
+        Box((1, 1, 5, 3), 1, flaps="outside", walls="down", turn=("ccw", "ccw", "cw", "cw")),
+        Fold((6, 0), (6, 4), 90.0),
+    ]
+    d = author("trunk", 8, 8, ops)
+    assert angle_at(d, (6, 1), (6, 2)) == 90 and angle_at(d, (6, 0), (6, 1)) == -90
+    assert angle_at(d, (6, 1), (7, 1)) == angle_at(d, (5, 1), (6, 1)) == 180  # the flap line runs on
+    st = folded_state(d, root=2 * (2 * 8 + 1))  # a tile of the top, square (2, 1)
+    assert st.max_closure < 1e-12
+    s = d.sheet
+    c = s.vertices_coords[s.faces_vertices].mean(axis=1)
+    trunk = st.faces_coords[(c[:, 0] > 6) & (c[:, 1] < 4)]
+    assert np.allclose(trunk[..., 2], -1)  # lies on the floor, one unit below the top
+
+
 def test_box_creases_count():
     cr = box_creases(Box((2, 2, 6, 6), 2))
     assert len(cr) == 4 + 4 * 3
@@ -161,7 +181,8 @@ def test_box_creases_count():
         (4, [Fold((1, 1), (1, 1))], "zero length"),
         (4, [Fold((0, 1), (3, 4))], "cuts through tile"),  # x - y = -1: squares carry the other diagonal
         (4, [Fold((0, 2), (4, 2), 180.0, only=(0, 0, 2, 4))], "tear the sheet"),
-        (8, [Box((1, 1, 3, 3), 1)], "must cover the whole stack"),
+        (4, [Box((1, 1, 4, 4), 1)], "does not fit in the stack"),
+        (8, [Box((1, 1, 3, 3), 1)], "do not close"),  # sheet left beyond the corners
         (4, [Fold((9, 0), (9, 4))], "does not cross"),
         (4, [Fold((2, 0), (2, 4), 200.0)], "within [-180, 180]"),
         (8, [Box((2, 2, 6, 6), 2, flaps="sideways")], "flaps must be one of"),

@@ -263,15 +263,22 @@ def test_airplane_has_level_wings_on_both_sides_of_a_fuselage_below():
     assert abs(np.ptp(t) - 8) < TOL
 
 
-def test_elephant_stands_on_legs_with_ears_at_its_head():
+def test_elephant_stands_on_legs_and_has_a_trunk():
     st = state_of("elephant")
-    back = _tiles(st, 2, 2, 6, 4)
+    back = _tiles(st, 1, 1, 5, 3)  # the lower layer's back (the upper layer lies under it)
     assert np.abs(back[..., 2]).max() < TOL
     z = st.faces_coords[..., 2]
-    assert z.max() < TOL and abs(z.min() + 2) < TOL
+    assert z.max() < TOL and abs(z.min() + 1) < TOL
     F = st.faces_coords
-    for cx, cy in [(2, 2), (6, 2), (6, 4), (2, 4)]:  # the four legs reach the floor
-        assert covered(np.array([[cx, cy, -2 + 1e-3], [cx, cy, -1e-3]]), F).all()
-    # Ears: in the plane of the face (x = 6) and reaching two units beyond each flank.
-    face = F[np.abs(F[..., 0] - 6).max(axis=1) < TOL]
-    assert abs(face[..., 1].min() - 0) < TOL and abs(face[..., 1].max() - 6) < TOL
+    for cx, cy in [(1, 1), (5, 1), (5, 3), (1, 3)]:  # the corners of the body reach the floor
+        assert covered(np.array([[cx, cy, -1 + 1e-3], [cx, cy, -1e-3]]), F).all()
+    # The face hangs from the front edge x = 5 of the back; the trunk (the sheet beyond x = 6)
+    # runs forward along the floor from the foot of the face and its tip stands up.
+    trunk_floor, trunk_tip = _tiles(st, 6, 0, 7, 8), _tiles(st, 7, 0, 8, 8)
+    assert np.allclose(trunk_floor[..., 2], -1)
+    assert trunk_floor[..., 0].min() > 5 - TOL and trunk_floor[..., 0].max() < 6 + TOL
+    assert np.allclose(trunk_tip[..., 0], 6) and trunk_tip[..., 2].max() > -TOL
+    # As wide as the face, and narrower than the body is long.
+    for part in (trunk_floor, trunk_tip):
+        assert part[..., 1].min() > 1 - TOL and part[..., 1].max() < 3 + TOL
+    assert covered(_grid((5, 1, -1), (1, 0, 0), (0, 2, 0)), F).all()
