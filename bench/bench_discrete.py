@@ -17,6 +17,7 @@ Run by hand: ``python bench/bench_discrete.py [--repeat N] [--synthetic]``. Prin
 from __future__ import annotations
 
 import argparse
+import functools
 import statistics
 import sys
 import time
@@ -25,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+print = functools.partial(print, flush=True)  # noqa: A001  (tables appear as they are computed)
 
 from planner.design import Crease, Design  # noqa: E402
 from planner.discrete import phase_plan  # noqa: E402
@@ -82,23 +84,38 @@ def synthetic_set(n: int, rng, k: int = 7) -> list[Motion]:
     return out
 
 
-def sample_motions() -> list[Motion] | None:
+def _cached_motion(design: Design) -> Motion:
+    """The continuous plan of a design, cached on disk by the design's angles (planning the
+    samples takes seconds to minutes; this bench is about the stages after it)."""
+    import hashlib
+    import tempfile
+
+    from planner.continuous import continuous_plan
+
+    key = hashlib.sha1(design.fold_angles.tobytes() + repr(design.sheet).encode()).hexdigest()[:16]
+    path = Path(tempfile.gettempdir()) / "selffold-bench-motions" / f"{design.name}-{key}.npz"
+    if path.exists():
+        z = np.load(path)
+        return Motion(design, z["times"], z["fold_angles"], z["closure"])
+    t0 = time.perf_counter()
+    m = continuous_plan(design)
+    print(f"  continuous plan {design.name}: {m.num_samples} samples, {time.perf_counter() - t0:.2f} s")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savez(path, times=m.times, fold_angles=m.fold_angles, closure=m.closure)
+    return m
+
+
+def sample_motions(names: list[str] | None) -> list[Motion] | None:
     try:
-        from planner.continuous import continuous_plan
         from planner.samples import load_sample, sample_names
     except ImportError:
         return None
     out = []
-    for name in sample_names():
-        d = load_sample(name)
-        t0 = time.perf_counter()
+    for name in names or sample_names():
         try:
-            m = continuous_plan(d)
+            out.append(_cached_motion(load_sample(name)))
         except Exception as e:  # report and go on: this bench is about the discrete stages
             print(f"  (continuous plan of {name} failed: {e})")
-            continue
-        print(f"  continuous plan {name}: {m.num_samples} samples, {time.perf_counter() - t0:.2f} s")
-        out.append(m)
     return out or None
 
 
@@ -165,8 +182,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--synthetic", action="store_true", help="use staged simple-fold motions, not the samples")
+    ap.add_argument("--samples", default=None, help="comma-separated sample names (default: all)")
     args = ap.parse_args(argv)
-    motions = None if args.synthetic else sample_motions()
+    motions = None if args.synthetic else sample_motions(args.samples.split(",") if args.samples else None)
     if motions is None:
         print("using synthetic staged simple-fold motions (8 × 8)")
         motions = synthetic_set(8, np.random.default_rng(0))

@@ -245,3 +245,27 @@ def test_thread_model_orientation_equals_brute_force_over_all_combinations():
     rep = p.report["actuators"]
     assert (rep["best"], rep["worst"]) == (min(counts), max(counts))
     assert p.metrics["threads"] == min(counts)
+
+
+def test_samples_tray_4x4_with_bench_8x8_every_objective():
+    """Real samples and their continuous plans: the 4 × 4 tray scaled into the 8 × 8 bench's
+    sheet; for every objective the plan ends at each oriented design, its groups are minimal
+    and its orientation is the brute-force optimum."""
+    from planner.continuous import continuous_plan
+    from planner.samples import load_sample
+
+    designs = [load_sample("tray"), load_sample("bench")]
+    motions = [continuous_plan(d) for d in designs]
+    _, _, scaled = scaled_phase_plans([phase_plan(m, DEFAULT_EPSILON) for m in motions])
+    brute = brute_force_orientations(scaled)
+    for objective in OBJECTIVES:
+        p = plan(designs, objective=objective, motions=motions)
+        assert p.scales == (2, 1)
+        doc = p.plan_json
+        for k, d in enumerate(designs):
+            entry = doc["designs"][k]
+            oriented = d.refined(entry["scale"]).oriented(entry["orientation"])
+            assert np.array_equal(apply_plan_json(doc, k, p.sheet), oriented.fold_angles)
+        check_groups(list(p.phases))
+        assert p.metrics[METRIC[objective]] == brute[objective][0]
+        assert {o: (r["best"], r["worst"]) for o, r in p.report.items()} == brute
