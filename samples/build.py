@@ -51,7 +51,7 @@ RECIPES = {
         "base is wide, so they fold against the outside of the walls (diagonal +180°, hinge "
         "−180°); tucked inside they would sweep through the walls on the way (DESIGN §3 (d)). "
         "Each flap reaches one unit past its wall, like a small fin.",
-        (24, -58),
+        (35, -50),
     ),
     "table": (
         8,
@@ -62,7 +62,7 @@ RECIPES = {
         "corner flaps folded flat against the outside of the skirts so each corner is a "
         "three-layer leg. It shares the base lines x, y = 2, 6 with the 8 × 8 tray and the "
         "elephant.",
-        (22, -60),
+        (30, -30),
     ),
     "boat": (
         8,
@@ -91,7 +91,7 @@ RECIPES = {
         "(x = 1, mountain), a seat two units deep, a back rising two units above the seat "
         "(x = 3, valley), and the rest of the sheet folded down behind the back (x = 5, −180°) "
         "into the back legs, which reach the same floor as the front leg.",
-        (22, -35),
+        (25, -125),
     ),
     "airplane": (
         8,
@@ -107,7 +107,7 @@ RECIPES = {
         "line (diagonal valleys), the sheet folds in half along the centre line with the flaps "
         "inside, and the two wings fold out at 90° on either side of a fuselage two units deep — "
         "the wing fold crosses every layer of the stack, mountain on some and valley on others.",
-        (18, -125),
+        (25, -60),
     ),
     "elephant": (
         8,
@@ -123,7 +123,7 @@ RECIPES = {
         "against the face, so the sheet beyond the face hangs on from it as a trunk two units "
         "long; the trunk bends forward along the floor and curls up at its tip. The flaps' fold "
         "lines run on through the trunk, turning its side parts under it.",
-        (22, -40),
+        (20, -30),
     ),
 }
 

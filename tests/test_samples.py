@@ -282,3 +282,13 @@ def test_elephant_stands_on_legs_and_has_a_trunk():
     for part in (trunk_floor, trunk_tip):
         assert part[..., 1].min() > 1 - TOL and part[..., 1].max() < 3 + TOL
     assert covered(_grid((5, 1, -1), (1, 0, 0), (0, 2, 0)), F).all()
+
+
+@pytest.mark.parametrize("name", ["tray", "bench", "airplane"])
+def test_a_rigid_motion_from_flat_reaches_the_sample(name):
+    """Built from safe blocks, so the continuous planner finds a motion (with its penetration
+    checks). The other five plan too (boat and elephant take tens of seconds, so not here)."""
+    continuous = pytest.importorskip("planner.continuous")
+    d = load_sample(name)
+    m = continuous.continuous_plan(d)
+    assert np.allclose(m.fold_angles[0], 0) and np.allclose(m.fold_angles[-1], d.fold_angles)
