@@ -485,6 +485,8 @@ class _Planner:
     progress: Callable[[float], None] | None
     max_backtracks: int = 64
     segments: bool = True
+    max_stalls: int = 20
+    time_limit: float = 120.0
     releases: list = field(default_factory=list)
     backtracks: int = 0
 
@@ -504,7 +506,11 @@ class _Planner:
         if not states:
             return None, "no step possible"
         moved = np.abs(r[group]) < _PI - 1e-7
-        if self.energy(r) > self.energy(rho) - 1e-10 or not moved.any():
+        if (
+            self.energy(r) > self.energy(rho) - 1e-10
+            or not moved.any()
+            or np.abs(r - rho).max() < 0.1 * self.flow.max_step
+        ):
             return None, "no progress"
         fc = _faces(self.design, r)
         sheet = self.design.sheet
@@ -543,6 +549,17 @@ class _Planner:
         scored.sort(key=lambda x: x[:3])
         out = [x[3] for x in scored]
         if len(groups) > 1:
+            # Box corners: the flap creases must move with the walls they meet, so release the
+            # held creases that share a vertex with a crease at an intermediate angle …
+            creases = self.flow.creases
+            a = np.abs(rho[creases])
+            mid = creases[(a > ZERO_TOL) & (a < _PI - FLAT_TOL)]
+            touch = np.zeros(sheet.num_vertices, bool)
+            touch[sheet.edges_vertices[mid].ravel()] = True
+            near = held[touch[sheet.edges_vertices[held]].any(axis=1)]
+            if 0 < len(near) < len(held) and not any(len(g) == len(near) and np.array_equal(g, near) for g in out):
+                out.append(near)
+            # … and, last, all of them.
             out.append(held)
         return out
 
@@ -565,6 +582,8 @@ class _Planner:
         frames = []  # decision points: [path length, rho, free, order, candidates, next index, reasons]
         first_failure = None
         backtracks = 0
+        stalls, stall_free = 0, free
+        t_start = time.perf_counter()
         while True:
             if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
                 # snap the last (nearly flat) sample to exactly flat
@@ -579,18 +598,31 @@ class _Planner:
             if seg is not None:
                 states, free = seg
                 path.extend(states)
-                rho = path[-1]
+                rho, stalls = path[-1], 0
                 continue
-            res = flow.step(rho, free)
+            res = flow.step(rho, free) if stalls < self.max_stalls else None
             if res is not None:
+                # A step that barely moves (the corrector only accepts slivers near a singular
+                # configuration) is progress in name only: after a run of them, call it stuck.
+                if np.abs(res[0] - rho).max() < 1e-3 * flow.max_step:
+                    if stalls == 0:
+                        stall_free = free
+                    stalls += 1
+                else:
+                    stalls = 0
                 rho, free = res
                 path.append(rho)
+                if time.perf_counter() - t_start > self.time_limit:
+                    self.fail(rho, free, f"no flat state within the time limit of {self.time_limit:g} s")
                 if self.progress is not None:
                     frac = 1.0 - self.energy(rho) / e0
                     if frac > best + 0.01:
                         best = frac
                         self.progress(min(best, 1.0))
                 continue
+            if stalls:
+                del path[len(path) - stalls :]  # drop the slivers
+                rho, free, stalls = path[-1], stall_free, 0
             held = np.setdiff1d(creases, free)
             held = held[np.abs(np.abs(rho[held]) - _PI) <= FLAT_TOL]
             # Layer order up to the stuck state (the sample before it and the state itself).
@@ -669,6 +701,7 @@ def continuous_plan(
     weights: np.ndarray | None = None,
     check_penetration: bool = True,
     segments: bool = True,
+    time_limit: float = 120.0,
 ) -> Motion:
     """A rigid folding motion from flat to ``design`` (paper §3.2, DESIGN §3.2).
 
@@ -677,11 +710,13 @@ def continuous_plan(
     (flat-folded) states with a penetration look-ahead — then reverses the samples. The result
     starts exactly flat, ends exactly at the design, has consecutive samples that differ by at
     most ``max_step_deg`` (a few degrees at most after the corrector) per crease, and every
-    sample closes to ≤ 1e-10. With ``check_penetration`` the whole motion is checked for
+    sample closes to ≤ 1e-8 (the corrector reaches 1e-11; snapping
+    samples onto exact 0 / ±180° events leaves ~1e-9 at worst). With ``check_penetration`` the whole motion is checked for
     crossing tiles (:func:`planner.collision.motion_penetration`).
 
     ``weights`` (E,) weighs each crease in ``E = ½ Σ w ρ²``. ``segments`` takes exact straight
-    stretches of the flow (rigid rotations about one line) in one batched step. ``progress`` gets fractions in
+    stretches of the flow (rigid rotations about one line) in one batched step. ``time_limit``
+    (seconds) bounds the search; beyond it the planner reports where it got stuck. ``progress`` gets fractions in
     [0, 1]. Raises :class:`PlanningError` when no motion is found (stuck, a ±180° sign no motion
     reaches, or penetration), naming the configuration reached and the blocking vertices.
     Cost: O(steps × (vertices + solve)); a 1° cap gives ~180 steps per flat fold.
@@ -701,7 +736,9 @@ def continuous_plan(
         )
     w = np.ones(sheet.num_edges) if weights is None else np.asarray(weights, float)
     flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
-    planner = _Planner(design, flow, lookahead_steps, max_steps, progress, segments=segments)
+    planner = _Planner(
+        design, flow, lookahead_steps, max_steps, progress, segments=segments, time_limit=time_limit
+    )
     path = planner.run(rho0)
     A = np.rad2deg(np.array(path[::-1]))
     A[0] = 0.0
