@@ -13,12 +13,14 @@ DESIGN §3 (c), (d)):
   of the moved layers back (a Z-pleat), so the sheet gets a valley and a mountain.
 * :class:`Box` — the tray's corner gadget (DESIGN §2) at any size: walls up or down along the
   sides of a base rectangle, each corner square folded in half along its diagonal into a two-layer
-  flap laid flat against a wall, inside or outside.
+  flap laid flat against a wall, inside or outside (or continuing a wall past the corner). Sheet
+  left beyond a wall whose two flaps lie against it hangs on from that wall (a trunk, a leg).
 
 While every fold so far is at ±180° the stack is flat and is tracked exactly: each tile carries a
 lattice isometry from the sheet to the stack. The first operation with another angle (±90°) makes
 the stack three-dimensional; from then on the stack coordinates are frozen, and every later
-operation is a crease pattern in those coordinates, pulled back onto each layer the same way. After
+operation is a crease pattern in those coordinates, pulled back onto each layer the same way (with
+the sign flipped on layers a box's ±180° flap folds turned over, :meth:`Stack.layer_facing`). After
 every operation the design is folded with :func:`planner.folded_state.folded_state` and must close
 (residual ≤ ``CLOSURE_TOL``); while the stack is flat the folded tiles must also sit exactly where
 the stack says, which catches a fold that would tear the sheet.

@@ -56,13 +56,18 @@ RECIPES = {
     "table": (
         8,
         8,
-        [Box((2, 2, 6, 6), 2, flaps="outside", walls="down")],
-        "A table: a box turned upside down. The flat 4 × 4 top is the tray's base; its four "
-        "skirts fold down (mountains, −90°) and stand on one floor plane two units below, the "
-        "corner flaps folded flat against the outside of the skirts so each corner is a "
-        "three-layer leg. It shares the base lines x, y = 2, 6 with the 8 × 8 tray and the "
-        "elephant.",
-        (30, -30),
+        [
+            Fold((8, 1), (0, 1), -180.0),
+            Fold((0, 7), (8, 7), -180.0),
+            Box((2, 2, 6, 6), 1, flaps="outside", walls="down", turn=("cw", "ccw", "cw", "ccw")),
+        ],
+        "A table: a box turned upside down. The flat 4 × 4 top is the tray's base; its edges fold "
+        "down (mountains, −90°) into aprons one unit deep. The front and back strips were first "
+        "folded under (simple folds), so those aprons stop one unit down and leave the space "
+        "under the table open; the corner flaps fold against the side aprons, so the sheet "
+        "beyond the sides hangs on from them as two legs reaching one floor plane two units "
+        "below the top. It shares the base lines x, y = 2, 6 with the 8 × 8 tray.",
+        (20, -60),
     ),
     "boat": (
         8,
@@ -158,21 +163,25 @@ def write_images() -> None:
         "`python samples/build.py --images`). Each is built by the authoring helper "
         "(`planner/authoring.py`) from simple folds of the whole stack, pleats and box corners, "
         "every crease at ±90° or ±180°, and folds to a closed state (residual ≤ 1e-9) with no two "
-        "tiles crossing. Pictures are rendered by `planner/render.py`: the sheet's top side warm, "
-        "its bottom side grey-blue, mountains red, valleys blue.",
+        "tiles crossing, and the project's continuous planner (`planner/continuous.py`) finds a rigid "
+        "motion from flat to each. Pictures are rendered by `planner/render.py`: the sheet's top "
+        "side warm, its bottom side grey-blue, mountains red, valleys blue.",
         "",
     ]
     for name, (nx, ny, ops, description, view) in RECIPES.items():
         design = load_sample(name)
         state = folded_state(design)
         render_png(state, ROOT / "docs" / "img" / f"{name}.png", title=f"{name} ({nx} × {ny})", view=view)
+        recipe = ", ".join(f"`{op!r}`" for op in ops)
         lines += [
             f"## {name}",
             "",
             f"![{name}](img/{name}.png)",
             "",
             description,
-            f" {len(design.creases)} creased hinges; closure residual {state.max_closure:.1e}.",
+            "",
+            f"{nx} × {ny} sheet, {len(design.creases)} creased hinges, closure residual "
+            f"{state.max_closure:.1e}. Recipe: {recipe}.",
             "",
         ]
         print(f"docs/img/{name}.png")

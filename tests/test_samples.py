@@ -212,15 +212,18 @@ def test_table_top_is_flat_and_its_legs_reach_one_floor():
     z = st.faces_coords[..., 2]
     assert z.max() < TOL and abs(z.min() + 2) < TOL  # everything hangs below the top, to z = -2
     F = st.faces_coords
-    # The skirts stand vertical down to the floor on all four sides; at each corner of the top
-    # the corner edge reaches the floor (points just above the floor are on tiles).
-    for p0, du in [((2, 2, -2), (4, 0, 0)), ((6, 2, -2), (0, 4, 0)), ((2, 6, -2), (4, 0, 0)), ((2, 2, -2), (0, 4, 0))]:
-        assert covered(_grid(p0, du, (0, 0, 2)), F).all()
-    for cx, cy in [(2, 2), (6, 2), (6, 6), (2, 6)]:
-        assert covered(np.array([[cx, cy, -2 + 1e-3], [cx, cy, -1e-3]]), F).all()
-    # The floor plane z = -2 is touched along the full bottom edge of every skirt.
-    bottom = st.vertices_coords[np.abs(st.vertices_coords[:, 2] + 2) < TOL]
-    assert {tuple(p) for p in np.rint(bottom[:, :2]).astype(int)} >= {(2, 2), (6, 2), (6, 6), (2, 6)}
+    # Two legs: the sides x = 2 and x = 6 stand vertical from the top down to the floor z = -2,
+    # and the floor is reached all along their bottom edges.
+    for x in (2, 6):
+        assert covered(_grid((x, 2, -2), (0, 4, 0), (0, 0, 2)), F).all()
+        bottom = st.vertices_coords[(np.abs(st.vertices_coords[:, 0] - x) < TOL) & (np.abs(st.vertices_coords[:, 2] + 2) < TOL)]
+        assert bottom[:, 1].min() < 2 + TOL and bottom[:, 1].max() > 6 - TOL
+    # Aprons one unit deep front and back, and the space under them open between the legs.
+    for y in (2, 6):
+        assert covered(_grid((2, y, -1), (4, 0, 0), (0, 0, 1)), F).all()
+        assert not covered(_grid((2, y, -2), (4, 0, 0), (0, 0, 1)), F).any()
+    inner = (F[..., 0] > 2 + TOL) & (F[..., 0] < 6 - TOL) & (F[..., 1] > 2 + TOL) & (F[..., 1] < 6 - TOL)
+    assert not (inner & (z < -TOL)).any()  # nothing hangs under the top between the legs
 
 
 def test_bench_has_a_flat_seat_a_back_and_legs_on_one_floor():
