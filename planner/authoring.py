@@ -185,11 +185,11 @@ def _check_line(start, end, where: str) -> None:
         raise DesignError("fold line is neither a grid line nor a 45° diagonal", where)
 
 
-def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, where: str, segment: bool):
+def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, where: str):
     """Crease the selected layers along a line of the stack: the pull-back of one fold.
 
-    Returns (new fold angles, moving tiles). A hinge is creased when its image lies on the line
-    (within the segment if ``segment``), it joins two selected tiles lying flat on either side of
+    Returns (new fold angles, moving tiles). A hinge is creased when its image lies on the
+    (infinite) line, it joins two selected tiles lying flat on either side of
     the line (angle 0 so far) — a hinge already folded at ±180° on the line is a fold edge of the
     stack with both tiles on one side and stays as it is. The crease angle on the layer is
     ``angle × facing`` (a valley of the stack is a mountain of a layer lying face down).
@@ -197,15 +197,7 @@ def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, w
     s = stack.sheet
     fc = stack.faces_coords  # (F, 3, 2)
     dist = _left_distance(fc.reshape(-1, 2), start, end).reshape(-1, 3)
-    p, q = np.asarray(start, float), np.asarray(end, float)
-    u = (q - p) / np.linalg.norm(q - p)
-    length = np.linalg.norm(q - p)
-    t = (fc - p) @ u  # (F, 3) position along the line
     crossing = (dist.max(axis=1) > _EPS) & (dist.min(axis=1) < -_EPS) & selected
-    if segment and crossing.any():
-        # Only tiles whose chord along the line overlaps the segment are cut by it.
-        lo, hi = _chord(dist, t)
-        crossing &= (np.minimum(hi, length) - np.maximum(lo, 0.0)) > _EPS
     if crossing.any():
         f = int(np.flatnonzero(crossing)[0])
         (a, b), (c, d), (e, g) = s.vertices_coords[s.faces_vertices[f]].tolist()
@@ -214,11 +206,7 @@ def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, w
             "fold along a line of hinges in every layer",
             where,
         )
-    centroid_left = dist.mean(axis=1) > _EPS
-    if segment:
-        tc = t.mean(axis=1)
-        centroid_left &= (tc > -_EPS) & (tc < length + _EPS)
-    moving = centroid_left & selected
+    moving = (dist.mean(axis=1) > _EPS) & selected
     ev = s.edges_vertices
     ef = s.edges_faces
     h = s.hinges
@@ -230,9 +218,6 @@ def _crease_line(stack: Stack, start, end, angle: float, selected: np.ndarray, w
     pu = np.einsum("nij,nj->ni", A, vc[ev[h, 0]]) + b
     pv = np.einsum("nij,nj->ni", A, vc[ev[h, 1]]) + b
     on = (np.abs(_left_distance(pu, start, end)) < _EPS) & (np.abs(_left_distance(pv, start, end)) < _EPS)
-    if segment:
-        tu, tv = (pu - p) @ u, (pv - p) @ u
-        on &= (np.minimum(tu, tv) > -_EPS) & (np.maximum(tu, tv) < length + _EPS)
     both = selected[f0] & selected[f1]
     old = stack.fold_angles[h]
     flat_join = np.abs(old) < _EPS
@@ -288,7 +273,7 @@ def apply_fold(stack: Stack, op: Fold, where: str = "fold") -> Stack:
     if not -180.0 <= op.angle <= 180.0 or op.angle == 0:
         raise DesignError(f"fold angle {op.angle:g} must be nonzero and within [-180, 180]", where)
     selected = _only_mask(stack.sheet, op.only)
-    angles, moving = _crease_line(stack, op.start, op.end, op.angle, selected, where, segment=False)
+    angles, moving = _crease_line(stack, op.start, op.end, op.angle, selected, where)
     if not moving.any() or moving.sum() == selected.sum():
         raise DesignError("the fold line does not cross the stack (nothing, or everything, lies on its left)", where)
     if stack.flat and _is_half_turn(op.angle):
@@ -312,7 +297,7 @@ def apply_pleat(stack: Stack, op: Pleat, where: str = "pleat") -> Stack:
     selected = moved
     # Second fold: the far part of the moved layers (right of the first line, beyond the second)
     # goes back over, i.e. the left of the reversed second line.
-    angles, moving = _crease_line(first, tuple(q2), tuple(p2), op.angle, selected, where + " (second fold)", False)
+    angles, moving = _crease_line(first, tuple(q2), tuple(p2), op.angle, selected, where + " (second fold)")
     if not moving.any():
         raise DesignError(f"the pleat's second line lies beyond the folded layers (width {op.width:g})", where)
     st = Stack(first.sheet, first.tiles_matrix, first.tiles_offset, angles, True, first.log)
