@@ -336,6 +336,10 @@ class _Flow:
         if not np.isfinite(alpha) or alpha * size < 2.5 * self.max_step:
             return None
         n = int(math.ceil(alpha * size / self.max_step))
+        probe = np.repeat(rho[None], 2, axis=0)
+        probe[:, free] += np.array([0.5 * alpha, alpha])[:, None] * d[None]
+        if closure_error_batch(self.linkage, probe, self.system.rows).max(initial=0.0) > self.tol:
+            return None  # curved: not a straight segment (cheap rejection before sampling)
         t = np.linspace(0.0, alpha, n + 1)[1:]
         states = np.repeat(rho[None], n, axis=0)
         states[:, free] += t[:, None] * d[None]

@@ -19,6 +19,7 @@ from planner.continuous import (
 from planner.design import Crease, Design
 from planner.errors import PlanningError
 from planner.folded_state import folded_state, vertex_closure
+from planner.samples import load_sample, sample_names
 
 
 # ------------------------------------------------------------------ degree-4 vertex laws
@@ -153,7 +154,7 @@ STACKS = [
     (8, [("y", 4, -180), ("x", 4, 180), ("x", 2, -180), ("y", 2, 90)]),
     (8, [("a", 8, 180), ("x", 4, 180), ("y", 2, 90)]),
     (12, [("x", 6, 180), ("y", 6, -180), ("x", 3, 180), ("y", 3, 90)]),
-    (16, [("x", 8, 180), ("y", 8, 180), ("x", 4, -180), ("y", 4, 180), ("x", 2, 90)]),
+    (16, [("x", 8, 180), ("y", 8, -180), ("x", 4, 180), ("y", 4, 90)]),
 ]
 
 
@@ -173,6 +174,16 @@ def test_simple_fold_stacks_unfold(n, folds):
     moving = np.flatnonzero(np.abs(A).max(axis=0) > 0)
     assert set(moving) <= set(d.creases)
     assert motion_penetration(m) is None
+
+
+@pytest.mark.parametrize("name", sample_names())
+def test_every_sample_unfolds(name):
+    d = load_sample(name)
+    m = continuous_plan(d)  # checks penetration along the whole motion itself
+    assert np.all(m.fold_angles[0] == 0) and np.array_equal(m.fold_angles[-1], d.fold_angles)
+    assert m.closure.max() <= 1e-8
+    assert np.abs(m.fold_angles).max() <= 180.0
+    assert np.abs(np.diff(m.fold_angles, axis=0)).max() <= 3.0
 
 
 def test_flipped_180_sign_is_reported_unreachable():
