@@ -326,6 +326,13 @@ def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tupl
     turns = _per_corner(op.turn, ("ccw", "cw"), "turn", where)
     if not (x1 > x0 and y1 > y0 and h >= 1):
         raise DesignError(f"box base {op.base} must have positive size and height ≥ 1", where)
+    if "inside" in flaps and h >= min(x1 - x0, y1 - y0):
+        # DESIGN §3 (d): a tucked flap this tall sweeps through the walls on the way up.
+        raise DesignError(
+            f"corner flaps {h} high tucked inside a base {min(x1 - x0, y1 - y0)} wide would sweep "
+            "through the walls while folding; fold them outside",
+            where,
+        )
     w = 1.0 if op.walls == "up" else -1.0
     out = [
         ((x0, y0), (x1, y0), 90.0 * w),

@@ -117,13 +117,15 @@ def test_box_scales_with_the_sheet():
     list(itertools.product(["inside", "outside", "extend"], ["up", "down"], ["ccw", "cw"])),
 )
 def test_every_box_variant_closes_with_walls_at_right_angles(flaps, walls, turn):
-    d = author("box", 8, 6, [Box((2, 2, 6, 4), 2, flaps=flaps, walls=walls, turn=turn)])
+    # Tucked-in flaps must be lower than the base is wide (DESIGN §3 (d)): a square base for them.
+    (nx, ny), (x0, y0, x1, y1) = ((8, 8), (2, 2, 6, 6)) if flaps == "inside" else ((8, 6), (2, 2, 6, 4))
+    d = author("box", nx, ny, [Box((x0, y0, x1, y1), 2, flaps=flaps, walls=walls, turn=turn)])
     st = folded_state(d)
     assert st.max_closure < 1e-12
     # Base flat at z = 0 and every wall tile vertical, on the side the walls go.
     s = d.sheet
     c = s.vertices_coords[s.faces_vertices].mean(axis=1)
-    base = (c[:, 0] > 2) & (c[:, 0] < 6) & (c[:, 1] > 2) & (c[:, 1] < 4)
+    base = (c[:, 0] > x0) & (c[:, 0] < x1) & (c[:, 1] > y0) & (c[:, 1] < y1)
     assert np.abs(st.faces_coords[base][..., 2]).max() < 1e-12
     z = st.faces_coords[..., 2]
     assert (z >= -1e-12).all() if walls == "up" else (z <= 1e-12).all()
@@ -186,6 +188,7 @@ def test_box_creases_count():
         (4, [Fold((9, 0), (9, 4))], "does not cross"),
         (4, [Fold((2, 0), (2, 4), 200.0)], "within [-180, 180]"),
         (8, [Box((2, 2, 6, 6), 2, flaps="sideways")], "flaps must be one of"),
+        (8, [Box((3, 3, 5, 5), 3, flaps="inside")], "fold them outside"),
         (8, [Fold((4, 0), (4, 8)), Fold((6, 0), (6, 8), 90.0), Pleat((5, 0), (5, 8), 1.0)], "flat stack"),
     ],
 )
