@@ -29,7 +29,7 @@ pauses and phases are vectorised over creases and samples.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 
@@ -44,11 +44,6 @@ DEFAULT_EPSILON = 5.0
 
 #: Slack on the ±ε test, so samples exactly 2ε apart (e.g. 0° and 10° at ε = 5°) share a step.
 _SLACK = 1e-9
-
-
-#: Up to this many distinct trajectories a scalar sweep per row beats numpy's per-call overhead
-#: (measured: ~0.06 µs per sample scalar, ~8 µs + 0.01 µs per row per time step vectorised).
-_ROWS_CUTOFF = 40
 
 
 def _sweep_rows(x: np.ndarray, width: float) -> np.ndarray:
@@ -122,8 +117,9 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
 
     Returns ``starts`` (C, T) bool: True where a new step begins (always at sample 0).
     O(C·T): rows that repeat (a long crease split into hinges, symmetric creases) are swept once;
-    few distinct rows are swept one by one (``method="rows"``), many all at once, vectorised over
-    rows a block of samples at a time (``method="blocks"``). Both give the same result.
+    rows equal up to round-off share a sweep where that is provably exact; small inputs are swept
+    row by row (``method="rows"``), large ones all rows at once, vectorised a block of samples at
+    a time (``method="blocks"``). Every method gives the same result.
     """
     x = np.atleast_2d(np.asarray(samples, dtype=float))
     C, T = x.shape
@@ -140,8 +136,8 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
         # Planned motions give the hinges of one crease line trajectories equal up to round-off:
         # sweep one row per near-equal class and keep its cuts for every member whose own sweep
         # provably makes the same cuts (checked exactly below); sweep the others themselves.
-        _, first, inverse = np.unique(np.round(x, 6) @ weights, return_index=True, return_inverse=True)
-        if len(first) < C // 2:
+        _, first, inverse = np.unique(np.round(x, 3) @ weights, return_index=True, return_inverse=True)
+        if len(first) <= 0.8 * C:
             starts = _sweep(x[first], width, method)[inverse]
             bad = ~_same_sweep(x, starts, width)
             if bad.any():
@@ -151,8 +147,12 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
 
 
 def _sweep(x: np.ndarray, width: float, method: str) -> np.ndarray:
-    C = len(x)
-    if method == "rows" or (method == "auto" and C <= _ROWS_CUTOFF):
+    C, T = x.shape
+    if method == "auto":
+        # Measured costs: ~50 ns per sample scalar; ~25 µs per vectorised block step, of which
+        # there are about (steps of a row + T / 32) — take 20 steps.
+        method = "rows" if 50e-9 * C * T <= 25e-6 * (T / 32 + 20) else "blocks"
+    if method == "rows":
         return _sweep_rows(x, width)
     return _sweep_blocks(x, width)
 
@@ -190,16 +190,26 @@ def fewest_steps(samples, epsilon: float) -> np.ndarray:
 class StepFunctions:
     """Optimal step functions of a motion's creases (paper §3.3).
 
-    ``edges`` (C,) the creases, ``values`` (C, T) the step value at each sample time, ``steps``
-    (C,) the number of steps, ``epsilon`` the tolerance in degrees. Every value is within ε of
-    its sample.
+    ``edges`` (C,) the creases; ``starts`` (C, T) True where a step begins; ``step_values`` (S,)
+    the value of every step, row by row; ``steps`` (C,) the number of steps per crease;
+    ``values`` (C, T) the step value at each sample time (every one within ε of its sample).
     """
 
     edges: np.ndarray
     times: np.ndarray
-    values: np.ndarray
+    starts: np.ndarray
+    step_values: np.ndarray
     steps: np.ndarray
     epsilon: float
+
+    @cached_property
+    def step_index(self) -> np.ndarray:
+        """(C, T) index into ``step_values`` of the step each sample lies in."""
+        return (np.cumsum(self.starts.ravel()) - 1).reshape(self.starts.shape)
+
+    @cached_property
+    def values(self) -> np.ndarray:
+        return self.step_values[self.step_index] if self.starts.size else np.zeros(self.starts.shape)
 
 
 def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunctions:
@@ -208,8 +218,7 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
     Each step's value is chosen in its feasible interval ``[max − ε, min + ε]`` preferring, in
     order, 0, the crease's final angle, its sample maximum, its sample minimum, else the middle.
     Preferring these exact values makes flat and fully folded stretches exactly stationary
-    (DESIGN §3.3), so pauses do not depend on floating-point luck. Two adjacent greedy steps
-    never share a value (their union would fit one step), so values change exactly at steps.
+    (DESIGN §3.3), so pauses do not depend on floating-point luck.
     """
     if not epsilon > 0:
         raise ValueError(f"epsilon must be positive, got {epsilon!r}")
@@ -218,7 +227,7 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
     x = angles[:, edges].T  # (C, T)
     C, T = x.shape
     starts = greedy_segments(x, epsilon)
-    values = np.zeros((C, T))
+    value = np.zeros(0)
     if C and T:
         flat = x.ravel()
         seg_start = np.flatnonzero(starts.ravel())
@@ -231,9 +240,7 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
         for pref in (x.min(axis=1)[row], x.max(axis=1)[row], x[:, -1][row], np.zeros_like(lo)):
             fits = (lo - _SLACK <= pref) & (pref <= hi + _SLACK)
             value = np.where(fits, pref, value)
-        label = np.cumsum(starts.ravel()) - 1
-        values = value[label].reshape(C, T)
-    return StepFunctions(edges, motion.times, values, starts.sum(axis=1), float(epsilon))
+    return StepFunctions(edges, motion.times, starts, value, starts.sum(axis=1), float(epsilon))
 
 
 @dataclass(frozen=True, eq=False)
@@ -325,16 +332,19 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     design's own angle, rounded). Ties round away from zero. O(C·T) for C creases, T samples.
     """
     steps = step_functions(motion, epsilon)
-    v, times = steps.values, motion.times
-    C, T = v.shape
+    times = motion.times
+    C, T = steps.starts.shape
     if C == 0 or T < 2:
         return PhasePlan(motion.design, (), float(epsilon), steps)
-    changes = v[:, 1:] != v[:, :-1]  # (C, T-1): value changes at sample t + 1
+    # A crease's value changes exactly where one of its steps begins.
+    changes = steps.starts[:, 1:]  # (C, T-1): a step begins at sample t + 1
     boundary = changes.any(axis=0)
-    interval = np.concatenate([[0], np.cumsum(boundary)])  # interval id of each sample
     first_sample = np.concatenate([[0], np.flatnonzero(boundary) + 1])  # of each interval
-    vmin, vmax = v.min(axis=1, keepdims=True), v.max(axis=1, keepdims=True)
-    vi = v[:, first_sample]  # (C, Q) value on each interval
+    sv = steps.step_values
+    row_first = np.concatenate([[0], np.cumsum(steps.steps)[:-1]])
+    vmin = np.minimum.reduceat(sv, row_first)[:, None]
+    vmax = np.maximum.reduceat(sv, row_first)[:, None]
+    vi = sv[steps.step_index[:, first_sample]]  # (C, Q) value on each interval
     stationary = (vi == 0) | (np.abs(vi - vmin) <= _SLACK) | (np.abs(vi - vmax) <= _SLACK)
     pause = stationary.all(axis=0)
     pause[0] = pause[-1] = True
@@ -342,18 +352,15 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     nph = len(pauses) - 1
     if nph == 0:
         return PhasePlan(motion.design, (), float(epsilon), steps)
-    # Phase of each change column: interval q in (P_i, P_{i+1}] belongs to phase i.
-    col_phase = np.searchsorted(pauses, interval[1:], side="left") - 1
-    onehot = np.zeros((T - 1, nph), dtype=np.int64)
-    valid = col_phase >= 0
-    onehot[np.flatnonzero(valid), col_phase[valid]] = 1
-    moved = (changes.astype(np.int64) @ onehot) > 0  # (C, nph)
+    # Phase i holds the change columns of intervals P_i + 1 … P_{i+1}: a contiguous block.
+    col_start = first_sample[pauses[:-1] + 1] - 1
+    moved = np.logical_or.reduceat(changes, col_start, axis=1)  # (C, nph)
     # Where each crease rests during a phase's closing pause: the median of its samples there
     # (the step value may sit up to ε off a plateau, which would bias rounding at ties).
     last_of = np.concatenate([first_sample[1:] - 1, [T - 1]])
-    raw = motion.fold_angles[:, steps.edges]
     target = np.stack(
-        [np.median(raw[first_sample[q] : last_of[q] + 1], axis=0) for q in pauses[1:]], axis=1
+        [np.median(motion.fold_angles[first_sample[q] : last_of[q] + 1][:, steps.edges], axis=0) for q in pauses[1:]],
+        axis=1,
     )
     # Where a crease moves for the last time it ends at the design's angle (within ε): use that.
     last = nph - 1 - np.argmax(moved[:, ::-1], axis=1)
