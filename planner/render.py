@@ -89,11 +89,11 @@ def render_png(
     ax.add_collection3d(poly)
 
     lo, hi = faces.reshape(-1, 3).min(axis=0), faces.reshape(-1, 3).max(axis=0)
-    centre, half = (lo + hi) / 2, max((hi - lo).max() / 2, 0.5)
-    ax.set_xlim(centre[0] - half, centre[0] + half)
-    ax.set_ylim(centre[1] - half, centre[1] + half)
-    ax.set_zlim(centre[2] - half, centre[2] + half)
-    ax.set_box_aspect((1, 1, 1))
+    span = np.maximum(hi - lo, 0.25)  # equal scale on the three axes, box fitted to the object
+    centre = (lo + hi) / 2
+    for axis, c, h in zip("xyz", centre, span / 2):
+        getattr(ax, f"set_{axis}lim")(c - h, c + h)
+    ax.set_box_aspect(tuple(span), zoom=0.9)
     ax.view_init(*view)
     ax.set_axis_off()
     if title:

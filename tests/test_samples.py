@@ -295,3 +295,16 @@ def test_a_rigid_motion_from_flat_reaches_the_sample(name):
     d = load_sample(name)
     m = continuous.continuous_plan(d)
     assert np.allclose(m.fold_angles[0], 0) and np.allclose(m.fold_angles[-1], d.fold_angles)
+
+
+def test_render_png_draws_both_sides_and_creases(tmp_path):
+    pytest.importorskip("matplotlib")
+    from PIL import Image
+
+    from planner.render import BOTTOM_COLOUR, MOUNTAIN_COLOUR, TOP_COLOUR, VALLEY_COLOUR, render_png
+
+    path = render_png(state_of("tray"), tmp_path / "tray.png", title="tray", view=(28, -60))
+    im = np.asarray(Image.open(path).convert("RGB")).reshape(-1, 3).astype(int)
+    for colour in (TOP_COLOUR, BOTTOM_COLOUR, MOUNTAIN_COLOUR, VALLEY_COLOUR):
+        rgb = np.array([int(colour[k : k + 2], 16) for k in (1, 3, 5)])
+        assert (np.abs(im - rgb).max(axis=1) <= 12).sum() > 20, colour
