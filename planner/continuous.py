@@ -216,14 +216,24 @@ class _System:
         is_crease = np.zeros(linkage.num_edges, bool)
         is_crease[creases] = True
         e = linkage.edges
-        touch = (np.where(e >= 0, is_crease[np.maximum(e, 0)], False)).any(axis=1)
-        self.rows = np.flatnonzero(touch)
-        sub = e[self.rows]
-        v, k = np.nonzero((sub >= 0) & is_crease[np.maximum(sub, 0)])
-        self.slot_v, self.slot_k, self.slot_e = v, k, sub[v, k]
+        slot = (e >= 0) & is_crease[np.maximum(e, 0)]
+        self.rows = np.flatnonzero(slot.any(axis=1))
+        # Compact stars: hinges other than the creases stay at 0 (identity rotations), so the
+        # closure product only needs the crease slots, kept in counter-clockwise order.
+        slot = slot[self.rows]
+        Dc = max(int(slot.sum(axis=1).max(initial=0)), 1)
+        pos = np.cumsum(slot, axis=1) - 1
+        edges = np.full((len(self.rows), Dc), -1, dtype=np.int64)
+        dirs = np.zeros((len(self.rows), Dc, 3))
+        v, k = np.nonzero(slot)
+        edges[v, pos[v, k]] = e[self.rows][v, k]
+        dirs[v, pos[v, k]] = linkage.directions[self.rows][v, k]
+        self.compact = Linkage(edges, dirs, linkage.num_edges, tuple(linkage.vertex_names[r] for r in self.rows))
+        v, k = np.nonzero(edges >= 0)
+        self.slot_v, self.slot_k, self.slot_e = v, k, edges[v, k]
 
     def terms(self, rho):
-        return closure_terms(self.linkage, rho, self.rows)
+        return closure_terms(self.compact, rho)
 
     def matrix(self, W: np.ndarray, col_of: np.ndarray, n: int):
         cols = col_of[self.slot_e]
@@ -338,12 +348,12 @@ class _Flow:
         n = int(math.ceil(alpha * size / self.max_step))
         probe = np.repeat(rho[None], 2, axis=0)
         probe[:, free] += np.array([0.5 * alpha, alpha])[:, None] * d[None]
-        if closure_error_batch(self.linkage, probe, self.system.rows).max(initial=0.0) > self.tol:
+        if closure_error_batch(self.system.compact, probe).max(initial=0.0) > self.tol:
             return None  # curved: not a straight segment (cheap rejection before sampling)
         t = np.linspace(0.0, alpha, n + 1)[1:]
         states = np.repeat(rho[None], n, axis=0)
         states[:, free] += t[:, None] * d[None]
-        err = closure_error_batch(self.linkage, states, self.system.rows)
+        err = closure_error_batch(self.system.compact, states)
         if err.max(initial=0.0) > self.tol:
             return None
         # land exactly on the event
@@ -587,6 +597,7 @@ class _Planner:
         first_failure = None
         backtracks = 0
         stalls, stall_free = 0, free
+        seg_wait = 0
         t_start = time.perf_counter()
         while True:
             if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
@@ -598,7 +609,11 @@ class _Planner:
                 return path
             if len(path) > self.max_steps:
                 self.fail(rho, free, f"no flat state after {self.max_steps} steps")
-            seg = flow.segment(rho, free) if self.segments else None
+            seg = None
+            if self.segments and seg_wait <= 0:
+                seg = flow.segment(rho, free)
+                seg_wait = 0 if seg is not None else 8  # curved flow: try again a few steps later
+            seg_wait -= 1
             if seg is not None:
                 states, free = seg
                 path.extend(states)
@@ -648,7 +663,7 @@ class _Planner:
                         del path[n0:]
                         path.extend(states)
                         tracked = len(path) - 1
-                        rho = path[-1]
+                        rho, seg_wait = path[-1], 0
                         self.releases.append(len(cands[i - 1]))
                         done = True
                         break
@@ -693,6 +708,17 @@ class _Planner:
         err.configuration = np.rad2deg(rho)
         err.blocking_vertices = [tuple(p) for p in sheet.vertices_coords[vs].tolist()]
         raise err
+
+
+def _closure_per_sample(linkage: Linkage, rho: np.ndarray) -> np.ndarray:
+    """Largest full closure residual of each sample (T, E) radians, in memory-bounded batches."""
+    out = np.zeros(len(rho))
+    if linkage.num_vertices == 0:
+        return out
+    chunk = max(1, 400_000 // (linkage.num_vertices * linkage.edges.shape[1]))
+    for a in range(0, len(rho), chunk):
+        out[a : a + chunk] = closure_error_batch(linkage, rho[a : a + chunk])
+    return out
 
 
 def continuous_plan(
@@ -748,7 +774,8 @@ def continuous_plan(
     A[0] = 0.0
     A[-1] = design.fold_angles
     A[:, np.setdiff1d(np.arange(sheet.num_edges), creases)] = 0.0
-    closure = np.array([vertex_closure(sheet, np.deg2rad(a)).max(initial=0.0) for a in A])
+    # Every other hinge is exactly 0 in A, so the compact crease stars give the full residual.
+    closure = _closure_per_sample(flow.system.compact, np.deg2rad(A))
     steps = np.abs(np.diff(A, axis=0)).max(axis=1) if len(A) > 1 else np.zeros(0)
     times = np.concatenate([[0.0], np.cumsum(steps)])
     times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
