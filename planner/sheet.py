@@ -298,13 +298,24 @@ class Sheet:
         return edges, d, sectors
 
     # -------------------------------------------------------------- symmetry
+    @cached_property
+    def _orientations(self) -> dict[str, Orientation]:
+        return {}
+
     def orientation(self, name: str) -> Orientation:
         """The D4 element ``name`` as permutations of this sheet's vertices, edges and tiles.
 
         Refused (DesignError) when the element does not map the sheet onto itself: on a
         rectangular sheet the quarter turns and diagonal mirrors, and any element that does
         not preserve the alternating-diagonal parity (an odd side flips the diagonals).
+        Computed once per sheet and element.
         """
+        cache = self._orientations
+        if name not in cache:
+            cache[name] = self._make_orientation(name)
+        return cache[name]
+
+    def _make_orientation(self, name: str) -> Orientation:
         if name not in ORIENTATIONS:
             raise DesignError(f"unknown orientation {name!r}; use one of {', '.join(ORIENTATIONS)}")
         fn, shape = _vertex_maps(self.nx, self.ny)[name]
@@ -325,6 +336,8 @@ class Sheet:
         okeys = (own[:, 0] * self.num_vertices + own[:, 1]) * self.num_vertices + own[:, 2]
         order = np.argsort(okeys)
         fmap = order[np.searchsorted(okeys[order], fkeys)]
+        for a in (vmap, emap, fmap):
+            a.setflags(write=False)
         return Orientation(name, vmap, emap, fmap)
 
     @cached_property
