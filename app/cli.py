@@ -37,12 +37,15 @@ def _write(path: Path, data: str | bytes) -> None:
 
 
 class _Progress:
-    """A terminal progress bar (tqdm) fed with fractions 0..1 and an optional stage name."""
+    """A terminal progress bar (tqdm) fed with fractions 0..1 and an optional stage name.
+
+    Shown only when stderr is a terminal, so logs and pipes stay clean.
+    """
 
     def __init__(self, desc: str, enabled: bool = True):
         from tqdm import tqdm
 
-        self.bar = tqdm(total=1000, desc=desc, disable=not enabled, leave=False, file=sys.stderr,
+        self.bar = tqdm(total=1000, desc=desc, disable=None if enabled else True, leave=False, file=sys.stderr,
                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
         self.done = 0
 
