@@ -10,6 +10,10 @@ taken. The paper's continuous planner took 0.8–8.4 s per 8 × 8 design on its 
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # small dense systems: threads only add overhead
+
 import statistics
 import sys
 import time

@@ -52,6 +52,11 @@ from .folded_state import folded_state, rotations, tile_transforms, vertex_closu
 from .motion import Motion
 from .sheet import Sheet
 
+try:  # optional: multithreaded BLAS on these small systems is 10–20× slower on a busy machine
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+except ImportError:  # pragma: no cover - without it BLAS keeps its own thread count
+    _threadpool_limits = None
+
 #: Residual ‖Π Rot − I‖_F the corrector reaches at every vertex (every sample ≤ 1e-8 by far).
 CORRECTOR_TOL = 1e-11
 #: Default largest per-crease change per step (degrees).
@@ -751,6 +756,19 @@ def continuous_plan(
     reaches, or penetration), naming the configuration reached and the blocking vertices.
     Cost: O(steps × (vertices + solve)); a 1° cap gives ~180 steps per flat fold.
     """
+    if _threadpool_limits is not None:
+        with _threadpool_limits(limits=1, user_api="blas"):
+            return _continuous_plan(
+                design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
+            )
+    return _continuous_plan(
+        design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
+    )
+
+
+def _continuous_plan(
+    design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
+) -> Motion:
     t0 = time.perf_counter()
     sheet = design.sheet
     linkage = sheet_linkage(sheet)
