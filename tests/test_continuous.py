@@ -203,6 +203,40 @@ def test_flipped_180_sign_is_reported_unreachable():
     assert err.value.configuration.shape == (s.num_edges,)
 
 
+def test_flipped_sign_on_one_straight_crease_is_caught():
+    """One hinge of a straight half fold flipped to −180°: it still closes (Rot(π) = Rot(−π)) but
+    the two hinges meeting at (2,1) must stay equal, so no motion within ±180° reaches it."""
+    d = simple_fold_design("half", 4, 4, [("x", 2, 180)])
+    a = d.fold_angles.copy()
+    a[d.sheet.edge_at((2, 0), (2, 1))] = -180.0
+    bad = d.with_angles(a)
+    assert folded_state(bad).max_closure < 1e-9
+    with pytest.raises(PlanningError, match=r"cannot unfold.*\(2,1\)"):
+        continuous_plan(bad)
+
+
+def _random_stack(rng, n):
+    while True:
+        k = int(rng.integers(2, 5))
+        folds = [
+            (str(rng.choice(list("xyda"))), int(rng.integers(-n, 2 * n + 1)), (90 if i == k - 1 else 180) * int(rng.choice([-1, 1])))
+            for i in range(k)
+        ]
+        try:
+            return simple_fold_design("random", n, n, folds)
+        except ValueError:
+            continue
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_random_simple_fold_stacks_unfold(seed):
+    rng = np.random.default_rng(1000 + seed)
+    d = _random_stack(rng, 4 if seed % 2 else 8)
+    m = continuous_plan(d)  # raises if stuck, wrapped or penetrating
+    assert np.array_equal(m.fold_angles[-1], d.fold_angles) and np.all(m.fold_angles[0] == 0)
+    assert m.closure.max() <= 1e-8
+
+
 def test_open_design_is_refused():
     d = Design.from_creases("bad", 2, 2, [Crease((1, 1), (2, 1), 90)])
     with pytest.raises(PlanningError, match="does not close"):
