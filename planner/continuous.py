@@ -533,15 +533,16 @@ class _Planner:
             return None, "no progress"
         fc = _faces(self.design, r)
         sheet = self.design.sheet
-        from .collision import penetrating_pairs
+        from .collision import penetrating_pairs, tile_label
 
         hit = penetrating_pairs(sheet, fc)
         if len(hit):
-            return None, f"tiles {tuple(hit[0])} cross"
+            a, b = (int(x) for x in hit[0])
+            return None, f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
         o = order.copy()
         bad = o.update(fc)
         if bad is not None:
-            return None, f"layers {bad} pass through each other"
+            return None, f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
         return (states, f, o), "ok"
 
     def candidates(self, rho, held):
@@ -882,3 +883,8 @@ def simple_fold_design(name: str, nx: int, ny: int, folds, description: str = ""
         name, nx, ny, [(tuple(p), tuple(q), angles[e]) for e in np.flatnonzero(angles) for p, q in [sheet.edge_name(e)]],
         description,
     )
+
+
+def sample_coordinates(motion: Motion, k: int) -> np.ndarray:
+    """(V, 3) folded vertex coordinates of sample ``k`` of ``motion`` (for viewers and export)."""
+    return folded_state(motion.design, motion.fold_angles[k]).vertices_coords

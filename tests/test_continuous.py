@@ -146,6 +146,30 @@ def test_tray_unfolds_on_its_branch(branch):
     assert motion_penetration(m) is None
 
 
+def _tall_box(flaps):
+    """6 × 6 box: base [2,4]² (2 wide), walls 2 high, corner flaps 2 high (DESIGN §3.2 (d))."""
+    sign = 1 if flaps == "inside" else -1
+    base = [((2, 2), (4, 2)), ((4, 2), (4, 4)), ((2, 4), (4, 4)), ((2, 2), (2, 4))]
+    d = Design.from_creases("tall box", 6, 6, [Crease(p, q, 90) for p, q in base])
+    c = Design.from_creases(
+        "corner", 6, 6,
+        [Crease((0, 2), (2, 2), 90), Crease((0, 0), (2, 2), -180 * sign), Crease((2, 0), (2, 2), 180 * sign)],
+    )
+    a = d.fold_angles + c.fold_angles
+    for r in ("r90", "r180", "r270"):
+        a = a + c.oriented(r).fold_angles
+    return d.with_angles(a)
+
+
+def test_tall_box_flaps_inside_are_refused_outside_fold():
+    inside, outside = _tall_box("inside"), _tall_box("outside")
+    assert folded_state(inside).max_closure < 1e-12 and folded_state(outside).max_closure < 1e-12
+    with pytest.raises(PlanningError, match="cannot unfold.*would cross tile"):
+        continuous_plan(inside)
+    m = continuous_plan(outside)
+    assert np.array_equal(m.fold_angles[-1], outside.fold_angles)
+
+
 # ------------------------------------------------------------------ simple-fold stacks
 STACKS = [
     (4, [("x", 2, 180), ("y", 2, -180), ("x", 1, 90)]),
