@@ -320,8 +320,6 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1) -> Penetrati
     ``substeps > 1`` also tests that many linear interpolations between consecutive samples
     (reported with the index of the later sample). O(T · (F log F + K)).
     """
-    from .folded_state import folded_state
-
     design = motion.design
     sheet = design.sheet
     order = LayerOrder(sheet, tol)

@@ -48,7 +48,7 @@ import scipy.sparse.linalg as spla
 
 from .design import Design
 from .errors import PlanningError
-from .folded_state import folded_state, rotations, tile_transforms, vertex_closure
+from .folded_state import folded_state, rotations, tile_transforms
 from .motion import Motion
 from .sheet import Sheet
 

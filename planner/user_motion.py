@@ -200,7 +200,7 @@ def validate_motion(
     :class:`FormatError` for malformed data and :class:`PlanningError` for a motion that is
     not a valid rigid folding motion to ``design``.
     """
-    from .collision import describe_penetration, motion_penetration, tile_label
+    from .collision import motion_penetration, tile_label
 
     sheet = design.sheet
     A = np.array(fold_angles, dtype=float)

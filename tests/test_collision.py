@@ -1,7 +1,6 @@
 """Tile–tile penetration (planner/collision.py): single states and motions."""
 
 import numpy as np
-import pytest
 
 from planner.collision import (
     LayerOrder,
