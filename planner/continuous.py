@@ -615,6 +615,8 @@ class _Planner:
                 return path
             if len(path) > self.max_steps:
                 self.fail(rho, free, f"no flat state after {self.max_steps} steps")
+            if time.perf_counter() - t_start > self.time_limit:
+                self.fail(rho, free, f"no flat state within the time limit of {self.time_limit:g} s")
             seg = None
             if self.segments and seg_wait <= 0:
                 seg = flow.segment(rho, free)
@@ -637,8 +639,6 @@ class _Planner:
                     stalls = 0
                 rho, free = res
                 path.append(rho)
-                if time.perf_counter() - t_start > self.time_limit:
-                    self.fail(rho, free, f"no flat state within the time limit of {self.time_limit:g} s")
                 if self.progress is not None:
                     frac = 1.0 - self.energy(rho) / e0
                     if frac > best + 0.01:
