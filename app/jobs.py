@@ -72,13 +72,15 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
             return "skipped"
         rec = store.get_plan(plan_id)
         req = rec.request
-        last = [0.0, None]
+        last = [0.0, None, 0.0]
 
         def progress(stage: str, fraction: float) -> None:
-            # A new stage is always written; within a stage at most ~10 updates a second.
+            # Shown progress never goes back (stages may report their own sub-fractions);
+            # a new stage is always written; within a stage at most ~10 updates a second.
+            fraction = max(float(fraction), last[2])
             now = time.monotonic()
             if stage != last[1] or now - last[0] >= 0.1 or fraction >= 1.0:
-                last[0], last[1] = now, stage
+                last[0], last[1], last[2] = now, stage, fraction
                 store.set_progress(plan_id, stage, fraction)
 
         try:
