@@ -7,9 +7,9 @@ vertex closes: ``Π_k Rot(d_k, ρ_k) = I`` over its hinges in counter-clockwise 
 outgoing directions (equivalent to the paper's ``Π Rx(ρ_k) Rz(θ_k) = I``). The residual is the
 full Frobenius norm ``‖F − I‖``: the skew part alone vanishes for a rotation by π.
 
-Everything is vectorised over tiles: the BFS tree is computed once per (sheet, root) and the
-tree transforms are composed one BFS level at a time (O(F) work in O(depth) numpy calls, no
-Python loop over tiles).
+Everything is vectorised over tiles: tiles joined by flat hinges form rigid facets, the walk runs
+on the facet graph (scipy's BFS), and transforms are composed one facet level at a time (O(F)
+work in O(depth) numpy calls, no Python loop over tiles).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from functools import lru_cache
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.sparse.csgraph import breadth_first_order
+from scipy.sparse.csgraph import breadth_first_order, connected_components, shortest_path
 
 from .design import Design
 from .errors import DesignError
@@ -92,14 +92,33 @@ def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tup
     """World transform ``x ↦ R x + t`` of every tile (flat coordinates, z = 0) → 3-D.
 
     ``fold_angles_rad`` is (E,) radians. Returns ``R`` (F, 3, 3) and ``t`` (F, 3).
+
+    Tiles joined by unfolded hinges move as one rigid *facet*, so the walk of paper §3.1 runs on
+    the facet graph (facets joined by creased hinges): one connected-components pass, one BFS in
+    C (scipy), then one composition per facet level. For a valid state any walk gives the same
+    placement; for an invalid one the closure residual says so.
     """
-    tree = spanning_tree(sheet, root)
     F = sheet.num_faces
-    R = np.empty((F, 3, 3))
-    t = np.empty((F, 3))
-    R[root], t[root] = np.eye(3), 0.0
-    nonroot = tree.hinge >= 0
-    e = tree.hinge[nonroot]
+    h = sheet.hinges
+    ef = sheet.edges_faces
+    creased = fold_angles_rad[h] != 0
+    flat_h, fold_h = h[~creased], h[creased]
+    if len(fold_h) == 0:
+        return np.broadcast_to(np.eye(3), (F, 3, 3)).copy(), np.zeros((F, 3))
+    joined = sp.coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F)).tocsr()
+    n, label = connected_components(joined, directed=False)
+    la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
+    across = la != lb  # a crease inside one facet cannot be crossed (its closure fails instead)
+    fold_h, la, lb = fold_h[across], la[across], lb[across]
+    g = sp.coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
+    dist, pred = shortest_path(g, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
+    reached = np.isfinite(dist)
+    child = np.flatnonzero(reached & (pred >= 0))
+    # The creased hinge joining each facet to its BFS parent, found by sorted (min, max) keys.
+    keys = np.minimum(la, lb) * n + np.maximum(la, lb)
+    order = np.argsort(keys)
+    want = np.minimum(child, pred[child]) * n + np.maximum(child, pred[child])
+    e = fold_h[order[np.searchsorted(keys[order], want)]]
     ev = sheet.edges_vertices[e]
     c = sheet.vertices_coords
     p = np.zeros((len(e), 3))
@@ -107,22 +126,23 @@ def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tup
     d = np.zeros((len(e), 3))
     d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
     d /= np.linalg.norm(d, axis=1, keepdims=True)
-    phi = np.where(tree.left[nonroot], 1.0, -1.0) * fold_angles_rad[e]
-    # Local transforms; uncreased tree hinges (most of them) are the identity.
-    Rl = np.broadcast_to(np.eye(3), (F, 3, 3)).copy()
-    tl = np.zeros((F, 3))
-    moving = phi != 0
-    rows = np.flatnonzero(nonroot)[moving]
-    Rm = rotations(d[moving], phi[moving])
-    Rl[rows] = Rm
-    tl[rows] = p[moving] - (Rm @ p[moving][:, :, None])[:, :, 0]
-    # Compose parent ∘ local one BFS level at a time: every tile is touched once.
-    parent = tree.parent
-    for level in tree.levels:
-        Rp = R[parent[level]]
-        R[level] = Rp @ Rl[level]
-        t[level] = (Rp @ tl[level][:, :, None])[:, :, 0] + t[parent[level]]
-    return R, t
+    # crossing u→v into the tile on its left turns that tile by +ρ about u→v (DESIGN §2)
+    phi = np.where(label[ef[e, 0]] == child, 1.0, -1.0) * fold_angles_rad[e]
+    Rl = np.empty((n, 3, 3))
+    tl = np.empty((n, 3))
+    Rl[child] = rotations(d, phi)
+    tl[child] = p - (Rl[child] @ p[:, :, None])[:, :, 0]
+    Rf = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    tf = np.zeros((n, 3))
+    depth = np.where(reached, dist, -1).astype(np.int64)
+    by_depth = child[np.argsort(depth[child], kind="stable")]
+    cuts = np.flatnonzero(np.diff(depth[by_depth])) + 1
+    for level in np.split(by_depth, cuts):
+        parent = pred[level]
+        Rp = Rf[parent]
+        Rf[level] = Rp @ Rl[level]
+        tf[level] = (Rp @ tl[level][:, :, None])[:, :, 0] + tf[parent]
+    return Rf[label], tf[label]
 
 
 def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
@@ -186,9 +206,8 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     root = design.root_tile if root is None else root
     R, t = tile_transforms(sheet, rad, root)
     fv = sheet.faces_vertices
-    flat = np.zeros((sheet.num_vertices, 3))
-    flat[:, :2] = sheet.vertices_coords
-    faces_coords = flat[fv] @ R.transpose(0, 2, 1) + t[:, None, :]
+    xy = sheet.vertices_coords[fv].astype(float)  # (F, 3, 2); flat z = 0, so R's third column drops out
+    faces_coords = xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
     corners = faces_coords.reshape(-1, 3)
     verts = corners[sheet.vertices_corners[:, 0]]
     dist = np.append(np.linalg.norm(corners - verts[fv.ravel()], axis=1), 0.0)

@@ -118,3 +118,43 @@ def test_large_sheet_folds():
     state = folded_state(d)
     assert state.max_closure < 1e-12
     assert np.allclose(state.vertices_coords[s.vertex_index(0, 0)], [0, 64, 64], atol=1e-9)
+
+
+def _naive_walk(design):
+    """Paper §3.1 literally: BFS over tiles, one rotation per hinge crossed (pure Python)."""
+    from collections import deque
+
+    from planner.folded_state import rotations
+
+    s = design.sheet
+    rad = np.deg2rad(design.fold_angles)
+    root = design.root_tile
+    T = {root: (np.eye(3), np.zeros(3))}
+    queue = deque([root])
+    while queue:
+        f = queue.popleft()
+        for e in s.faces_edges[f]:
+            left, right = s.edges_faces[e]
+            g = right if left == f else left
+            if g < 0 or g in T:
+                continue
+            u, v = s.edges_vertices[e]
+            p = np.append(s.vertices_coords[u], 0.0)
+            d = np.append(s.vertices_coords[v] - s.vertices_coords[u], 0.0)
+            d /= np.linalg.norm(d)
+            Rl = rotations(d, (1.0 if g == left else -1.0) * rad[e])
+            R, t = T[f]
+            T[g] = (R @ Rl, R @ (p - Rl @ p) + t)
+            queue.append(g)
+    return T
+
+
+@pytest.mark.parametrize("name", ["tray", "cup", "boat", "airplane"])
+def test_facet_walk_equals_the_naive_tile_walk(name):
+    from planner.samples import load_sample
+
+    d = load_sample(name)
+    state = folded_state(d)
+    for f, (R, t) in _naive_walk(d).items():
+        assert np.allclose(state.tile_rotations[f], R, atol=1e-9)
+        assert np.allclose(state.tile_translations[f], t, atol=1e-9)
