@@ -119,3 +119,99 @@ def test_console_script_usage_error_is_exit_2():
     r = subprocess.run([sys.executable, "-m", "app.cli", "fold"], capture_output=True, text=True)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr
+
+
+def _apply_phases(sheet, phases):
+    angles = np.zeros(sheet.num_edges)
+    for phase in phases:
+        for fold in phase["folds"]:
+            (a, b), (c, d) = fold["hinge"]
+            angles[sheet.edge_at((a, b), (c, d))] = fold["angle"]
+    return angles
+
+
+def test_plan_phases_applied_in_order_end_at_each_oriented_design(capsys, tmp_path):
+    from planner.samples import load_sample
+    from planner.sheet import sheet_for
+
+    out = tmp_path / "plan"
+    code, stdout, err = run(capsys, "plan", "tray", "bench", "--objective", "groups", "-o", str(out), "-q")
+    assert code == 0, err
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["schema"] == "selffold.plan/1" and plan["model"] == "edge"
+    sheet = sheet_for(plan["sheet"]["nx"], plan["sheet"]["ny"])
+    for entry, name in zip(plan["designs"], ["tray", "bench"]):
+        target = load_sample(name).refined(entry["scale"]).oriented(entry["orientation"])
+        assert np.array_equal(_apply_phases(sheet, entry["phases"]), target.fold_angles)
+    # metrics recomputed from the file: edge actuators = hinges creased by any design
+    used = {tuple(map(tuple, f["hinge"])) for d in plan["designs"] for p in d["phases"] for f in p["folds"] if f["angle"]}
+    assert plan["metrics"]["actuators"] == len(used)
+    assert plan["metrics"]["groups"] == len(plan["groups"])
+    csv_rows = (out / "phases.csv").read_text().strip().splitlines()
+    assert csv_rows[0] == "design,phase,group,hinge,angle"
+    assert len(csv_rows) - 1 == sum(len(p["folds"]) for d in plan["designs"] for p in d["phases"])
+    for name in ("plan.json", "phases.csv", "groups.svg", "motion-tray.fold", "tray.stl", "bench.glb"):
+        assert (out / name).stat().st_size > 0
+
+
+def test_plan_thread_model_gives_a_valid_threading(capsys, tmp_path):
+    from planner.threading import validate_threading
+
+    out = tmp_path / "plan"
+    code, _, err = run(capsys, "plan", "tray", "--model", "thread", "-o", str(out), "-q")
+    assert code == 0, err
+    plan = json.loads((out / "plan.json").read_text())
+    assert plan["model"] == "thread"
+    assert plan["metrics"]["threads"] == len(plan["threads"]) == len(plan["actuators"]) > 0
+    from planner.sheet import sheet_for
+
+    sheet = sheet_for(plan["sheet"]["nx"], plan["sheet"]["ny"])
+    groups = [[(sheet.edge_at(*map(tuple, f["hinge"])), f["angle"]) for f in g["folds"]] for g in plan["groups"]]
+    assert validate_threading(sheet, groups, {"threads": plan["threads"], "actuators": plan["actuators"]},
+                              group_ids=[g["id"] for g in plan["groups"]]) == []
+
+
+def test_unthreadable_combination_exits_2_naming_the_conflict(capsys, tmp_path):
+    doc = {"schema": "selffold.design/1", "name": "valleys", "sheet": {"nx": 2, "ny": 1},
+           "creases": [{"from": [1, 0], "to": [1, 1], "angle": 180}, {"from": [0, 0], "to": [1, 1], "angle": 180}]}
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    a.write_text(json.dumps(doc))
+    doc["name"] = "mountains"
+    for c in doc["creases"]:
+        c["angle"] = -180
+    b.write_text(json.dumps(doc))
+    code, _, err = run(capsys, "plan", str(a), str(b), "--model", "thread", "--objective", "none", "-o", str(tmp_path / "o"), "-q")
+    assert code == 2
+    assert "no threading exists" in err and "(1,0)-(1,1)" in err
+    assert err.strip().count("\n") == 0
+
+
+def test_motion_writes_an_animation_from_flat_to_the_design(capsys, tmp_path):
+    from planner.samples import load_sample
+
+    out = tmp_path / "m.fold"
+    code, stdout, err = run(capsys, "motion", "tray", "-o", str(out), "-q")
+    assert code == 0, err
+    fold = json.loads(out.read_text())
+    assert "animation" in fold["file_classes"]
+    frames = fold["file_frames"]
+    angles = np.array([f["edges_foldAngle"] for f in frames], float)
+    assert np.abs(angles[0]).max() == 0
+    # FOLD edges follow the sheet's edge order (full-grid export)
+    design = load_sample("tray")
+    assert np.allclose(angles[-1], design.fold_angles)
+    assert np.abs(np.diff(angles, axis=0)).max() <= 5.0
+    coords = np.array(frames[-1]["vertices_coords"], float)
+    assert coords.shape[1] == 3
+
+
+def test_fold_of_every_sample_matches_its_angles(capsys, tmp_path):
+    from planner.samples import load_sample, sample_names
+
+    for name in sample_names():
+        out = tmp_path / f"{name}.fold"
+        code, _, err = run(capsys, "fold", name, "-o", str(out))
+        assert code == 0, err
+        fold = json.loads(out.read_text())
+        (frame,) = [f for f in fold["file_frames"] if "foldedForm" in f["frame_classes"]]
+        assert np.allclose(frame.get("edges_foldAngle", fold["edges_foldAngle"]), load_sample(name).fold_angles)
