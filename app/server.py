@@ -17,7 +17,9 @@ from __future__ import annotations
 import json
 import logging
 import mimetypes
+import re
 import signal
+import threading
 from contextlib import asynccontextmanager
 from importlib import metadata
 from pathlib import Path
@@ -87,6 +89,12 @@ def _read_design(data: bytes, filename: str):
             f"sheet {s.nx}×{s.ny} is larger than the web app's limit of {MAX_WEB_SIDE}×{MAX_WEB_SIDE}", filename
         )
     return design
+
+
+def _safe_name(name: str) -> str:
+    """A design name as a file-name part (letters, digits, ``-``, ``_``)."""
+    out = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-")
+    return out or "design"
 
 
 def _design_out(rec, include_design: bool = False) -> dict:
@@ -315,6 +323,42 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         if blob is None:
             raise HTTPException(404, f"plan {plan_id}: no viewer data (the plan is {rec.status})")
         return ViewPlan.from_bytes(blob).summary(max(2, min(int(samples), 2000)))
+
+    animations: dict[tuple[str, int], tuple[str, bytes]] = {}
+    animations_lock = threading.Lock()
+
+    @app.get("/api/plans/{plan_id}/animation/{design}", tags=["plans"],
+             response_class=Response, responses={200: {"content": {"text/html": {}}}})
+    def get_plan_animation(plan_id: str, design: str):
+        """A self-contained HTML page that plays one design's motion (its own play button and
+        scrubber; nothing fetched from elsewhere), ``design`` given by name or index in the plan.
+        Downloaded as ``animation-<design>.html``."""
+        from .viewer import ViewPlan, animation_html
+
+        rec = _plan_or_404(plan_id)
+        blob = store.plan_view(plan_id)
+        if blob is None:
+            raise HTTPException(404, f"plan {plan_id}: no motion to animate (the plan is {rec.status})")
+        view = ViewPlan.from_bytes(blob)
+        names = [d.name for d in view.designs]
+        if design in names:
+            k = names.index(design)
+        elif design.isdigit() and int(design) < len(names):
+            k = int(design)
+        else:
+            raise HTTPException(404, f"plan {plan_id}: no design {design!r} (it has {', '.join(names)})")
+        with animations_lock:
+            hit = animations.get((plan_id, k))
+        if hit is None:
+            html, _ = animation_html(view, k)
+            hit = (f"animation-{_safe_name(names[k])}.html", html.encode())
+            with animations_lock:
+                while len(animations) >= 8:
+                    animations.pop(next(iter(animations)))
+                animations[(plan_id, k)] = hit
+        filename, data = hit
+        return Response(data, media_type="text/html",
+                        headers={"Content-Disposition": f'attachment; filename="{filename}"'})
 
     # --------------------------------------------------------------------- static
     if STATIC_DIR.is_dir():

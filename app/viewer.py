@@ -40,7 +40,7 @@ TOP_SIDE = (238, 228, 205)
 BOTTOM_SIDE = (168, 196, 178)
 GROUP_PALETTE = (
     (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
-    (227, 119, 194), (127, 127, 127), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
+    (227, 119, 194), (0, 150, 136), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
 )
 COLOR_MODES = ("mountain/valley", "group", "bidirectional")
 
@@ -378,6 +378,19 @@ class SheetGeometry:
         return faces_coords[w[:, 0], w[:, 1]]
 
 
+def camera_pose(nx: int, ny: int, folded_faces_coords: np.ndarray) -> tuple[tuple, tuple]:
+    """Camera ``(position, look_at)`` in scene coordinates (the sheet drawn centred on the
+    origin) that frames both the flat sheet and its folded shape, seen from the front-right."""
+    pts = np.concatenate([folded_faces_coords.reshape(-1, 3), [[0, 0, 0], [nx, ny, 0]]])
+    pts = pts - np.array([nx / 2, ny / 2, 0.0])
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    centre = (lo + hi) / 2
+    size = float(np.linalg.norm(hi - lo))
+    direction = np.array([0.45, -1.0, 0.85])
+    position = centre + 0.62 * size * direction / np.linalg.norm(direction)
+    return tuple(float(x) for x in position), tuple(float(x) for x in centre)
+
+
 # ============================================================================= viewer
 class ClientView:
     """One browser's scene, GUI and state. All mutation goes through ``self.lock``."""
@@ -412,6 +425,7 @@ class ClientView:
         self.next_btn = gui.add_button("Next phase ▶")
         self.phase_md = gui.add_markdown("")
         self.color_dd = gui.add_dropdown("Creases", COLOR_MODES, initial_value=COLOR_MODES[0])
+        self.legend_md = gui.add_markdown("")
         self.threads_cb = gui.add_checkbox("Threads", True)
         self.actuators_cb = gui.add_checkbox("Actuators", True)
 
@@ -584,7 +598,6 @@ class ClientView:
         self.design = Design(d.name, plan.sheet, d.fold_angles)
         state = folded_state(self.design, d.angles_at(self.t))
         fc = state.faces_coords
-        n = max(plan.nx, plan.ny)
         scene.add_frame("/plan", show_axes=False, position=(-plan.nx / 2, -plan.ny / 2, 0.0))
         g = self.geom
         v = g.tiles(fc)
@@ -599,20 +612,22 @@ class ClientView:
         ce = self._crease_edges()
         self.crease_edges = ce
         self.handles["creases"] = scene.add_line_segments(
-            "/plan/creases", g.segments(fc, ce), colors=self._crease_colors(), thickness=3.0,
+            "/plan/creases", g.segments(fc, ce), colors=self._crease_colors(), thickness=4.0,
             thickness_units="screen")
         self._add_actuators(fc)
         self._add_threads(fc)
+        self._legend()
         self.title.content = (f"**{d.name}** — plan `{self.plan_id}` · {plan.model} model · "
                               f"{len(plan.designs)} design(s) on {plan.nx}×{plan.ny}")
         self._phase_text()
         if self._camera_plan == self.plan_id:
             return  # switching design or colours keeps the user's camera
         self._camera_plan = self.plan_id
+        position, look_at = camera_pose(plan.nx, plan.ny, folded_state(self.design).faces_coords)
         try:
             self.client.camera.up_direction = (0.0, 0.0, 1.0)
-            self.client.camera.position = (0.4 * n, -0.95 * n, 0.85 * n)
-            self.client.camera.look_at = (0.0, 0.0, 0.15 * n)
+            self.client.camera.position = position
+            self.client.camera.look_at = look_at
         except Exception:
             pass
 
@@ -642,6 +657,29 @@ class ClientView:
         h = self.handles.get("creases")
         if h is not None:
             h.colors = self._crease_colors()
+        self._legend()
+
+    def _legend(self):
+        """What the crease colours mean in the current mode (HTML colour swatches)."""
+        if self.plan is None:
+            self.legend_md.content = ""
+            return
+
+        def sw(rgb, text):
+            return f'<span style="color:rgb{tuple(rgb)}">&#9632;</span> {text}'
+
+        if self.color_mode == "mountain/valley":
+            parts = [sw(MOUNTAIN, "mountain"), sw(VALLEY, "valley"), sw(NEUTRAL, "flat in this design")]
+        elif self.color_mode == "group":
+            eg = self.plan.edge_groups(self.k)
+            used = sorted({int(g) for g in eg[self.crease_edges] if g >= 0}) if len(self.crease_edges) else []
+            parts = [sw(GROUP_PALETTE[g % len(GROUP_PALETTE)], f"group {self.plan.groups[g]['id']}") for g in used]
+            parts = parts or ["this plan reports no groups"]
+            parts.append(sw(NEUTRAL, "not in this design"))
+        else:
+            parts = [sw(BIDIRECTIONAL, f"bidirectional ({len(self.plan.bidirectional)} hinges)"),
+                     sw(NEUTRAL, "one direction")]
+        self.legend_md.content = " &nbsp; ".join(parts)
 
     def _add_actuators(self, fc):
         acts = [a for a in self.plan.actuators if a.get("edge") is not None]
@@ -652,7 +690,7 @@ class ClientView:
         col = np.tile(np.array((40, 40, 40), np.uint8), (len(acts), 1))
         col[np.isin(self.act_edges, np.asarray(self.plan.bidirectional, int))] = BIDIRECTIONAL
         self.handles["actuators"] = self.client.scene.add_point_cloud(
-            "/plan/actuators", pts, colors=col, point_size=0.07, point_shape="diamond")
+            "/plan/actuators", pts, colors=col, point_size=0.05, point_shape="diamond")
         self.handles["actuators"].visible = bool(self.actuators_cb.value)
 
     def _add_threads(self, fc):
@@ -749,6 +787,7 @@ class Viewer:
         with contextlib.redirect_stdout(io.StringIO()):
             self.server = viser.ViserServer(host=self.host, port=self.requested_port, verbose=False)
         self.server.gui.configure_theme(control_width="medium", show_logo=False, show_share_button=False)
+        self.server.gui.main_panel.dock_right()  # the controls beside the sheet, not over it
         self.server.scene.set_up_direction("+z")
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
@@ -859,3 +898,100 @@ class Viewer:
                         log.exception("viewer: animation step")
                         cv.playing = False
             time.sleep(max(0.0, period - (time.perf_counter() - now)))
+
+
+# ========================================================================= animation
+#: Most frames one downloadable animation records (the motion is resampled evenly in time).
+MAX_ANIMATION_FRAMES = 120
+
+
+def animation_frame_times(design: ViewDesign, frames: int = MAX_ANIMATION_FRAMES) -> np.ndarray:
+    """Times (0 → 1) of an animation's frames: one per motion sample when there are at most
+    ``frames`` samples, else ``frames`` evenly spaced times; phase boundaries are always frames
+    (the recording pauses on them)."""
+    ts = np.asarray(design.times, float)
+    if len(ts) > frames:
+        ts = np.linspace(float(ts[0]), float(ts[-1]), max(int(frames), 2))
+    ts = np.union1d(ts, [t for t in design.phase_times if ts[0] < t < ts[-1]])
+    return ts
+
+
+def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAMES,
+                   seconds: float = PLAY_SECONDS, pause: float = 0.6) -> tuple[str, int]:
+    """A self-contained HTML page (viser's scene serializer; its own play button and scrubber)
+    that plays design ``k``'s motion: the two-sided tiles, the creases in mountain/valley
+    colours and the thread routes, ``seconds`` long plus ``pause`` seconds held on every phase
+    boundary and at the end. Returns ``(html, number of frames)``.
+
+    Recording needs a viser server of its own (the app's one draws per browser): a temporary
+    one on a free loopback port, stopped before returning.
+    """
+    import viser
+
+    from planner.design import Design
+    from planner.folded_state import folded_state
+
+    d = view.designs[k]
+    sheet = view.sheet
+    geom = SheetGeometry(sheet)
+    design = Design(d.name, sheet, d.fold_angles)
+    ts = animation_frame_times(d, frames)
+    finals = np.array([x.fold_angles for x in view.designs])
+    creases = np.flatnonzero((finals != 0).any(axis=0))
+    grid = np.setdiff1d(np.union1d(geom.hinges, geom.boundary), creases)
+    col = np.tile(np.array(NEUTRAL, np.uint8), (len(creases), 1))
+    col[d.fold_angles[creases] < 0] = MOUNTAIN
+    col[d.fold_angles[creases] > 0] = VALLEY
+    col = np.repeat(np.concatenate([col, col])[:, None, :], 2, axis=1)
+    pal = np.array(GROUP_PALETTE, np.uint8)
+    gid = {g["id"]: i for i, g in enumerate(view.groups)}
+    boundaries = set(float(x) for x in d.phase_times)
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = server.scene
+        scene.set_up_direction("+z")
+        ser = server.get_scene_serializer()
+        fc = folded_state(design, d.angles_at(float(ts[0]))).faces_coords
+        position, look_at = camera_pose(view.nx, view.ny, folded_state(design).faces_coords)
+        server.initial_camera.up_direction = (0.0, 0.0, 1.0)
+        server.initial_camera.position = position
+        server.initial_camera.look_at = look_at
+        scene.add_frame("/plan", show_axes=False, position=(-view.nx / 2, -view.ny / 2, 0.0))
+        v = geom.tiles(fc)
+        top = scene.add_mesh_simple("/plan/top", v, geom.top_faces, color=TOP_SIDE, side="front", flat_shading=True)
+        bottom = scene.add_mesh_simple("/plan/bottom", v, geom.bottom_faces, color=BOTTOM_SIDE, side="front",
+                                       flat_shading=True)
+        grid_h = scene.add_line_segments("/plan/grid", geom.segments(fc, grid), colors=(90, 90, 90), thickness=1.0,
+                                         thickness_units="screen")
+        crease_h = scene.add_line_segments("/plan/creases", geom.segments(fc, creases), colors=col, thickness=4.0,
+                                           thickness_units="screen")
+        threads = []
+        for i, th in enumerate(view.threads):
+            pts = geom.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
+            if len(pts) < 2:
+                continue
+            c = tuple(int(x) for x in pal[gid.get(th.get("group"), i) % len(pal)])
+            threads.append((scene.add_spline_catmull_rom(f"/plan/thread{i}", pts, color=c, thickness=4.0,
+                                                         thickness_units="screen"), th))
+        n = max(view.nx, view.ny)
+        label = scene.add_label("/plan/title", f"{d.name}: t = {ts[0]:.2f}", position=(0.0, -0.08 * n, 0.0))
+        step = seconds / max(len(ts) - 1, 1)
+        ser.insert_sleep(pause)
+        for i, t in enumerate(ts[1:], start=1):
+            fc = folded_state(design, d.angles_at(float(t))).faces_coords
+            v = geom.tiles(fc)
+            top.vertices = v
+            bottom.vertices = v
+            grid_h.points = geom.segments(fc, grid)
+            crease_h.points = geom.segments(fc, creases)
+            for h, th in threads:
+                h.points = geom.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
+            label.text = f"{d.name}: t = {t:.2f}"
+            ser.insert_sleep(step + (pause if float(t) in boundaries or i == len(ts) - 1 else 0.0))
+        html = ser.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+    return html, len(ts)

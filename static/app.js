@@ -2,7 +2,7 @@
 "use strict";
 
 const COLORS = { mountain: "#d62728", valley: "#1f5adc", bi: "#e67800", neutral: "#bbbbbb", grid: "#e2e2e2" };
-const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#009688",
                  "#bcbd22", "#17becf", "#000080", "#808000"];
 const SVGNS = "http://www.w3.org/2000/svg";
 const $ = (id) => document.getElementById(id);
@@ -146,7 +146,8 @@ async function uploadFiles(files) {
       state.selected.add(d.id);
     } catch (e) {
       li.className = "err";
-      li.textContent = `${f.name}: ✗ ${e.message}`;
+      const msg = e.message.startsWith(f.name) ? e.message.slice(f.name.length).replace(/^[:\s]+/, "") : e.message;
+      li.textContent = `${f.name}: ✗ ${msg}`;
     }
   }
   await loadDesigns();
@@ -200,8 +201,9 @@ function watchPlan(id) {
       $("run").disabled = false;
       return;
     }
-    $("progress-fill").style.width = `${Math.round(100 * p.progress)}%`;
-    $("progress-text").textContent = `${p.status} · ${p.stage} · ${Math.round(100 * p.progress)}%`;
+    const pct = Math.round(100 * p.progress);
+    $("progress-fill").style.width = `${pct}%`;
+    $("progress-text").textContent = progressText(p);
     if (p.status === "done") {
       $("run").disabled = false;
       loadPlans();
@@ -218,6 +220,21 @@ function watchPlan(id) {
   tick();
 }
 
+function progressText(p) {
+  const pct = Math.round(100 * p.progress);
+  if (p.status === "queued") return "Queued — waiting for a free worker…";
+  if (p.status === "running") return `Running: ${p.stage || "starting"} — ${pct}%`;
+  const secs = p.finished && p.created ? ` in ${(p.finished - p.created).toFixed(1)} s` : "";
+  if (p.status === "done") return `Done${secs}.`;
+  return `Failed${secs}.`;
+}
+
+function planLabel(p) {
+  const obj = { actuators: "fewest actuators", groups: "fewest groups", biedges: "fewest bidirectional hinges",
+                none: "as given" }[p.request.objective] || p.request.objective;
+  return `${p.request.model} model · ${obj} · ε ${p.request.epsilon}°`;
+}
+
 async function loadPlans() {
   const plans = await api("/api/plans");
   const ul = $("plans");
@@ -228,7 +245,9 @@ async function loadPlans() {
     const li = el("li", {}, el("code", { text: p.id.slice(0, 8) }), " ");
     if (p.status === "done") li.append(el("a", { text: names, onclick: () => showPlan(p.id) }));
     else li.append(el("span", { text: names }));
-    li.append(el("span", { class: "muted", text: ` · ${p.request.model} · ${p.status}` + (p.error ? `: ${p.error}` : "") }));
+    li.append(el("span", { class: "muted", text: ` · ${planLabel(p)}` }));
+    if (p.status === "failed") li.append(el("div", { class: "plan-failed", text: `failed: ${p.error || "unknown error"}` }));
+    else if (p.status !== "done") li.append(el("span", { class: "muted", text: ` · ${p.status}` }));
     ul.append(li);
   }
 }
@@ -240,9 +259,11 @@ async function showPlan(id) {
   ]);
   Object.assign(state, { plan, planJson, view, files });
   $("results").hidden = false;
-  $("plan-id").textContent = id.slice(0, 8);
+  $("no-results").hidden = true;
+  $("plan-id").textContent = id;
+  $("plan-summary").textContent = `${(plan.request.names || []).join(" + ")} on a ${view.sheet.nx}×${view.sheet.ny} sheet · ${planLabel(plan)}`;
   renderMetrics(plan, planJson);
-  renderDownloads(files);
+  renderDownloads(id, files, view);
   const dd = $("draw-design");
   dd.replaceChildren(...view.designs.map((d, k) => el("option", { value: k, text: d.name })));
   renderDrawing();
@@ -254,7 +275,10 @@ async function showPlan(id) {
     const host = location.hostname;
     const ws = `ws://${host}:${viewer.port}/?plan=${id}`;
     frame.src = `http://${host}:${viewer.port}/?hideViserLogo&websocket=${encodeURIComponent(ws)}`;
-    $("viewer-note").textContent = "Scrub the motion, play it, step through phases, switch designs and crease colours.";
+    const note = $("viewer-note");
+    note.replaceChildren(`Plan ${id}: scrub the time slider, play, step through phases (the groups that fire are listed), ` +
+      "switch designs and crease colours (mountain/valley, group, bidirectional). ",
+      el("a", { href: frame.src, target: "_blank", text: "open in a new tab" }), ".");
   } else {
     frame.removeAttribute("src");
     $("viewer-note").textContent = "The 3-D viewer is not running (start the app with `selffold serve`).";
@@ -273,33 +297,87 @@ function renderMetrics(plan, pj) {
   const m = Object.assign({}, pj.metrics || {}, plan.metrics || {});
   const section = (title) => t.append(el("tr", { class: "section" }, el("th", { colspan: 3, text: title })));
   const row = (k, ...vals) => t.append(el("tr", {}, el("th", { text: k }), ...vals.map((v) => el("td", { class: "num", text: fmt(v) }))));
+  const plural = (n, word) => `${n} ${word}${n === 1 ? "" : "s"}`;
+  const head = (...cols) => t.append(el("tr", { class: "colhead" }, ...cols.map((c, i) => el("th", { class: i ? "num" : null, text: c }))));
   section("per design");
-  for (const d of pj.designs || []) row(`${d.name} (${d.orientation || "id"}${d.scale && d.scale !== 1 ? ", ×" + d.scale : ""})`,
-                                        `${(d.phases || []).length} phases`, "");
+  head("design", "orientation", "phases");
+  for (const d of pj.designs || []) {
+    const o = (d.orientation || "id") + (d.scale && d.scale !== 1 ? ` · scaled ×${d.scale}` : "");
+    row(d.name, o, plural((d.phases || []).length, "phase"));
+  }
   section("totals");
-  for (const [k, v] of Object.entries(m)) {
+  const thread = (pj.model || plan.request.model) === "thread";
+  const order = ["actuators", "groups", "bidirectional_edges", "threads", "phases"];
+  const notes = {
+    actuators: thread ? "one per thread (paper §5)" : "one per hinge that ever folds",
+    groups: "creases that fire together", bidirectional_edges: "hinges folded both ways",
+    threads: thread ? "pulled threads" : "edge model: none", phases: "summed over the designs",
+  };
+  const keys = [...order.filter((k) => k in m), ...Object.keys(m).filter((k) => !order.includes(k))];
+  for (const k of keys) {
+    const v = m[k];
     if (typeof v === "object" && v !== null) continue;
-    row(METRIC_LABELS[k] || k.replace(/_/g, " "), v, "");
+    if (k === "edge_actuators" && !thread && v === m.actuators) continue;  // the same number again
+    const label = k === "edge_actuators" ? "edge actuators" : (METRIC_LABELS[k] || k.replace(/_/g, " "));
+    const note = k === "edge_actuators" ? "the edge model would need" : (notes[k] || "");
+    t.append(el("tr", { title: note }, el("th", { text: label }), el("td", { class: "num", text: fmt(v) }),
+                el("td", { class: "note", text: "" })));
   }
   // Best against worst orientation of every objective (the paper's Table V).
   const rep = plan.report || pj.report || null;
   if (rep && typeof rep === "object" && Object.keys(rep).length) {
-    section("orientation search — best vs worst");
-    t.append(el("tr", {}, el("th", { text: "" }), el("th", { class: "num", text: "best" }), el("th", { class: "num", text: "worst" })));
+    section("orientation search — best vs worst (the paper's Table V)");
+    head("minimising", "best", "worst");
+    const objective = plan.request.objective;
     for (const [k, r] of Object.entries(rep)) {
       if (!r || typeof r !== "object" || !("best" in r)) continue;
-      const tr = el("tr", {}, el("th", { text: METRIC_LABELS[r.metric] || (r.metric || k).replace(/_/g, " ") }),
-                    el("td", { class: "num", text: fmt(r.best), title: (r.best_orientations || []).join(" ") }),
-                    el("td", { class: "num", text: fmt(r.worst), title: (r.worst_orientations || []).join(" ") }));
+      const name = METRIC_LABELS[r.metric] || (r.metric || k).replace(/_/g, " ");
+      const orient = (xs) => (xs || []).join(" · ");
+      const tr = el("tr", { class: k === objective ? "chosen" : null },
+                    el("th", {}, name, k === objective ? el("span", { class: "badge", text: "optimised" }) : null),
+                    el("td", { class: "num", text: fmt(r.best), title: `best orientations: ${orient(r.best_orientations)}` }),
+                    el("td", { class: "num", text: fmt(r.worst), title: `worst orientations: ${orient(r.worst_orientations)}` }));
       t.append(tr);
+      if (r.best_orientations && r.worst_orientations)
+        t.append(el("tr", { class: "orient" }, el("td", { text: "" }),
+                    el("td", { class: "num", text: orient(r.best_orientations) }),
+                    el("td", { class: "num", text: orient(r.worst_orientations) })));
     }
   }
 }
 
-function renderDownloads(files) {
-  const ul = $("downloads");
-  ul.replaceChildren(...files.map((f) => el("li", {}, el("a", { href: f.url, download: f.name, text: f.name }),
-                                                   el("span", { class: "muted", text: ` ${(f.size / 1024).toFixed(1)} kB` }))));
+function sizeText(n) {
+  if (n < 1024) return `${n} B`;
+  if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} kB`;
+  return `${(n / 1024 / 1024).toFixed(1)} MB`;
+}
+
+// Plan-wide files first, then one row per design: its motion, folded shape and animation.
+function renderDownloads(id, files, view) {
+  const box = $("downloads");
+  const link = (f, text) => el("span", { class: "dl" }, el("a", { href: f.url, download: f.name, text: text || f.name }),
+                               el("span", { class: "muted", text: ` ${sizeText(f.size)}` }));
+  const byName = new Map(files.map((f) => [f.name, f]));
+  const perDesign = new Set();
+  const rows = view.designs.map((d, k) => {
+    const cells = [el("th", { text: d.name })];
+    for (const [label, name] of [["motion (FOLD)", `motion-${d.name}.fold`], ["STL", `${d.name}.stl`], ["GLB", `${d.name}.glb`]]) {
+      const f = byName.get(name);
+      if (f) perDesign.add(name);
+      cells.push(el("td", {}, f ? link(f, label) : el("span", { class: "muted", text: "—" })));
+    }
+    const anim = `animation-${d.name.replace(/[^A-Za-z0-9_-]+/g, "-").replace(/^-+|-+$/g, "") || "design"}.html`;
+    cells.push(el("td", {}, el("a", { href: `/api/plans/${id}/animation/${k}`, download: anim, class: "animation",
+                                      title: "a self-contained page that plays this design's fold (works offline)",
+                                      text: "animation (HTML)" })));
+    return el("tr", {}, ...cells);
+  });
+  const rest = files.filter((f) => !perDesign.has(f.name));
+  const first = ["plan.json", "phases.csv"];
+  rest.sort((a, b) => (first.includes(b.name) - first.includes(a.name)) || a.name.localeCompare(b.name));
+  box.replaceChildren(
+    el("ul", { class: "downloads" }, ...rest.map((f) => el("li", {}, link(f)))),
+    el("table", { class: "per-design" }, ...rows));
 }
 
 function crossColor(mode, groupIndex) {
@@ -362,14 +440,19 @@ function renderPlot() {
       svg.append(el("text", { x: L - 6, y: y(a) + 4, "text-anchor": "end", "font-size": 11, fill: "#666", text: `${a}°` }));
     }
     for (const t of [0, 0.25, 0.5, 0.75, 1])
-      svg.append(el("text", { x: x(t), y: H - 8, "text-anchor": "middle", "font-size": 11, fill: "#666", text: t }));
+      svg.append(el("text", { x: x(t), y: H - 8, "text-anchor": t === 1 ? "end" : "middle", "font-size": 11, fill: "#666",
+                              text: t === 1 ? "1 (time, normalised)" : t }));
     const bounds = [0, ...d.phase_times, 1];
     d.phase_times.forEach((t) => svg.append(el("line", { x1: x(t), x2: x(t), y1: T, y2: H - B, stroke: "#444",
                                                            "stroke-dasharray": "4 3", class: "phase-boundary" })));
-    for (let p = 0; p + 1 < bounds.length && d.phase_times.length; p++) {
+    for (let p = 0; p + 1 < bounds.length && (d.phase_times.length || d.phase_groups.length); p++) {
       const fire = (d.phase_groups[p] || []).join(", ");
+      const full = `phase ${p + 1}` + (fire ? ` · group${fire.includes(",") ? "s" : ""} ${fire}` : "");
+      const width = x(bounds[p + 1]) - x(bounds[p]);
+      const text = full.length * 6.2 < width - 6 ? full : (`${p + 1}`.length * 6.2 < width ? `${p + 1}` : "");
       const label = el("text", { x: (x(bounds[p]) + x(bounds[p + 1])) / 2, y: T + 10, "text-anchor": "middle", "font-size": 11,
-                                 fill: "#444", text: `phase ${p + 1}` + (fire ? ` · group${fire.includes(",") ? "s" : ""} ${fire}` : "") });
+                                 fill: "#444", class: "phase-label", text });
+      label.append(el("title", { text: full }));
       svg.append(label);
     }
     for (const c of d.creases) {
