@@ -24,6 +24,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from .folded_state import rotations
 from .sheet import Sheet
 
 #: Geometric tolerance (sheet units) for "on the plane" and for overlap lengths.
@@ -60,23 +61,39 @@ def candidate_pairs(faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
     """
     lo = _min3(faces_coords) - tol
     hi = _max3(faces_coords) + tol
+    i, j = _sweep(lo, hi)
+    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+
+
+def _sweep(lo: np.ndarray, hi: np.ndarray, group: np.ndarray | None = None):
+    """Index pairs (i, j) of boxes ``[lo, hi]`` (N, 3) that overlap, within one ``group`` (N,).
+
+    Sweep and prune along the axis of largest spread; groups (e.g. samples of a motion) are
+    laid side by side on that axis, so one sort serves them all.
+    """
+    empty = (np.zeros(0, dtype=np.int64),) * 2
+    if len(lo) < 2:
+        return empty
     ax = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
     rest = [k for k in range(3) if k != ax]
-    order = np.argsort(lo[:, ax], kind="stable")
-    xs = lo[order, ax]
-    end = np.searchsorted(xs, hi[order, ax], side="right")
+    x0, x1 = lo[:, ax], hi[:, ax]
+    if group is not None:
+        shift = group * (float(x1.max() - x0.min()) + 1.0)
+        x0, x1 = x0 + shift, x1 + shift
+    order = np.argsort(x0, kind="stable")
+    xs = x0[order]
+    end = np.searchsorted(xs, x1[order], side="right")
     start = np.arange(len(order)) + 1
     count = np.maximum(end - start, 0)
     total = int(count.sum())
     if total == 0:
-        return np.zeros((0, 2), dtype=np.int64)
+        return empty
     a = np.repeat(np.arange(len(order)), count)
     b = np.arange(total) - np.repeat(np.cumsum(count) - count - start, count)
     i, j = order[a], order[b]
     r0, r1 = rest
     keep = (lo[i, r0] <= hi[j, r0]) & (lo[j, r0] <= hi[i, r0]) & (lo[i, r1] <= hi[j, r1]) & (lo[j, r1] <= hi[i, r1])
-    i, j = i[keep], j[keep]
-    return np.stack([np.minimum(i, j), np.maximum(i, j)], axis=1)
+    return i[keep], j[keep]
 
 
 def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
@@ -86,13 +103,18 @@ def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
 
 
 def _normals(T: np.ndarray) -> np.ndarray:
-    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
-    return n / np.sqrt(np.einsum("ki,ki->k", n, n))[:, None]
+    u, v = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
+    n = np.empty((len(T), 3))
+    n[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
+    n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
+    n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
+    return n / np.sqrt(n[:, 0] ** 2 + n[:, 1] ** 2 + n[:, 2] ** 2)[:, None]
 
 
 def _plane_distances(A, B, nB):
     """Signed distances of A's corners to B's plane (K, 3)."""
-    return np.einsum("kij,kj->ki", A - B[:, :1], nB)
+    D = A - B[:, :1]
+    return D[..., 0] * nB[:, None, 0] + D[..., 1] * nB[:, None, 1] + D[..., 2] * nB[:, None, 2]
 
 
 def _side(d: np.ndarray, tol: float) -> np.ndarray:
@@ -115,29 +137,21 @@ def _interval(P: np.ndarray, d: np.ndarray, tol: float):
     return np.nanmin(vals, axis=1), np.nanmax(vals, axis=1)
 
 
-class _State:
-    """Per-state geometry computed once: tile normals, in-plane edge axes, box-overlap pairs
-    with their mutual plane distances."""
+class _Pairs:
+    """Narrow-phase geometry of K tile pairs: corners ``A``, ``B`` (K, 3, 3), unit normals
+    ``nA``, ``nB`` (K, 3), shared lattice vertices (K,), mutual plane distances."""
 
-    def __init__(self, sheet: Sheet, faces_coords: np.ndarray, tol: float, pairs: np.ndarray | None = None):
-        self.fc = faces_coords
-        self.tol = tol
-        self.n = _normals(faces_coords)
-        if pairs is None:
-            pairs = candidate_pairs(faces_coords, tol)
-        self.pairs = pairs
-        self.shared = _shared_vertices(sheet, pairs) if len(pairs) else np.zeros(0, int)
-        a, b = pairs[:, 0], pairs[:, 1]
-        A, B = faces_coords[a], faces_coords[b]
-        self.dA = _plane_distances(A, B, self.n[b])  # A's corners vs B's plane
-        self.dB = _plane_distances(B, A, self.n[a])
+    def __init__(self, A, B, nA, nB, shared, tol):
+        self.A, self.B, self.nA, self.nB, self.shared, self.tol = A, B, nA, nB, shared, tol
+        self.dA = _plane_distances(A, B, nB)  # A's corners vs B's plane
+        self.dB = _plane_distances(B, A, nA)
         self.coplanar = _all3(np.abs(self.dA) <= tol) & _all3(np.abs(self.dB) <= tol)
 
     def crossing(self) -> np.ndarray:
-        """(K,) bool over ``pairs``: non-coplanar interiors that cross (Möller 1997)."""
+        """(K,) bool: non-coplanar interiors that cross (Möller 1997)."""
         tol = self.tol
         dA, dB = self.dA, self.dB
-        out = np.zeros(len(self.pairs), bool)
+        out = np.zeros(len(dA), bool)
         straddle = (
             (self.shared < 2)
             & _any3(dA > tol) & _any3(dA < -tol)
@@ -146,11 +160,10 @@ class _State:
         k = np.flatnonzero(straddle)
         if len(k) == 0:
             return out
-        a, b = self.pairs[k, 0], self.pairs[k, 1]
-        D = np.cross(self.n[a], self.n[b])
+        D = np.cross(self.nA[k], self.nB[k])
         D /= np.linalg.norm(D, axis=1, keepdims=True)
-        pA = np.einsum("kij,kj->ki", self.fc[a], D)
-        pB = np.einsum("kij,kj->ki", self.fc[b], D)
+        pA = np.einsum("kij,kj->ki", self.A[k], D)
+        pB = np.einsum("kij,kj->ki", self.B[k], D)
         with np.errstate(all="ignore"):
             a0, a1 = _interval(pA, dA[k], tol)
             b0, b1 = _interval(pB, dB[k], tol)
@@ -158,22 +171,21 @@ class _State:
         return out
 
     def overlapping(self) -> np.ndarray:
-        """(K,) bool over ``pairs``: coplanar with interiors overlapping in positive area (SAT)."""
-        out = np.zeros(len(self.pairs), bool)
+        """(K,) bool: coplanar with interiors overlapping in positive area (SAT)."""
+        out = np.zeros(len(self.dA), bool)
         cand = self.coplanar.copy()
         if cand.any():
             # A planar patch of positive area inside the boxes' intersection needs two thick sides.
-            a, b = self.pairs[cand, 0], self.pairs[cand, 1]
-            lo = np.maximum(_min3(self.fc[a]), _min3(self.fc[b]))
-            hi = np.minimum(_max3(self.fc[a]), _max3(self.fc[b]))
+            A, B = self.A[cand], self.B[cand]
+            lo = np.maximum(_min3(A), _min3(B))
+            hi = np.minimum(_max3(A), _max3(B))
             thick = (hi - lo) > self.tol
             cand[cand] = (thick[:, 0] & thick[:, 1]) | (thick[:, 1] & thick[:, 2]) | (thick[:, 0] & thick[:, 2])
         k = np.flatnonzero(cand)
         if len(k) == 0:
             return out
-        a, b = self.pairs[k, 0], self.pairs[k, 1]
-        A, B = self.fc[a], self.fc[b]
-        n = self.n[a]
+        A, B = self.A[k], self.B[k]
+        n = self.nA[k]
         edges = np.concatenate([np.roll(A, -1, axis=1) - A, np.roll(B, -1, axis=1) - B], axis=1)  # (K,6,3)
         axes = np.cross(n[:, None, :], edges)
         axes /= np.sqrt((axes * axes).sum(axis=2))[:, :, None]
@@ -187,10 +199,24 @@ class _State:
 
     def sides(self, mask: np.ndarray) -> np.ndarray:
         """Layer side of b relative to a's oriented plane for the masked pairs (see layer_side)."""
-        a, b = self.pairs[mask, 0], self.pairs[mask, 1]
         s = _side(self.dB[mask], self.tol)
-        t = -_side(self.dA[mask], self.tol) * np.sign(np.einsum("ki,ki->k", self.n[a], self.n[b])).astype(np.int64)
+        t = -_side(self.dA[mask], self.tol) * np.sign(np.einsum("ki,ki->k", self.nA[mask], self.nB[mask])).astype(np.int64)
         return np.where(s != 0, s, t)
+
+
+class _State(_Pairs):
+    """Per-state geometry computed once: tile normals, box-overlap pairs with their mutual
+    plane distances."""
+
+    def __init__(self, sheet: Sheet, faces_coords: np.ndarray, tol: float, pairs: np.ndarray | None = None):
+        self.fc = faces_coords
+        self.n = _normals(faces_coords)
+        if pairs is None:
+            pairs = candidate_pairs(faces_coords, tol)
+        self.pairs = pairs
+        shared = _shared_vertices(sheet, pairs) if len(pairs) else np.zeros(0, int)
+        a, b = pairs[:, 0], pairs[:, 1]
+        super().__init__(faces_coords[a], faces_coords[b], self.n[a], self.n[b], shared, tol)
 
 
 def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
@@ -311,8 +337,8 @@ class Penetration(NamedTuple):
     pair: tuple[int, int]
 
 
-def motion_penetration(motion, tol: float = TOL, substeps: int = 1) -> Penetration | None:
-    """First ``(sample index, (tile a, tile b))`` where tiles cross along ``motion``, or None.
+def motion_penetration_stepwise(motion, tol: float = TOL, substeps: int = 1) -> Penetration | None:
+    """Reference for :func:`motion_penetration`: one sample at a time, tile by tile.
 
     Each sample is tested for crossing interiors (:func:`penetrating_pairs`), and the layer
     order of coplanar stacked tiles is followed from sample to sample (:class:`LayerOrder`),
@@ -350,6 +376,302 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1) -> Penetrati
             if bad is not None:
                 return Penetration(k, bad)
             prev = a
+    return None
+
+
+def _frames(motion, substeps: int):
+    """Fold angles (T', E) of the states to test and the sample index each one reports."""
+    A = np.asarray(motion.fold_angles, float)
+    if substeps <= 1 or len(A) < 2:
+        return A, np.arange(len(A))
+    s = np.arange(1, substeps + 1) / substeps
+    mid = A[:-1, None, :] + (A[1:] - A[:-1])[:, None, :] * s[None, :, None]
+    mid[:, -1] = A[1:]  # the sample itself, exactly
+    frames = np.concatenate([A[:1], mid.reshape(-1, A.shape[1])])
+    return frames, np.concatenate([[0], np.repeat(np.arange(1, len(A)), substeps)])
+
+
+class _FacetMotion:
+    """The sheet's rigid facets along a motion and their placements at every state.
+
+    Tiles joined by hinges that stay at 0 in every state form one *facet*: a flat, rigid piece
+    for the whole motion whose tiles never cross or overlap each other. Placements follow the
+    folded-state walk (paper §3.1, :func:`planner.folded_state.tile_transforms`) on the facet
+    graph, composed one BFS level at a time for all states at once.
+    """
+
+    def __init__(self, sheet: Sheet, rad: np.ndarray, root: int):
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components, shortest_path
+
+        F = sheet.num_faces
+        h = sheet.hinges
+        ef = sheet.edges_faces
+        moving = (rad[:, h] != 0).any(axis=0)
+        flat_h, fold_h = h[~moving], h[moving]
+        g = coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F))
+        n, label = connected_components(g, directed=False)
+        la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
+        across = la != lb
+        fold_h, la, lb = fold_h[across], la[across], lb[across]
+        T = len(rad)
+        R = np.broadcast_to(np.eye(3), (T, n, 3, 3)).copy()
+        t = np.zeros((T, n, 3))
+        if len(fold_h):
+            fg = coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
+            dist, pred = shortest_path(fg, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
+            child = np.flatnonzero(np.isfinite(dist) & (pred >= 0))
+            keys = np.minimum(la, lb) * n + np.maximum(la, lb)
+            order = np.argsort(keys)
+            want = np.minimum(child, pred[child]) * n + np.maximum(child, pred[child])
+            e = fold_h[order[np.searchsorted(keys[order], want)]]
+            ev = sheet.edges_vertices[e]
+            c = sheet.vertices_coords
+            p = np.zeros((len(e), 3))
+            p[:, :2] = c[ev[:, 0]]
+            d = np.zeros((len(e), 3))
+            d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            phi = np.where(label[ef[e, 0]] == child, 1.0, -1.0)[None, :] * rad[:, e]  # (T, children)
+            Rl = rotations(np.broadcast_to(d, (T,) + d.shape), phi)
+            tl = p[None] - np.einsum("tcij,cj->tci", Rl, p)
+            slot = np.full(n, -1)
+            slot[child] = np.arange(len(child))
+            depth = dist[child].astype(np.int64)
+            by_depth = child[np.argsort(depth, kind="stable")]
+            cuts = np.flatnonzero(np.diff(np.sort(depth))) + 1
+            for level in np.split(by_depth, cuts):
+                par, k = pred[level], slot[level]
+                Rp = R[:, par]
+                R[:, level] = Rp @ Rl[:, k]
+                t[:, level] = np.einsum("tcij,tcj->tci", Rp, tl[:, k]) + t[:, par]
+        self.sheet, self.num, self.label, self.R, self.t = sheet, n, label, R, t
+        # Rigid bodies from state to state: facets joined by creases whose angle did not change.
+        self.body = np.broadcast_to(np.arange(n), (T, n)).copy()
+        if T > 1 and len(fold_h):
+            ch = rad[1:, fold_h] != rad[:-1, fold_h]
+            pats, inv = np.unique(ch, axis=0, return_inverse=True)
+            for p_, row in enumerate(pats):
+                keep = ~row
+                g = coo_matrix((np.ones(int(keep.sum())), (la[keep], lb[keep])), shape=(n, n))
+                self.body[1:][inv.ravel() == p_] = connected_components(g, directed=False)[1]
+        self.members = np.argsort(label, kind="stable")  # tiles facet by facet
+        self.count = np.bincount(label, minlength=n)
+        self.start = np.cumsum(self.count) - self.count
+        flat = sheet.vertices_coords[sheet.faces_vertices].astype(float)  # (F, 3, 2)
+        self.tile_flat = flat
+        # Convex hull of each facet in the flat sheet (its image's box and plane extent).
+        hulls = []
+        for f in range(n):
+            pts = np.unique(flat[label == f].reshape(-1, 2), axis=0)
+            hulls.append(_hull2(pts))
+        H = max(len(x) for x in hulls)
+        self.hull = np.stack([np.concatenate([x, np.repeat(x[-1:], H - len(x), axis=0)]) for x in hulls])
+
+    def hull_points(self, states: np.ndarray) -> np.ndarray:
+        """(S, n, H, 3) world hull corners of every facet at the given states."""
+        R, t = self.R[states], self.t[states]
+        x, y = self.hull[None, :, :, 0, None], self.hull[None, :, :, 1, None]
+        return x * R[:, :, None, :, 0] + y * R[:, :, None, :, 1] + t[:, :, None, :]
+
+    def tiles(self, states: np.ndarray, tiles: np.ndarray) -> np.ndarray:
+        """(K, 3, 3) world corners of ``tiles[k]`` at ``states[k]``."""
+        f = self.label[tiles]
+        R, t = self.R[states, f], self.t[states, f]
+        xy = self.tile_flat[tiles]
+        return xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
+
+
+def _hull2(pts: np.ndarray) -> np.ndarray:
+    """Convex hull (Andrew's monotone chain) of distinct 2-D points sorted by (x, y)."""
+    if len(pts) <= 2:
+        return pts
+
+    def half(P):
+        out = []
+        for q in P:
+            while len(out) >= 2 and (out[-1][0] - out[-2][0]) * (q[1] - out[-2][1]) - (out[-1][1] - out[-2][1]) * (q[0] - out[-2][0]) <= 0:
+                out.pop()
+            out.append(q)
+        return out[:-1]
+
+    P = [tuple(p) for p in pts.tolist()]
+    return np.array(half(P) + half(P[::-1]), float)
+
+
+def _reach(P: np.ndarray, n: np.ndarray, o: np.ndarray, tol: float, ctol: float):
+    """Points P (K, H, 3) against planes (n, o) (K, 3): (on both sides beyond ``tol``, all
+    within ``ctol``) — a facet can cross a plane only in the first case, lie in it only in the
+    second (``ctol`` is generous: a tile may lie in the plane within tol while its facet,
+    many tiles wide, tilts a little more)."""
+    d = np.einsum("khi,ki->kh", P - o[:, None, :], n)
+    lo, hi = d.min(axis=1), d.max(axis=1)
+    return (lo < -tol) & (hi > tol), np.maximum(-lo, hi) <= ctol
+
+
+#: Relative placements of two facets closer than this count as unchanged between states.
+RIGID_TOL = 1e-9
+
+
+def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int | None = None) -> Penetration | None:
+    """First ``(sample index, (tile a, tile b))`` where tiles cross along ``motion``, or None.
+
+    The same test as :func:`motion_penetration_stepwise` — crossing interiors at every state
+    and the layer order of coplanar stacked tiles from state to state (:class:`LayerOrder`'s
+    rule) — computed for many states at once on rigid facets (:class:`_FacetMotion`):
+
+    * tiles of one facet never meet, so only pairs of different facets are tested;
+    * a facet pair is re-tested at a state only when its relative placement changed since the
+      previous state (otherwise crossing and stacking status stay as they were);
+    * broad phase on facets (boxes of their hulls, one sweep over all states of a chunk), then
+      a plane test (one facet must reach the other's plane), then boxes of the tiles of the
+      facets that remain, then the vectorised narrow phase of :func:`penetrating_pairs`;
+    * layer order: every coplanar-overlapping pair that appears at a state records the side it
+      had just before; when it disappears its side must be the same.
+
+    ``substeps > 1`` also tests that many linear interpolations between consecutive samples
+    (reported with the index of the later sample). O(T · (n log n + K)) for n facets and K
+    tile pairs near each other in changed facet pairs.
+    """
+    design = motion.design
+    sheet = design.sheet
+    frames, index = _frames(motion, substeps)
+    T = len(frames)
+    if T == 0:
+        return None
+    fm = _FacetMotion(sheet, np.deg2rad(frames), design.root_tile)
+    n, F = fm.num, sheet.num_faces
+    if n < 2:
+        return None
+    fv = sheet.faces_vertices
+    if chunk is None:
+        chunk = max(1, 60_000 // max(F, n * fm.hull.shape[1]))
+    enters = [np.zeros(0, np.int64)] * 3  # state, pair key, side
+    for c0 in range(0, T, chunk):
+        ts = np.arange(c0, min(T, c0 + chunk))
+        ps = np.maximum(ts - 1, 0)
+        Kc = len(ts)
+        Hc, Hp = fm.hull_points(ts), fm.hull_points(ps)  # (Kc, n, H, 3)
+        lo_c, hi_c = Hc.min(axis=2) - tol, Hc.max(axis=2) + tol
+        lo_p, hi_p = Hp.min(axis=2) - tol, Hp.max(axis=2) + tol
+        grp = np.repeat(np.arange(Kc), n)
+        i, j = _sweep(np.minimum(lo_c, lo_p).reshape(-1, 3), np.maximum(hi_c, hi_p).reshape(-1, 3), grp)
+        k, fa, fb = grp[i], i % n, j % n
+        fa, fb = np.minimum(fa, fb), np.maximum(fa, fb)
+        # Only facet pairs whose relative placement changed are tested (the first state: all):
+        # not joined by unchanged creases, and moved by more than RIGID_TOL (the closure
+        # residual alone makes placements through a long facet path drift by ~1e-10).
+        m = (fm.body[ts[k], fa] != fm.body[ts[k], fb]) | (ts[k] == 0)
+        k, fa, fb = k[m], fa[m], fb[m]
+        st, sp_ = ts[k], ps[k]
+        Ra, Ra0 = fm.R[st, fa], fm.R[sp_, fa]
+        rel = np.matmul(Ra.transpose(0, 2, 1), fm.R[st, fb]) - np.matmul(Ra0.transpose(0, 2, 1), fm.R[sp_, fb])
+        dt, dt0 = fm.t[st, fb] - fm.t[st, fa], fm.t[sp_, fb] - fm.t[sp_, fa]
+        trel = np.matmul(Ra.transpose(0, 2, 1), dt[:, :, None]) - np.matmul(Ra0.transpose(0, 2, 1), dt0[:, :, None])
+        changed = (np.abs(rel).reshape(-1, 9).max(axis=1) > RIGID_TOL) | (np.abs(trel).reshape(-1, 3).max(axis=1) > RIGID_TOL)
+        changed |= st == 0
+        k, fa, fb = k[changed], fa[changed], fb[changed]
+        # each facet must reach the other's plane (at this state or the previous one)
+        ttol = 4 * tol
+
+        ctol = ttol * 4 * (1 + max(sheet.nx, sheet.ny))
+
+        def near(H, lo, hi, s, now):
+            box = _all3(lo[k, fa] <= hi[k, fb]) & _all3(lo[k, fb] <= hi[k, fa])
+            q = np.flatnonzero(box)
+            st = s[k[q]]
+            xa, fa_ = _reach(H[k[q], fa[q]], fm.R[st, fb[q], :, 2], fm.t[st, fb[q]], tol, ctol)
+            xb, fb_ = _reach(H[k[q], fb[q]], fm.R[st, fa[q], :, 2], fm.t[st, fa[q]], tol, ctol)
+            box[q] = ((xa | fa_) & (xb | fb_)) if now else (fa_ & fb_)
+            return box
+
+        keep = near(Hc, lo_c, hi_c, ts, True) | (near(Hp, lo_p, hi_p, ps, False) & (ts[k] > 0))
+        k, fa, fb = k[keep], fa[keep], fb[keep]
+        if len(k) == 0:
+            continue
+        # Tiles of each remaining facet pair that reach the other facet's plane (crossing it
+        # now, or lying in it now or just before); boxes over both states; one sweep.
+        q = np.arange(len(k))
+        cnt_a, cnt_b = fm.count[fa], fm.count[fb]
+        qi = np.concatenate([np.repeat(q, cnt_a), np.repeat(q, cnt_b)])
+        side = np.concatenate([np.zeros(cnt_a.sum(), np.int64), np.ones(cnt_b.sum(), np.int64)])
+        own = np.concatenate([fa, fb])
+        cnt = np.concatenate([cnt_a, cnt_b])
+        first = np.repeat(fm.start[own] - np.cumsum(cnt) + cnt, cnt)
+        tiles = fm.members[first + np.arange(len(qi))]
+        other = np.where(side == 0, fb[qi], fa[qi])
+        # corner distances as linear functions of the flat coordinates, per facet pair
+        def plane_fn(s, X, Y):
+            nY = fm.R[s, Y, :, 2]
+            alpha = np.einsum("kji,kj->ki", fm.R[s, X][:, :, :2], nY)
+            beta = np.einsum("ki,ki->k", fm.t[s, X] - fm.t[s, Y], nY)
+            return alpha, beta
+
+        own_q = np.where(side == 0, fa[qi], fb[qi])
+        xy = fm.tile_flat[tiles]  # (items, 3, 2)
+        al_c, be_c = plane_fn(np.concatenate([ts[k], ts[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
+        al_p, be_p = plane_fn(np.concatenate([ps[k], ps[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
+        r = qi + side * len(k)
+        dc = xy[..., 0] * al_c[r, None, 0] + xy[..., 1] * al_c[r, None, 1] + be_c[r, None]
+        dp = xy[..., 0] * al_p[r, None, 0] + xy[..., 1] * al_p[r, None, 1] + be_p[r, None]
+        sc = ts[k[qi]]
+        reach = (_any3(dc > tol) & _any3(dc < -tol)) | _all3(np.abs(dc) <= ttol)
+        reach |= _all3(np.abs(dp) <= ttol) & (sc > 0)
+        qi, side, tiles = qi[reach], side[reach], tiles[reach]
+        Tc, Tp = fm.tiles(ts[k[qi]], tiles), fm.tiles(ps[k[qi]], tiles)
+        lo = np.minimum(_min3(Tc), _min3(Tp)) - tol
+        hi = np.maximum(_max3(Tc), _max3(Tp)) + tol
+        i, j = _sweep(lo, hi, qi)
+        sel = side[i] != side[j]
+        i, j = i[sel], j[sel]
+        swap = tiles[i] > tiles[j]
+        i, j = np.where(swap, j, i), np.where(swap, i, j)
+        kk, a, b = k[qi[i]], tiles[i], tiles[j]
+        if len(kk) == 0:
+            continue
+        shared = (fv[a][:, :, None] == fv[b][:, None, :]).any(axis=2).sum(axis=1)
+        Nc, Np = _normals(Tc), _normals(Tp)
+        cur = _Pairs(Tc[i], Tc[j], Nc[i], Nc[j], shared, tol)
+        hit = cur.crossing()
+        t_hit = int(ts[kk[hit]].min()) if hit.any() else T
+        # layer order of coplanar stacked tiles between consecutive states
+        later = ts[kk] > 0
+        best = None
+        if later.any():
+            kl, al, bl = kk[later], a[later], b[later]
+            il, jl = i[later], j[later]
+            prev = _Pairs(Tp[il], Tp[jl], Np[il], Np[jl], shared[later], tol)
+            ov_p = prev.overlapping()
+            ov_c = cur.overlapping()[later]
+            enter = ~ov_p & ov_c
+            leave = ov_p & ~ov_c
+            key = al * F + bl
+            if enter.any():
+                enters = [
+                    np.concatenate([enters[0], ts[kl[enter]]]),
+                    np.concatenate([enters[1], key[enter]]),
+                    np.concatenate([enters[2], prev.sides(enter)]),
+                ]
+            if leave.any() and len(enters[0]):
+                lt, lk = ts[kl[leave]], key[leave]
+                side = cur.sides(np.flatnonzero(later)[leave])
+                comp = enters[1] * T + enters[0]
+                order = np.argsort(comp)
+                pos = np.searchsorted(comp[order], lk * T + lt) - 1
+                ok = pos >= 0
+                e = order[np.maximum(pos, 0)]
+                ok &= enters[1][e] == lk
+                req = np.where(ok, enters[2][e], 0)
+                wrong = (req != 0) & (side != 0) & (side != req)
+                if wrong.any():
+                    w = np.flatnonzero(wrong)
+                    w = w[np.argmin(lt[w])]
+                    best = (int(lt[w]), (int(lk[w] // F), int(lk[w] % F)))
+        if t_hit < T and (best is None or t_hit <= best[0]):
+            h = np.flatnonzero(hit & (ts[kk] == t_hit))[0]
+            return Penetration(int(index[t_hit]), (int(a[h]), int(b[h])))
+        if best is not None:
+            return Penetration(int(index[best[0]]), best[1])
     return None
 
 

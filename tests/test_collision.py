@@ -3,14 +3,17 @@
 import numpy as np
 
 from planner.collision import (
+    _FacetMotion,
     LayerOrder,
     candidate_pairs,
     coplanar_overlaps,
+    layer_side,
     motion_penetration,
+    motion_penetration_stepwise,
     penetrating_pairs,
     tile_label,
 )
-from planner.continuous import simple_fold_design
+from planner.continuous import continuous_plan, simple_fold_design
 from planner.design import Crease, Design
 from planner.folded_state import folded_state, vertex_closure
 from planner.motion import Motion
@@ -185,3 +188,66 @@ def test_large_stack():
     # 8 layers over every point of the 4 × 8 image: each tile overlaps the 7 others above it
     stacked = coplanar_overlaps(d.sheet, fc)
     assert len(stacked) >= d.sheet.num_faces * 7 // 2
+
+
+# ------------------------------------------------------------------ batched motion check
+def _random_strip_motion(rng, n=6, moves=5):
+    """n × 1 strip, creases x = 1 … n−1 moved one at a time in 10° steps to random targets.
+
+    A strip has no interior vertex, so every state closes exactly; random orders stack and
+    unstack the flaps, passing layers through each other or not.
+    """
+    sheet = sheet_for(n, 1)
+    es = [sheet.edge_at((x, 0), (x, 1)) for x in range(1, n)]
+    a = np.zeros(sheet.num_edges)
+    rows = [a.copy()]
+    for _ in range(moves):
+        e = es[int(rng.integers(len(es)))]
+        stop = float(rng.choice([-180, -90, 0, 90, 180]))
+        for x in np.linspace(a[e], stop, int(abs(stop - a[e]) / 10) + 1)[1:]:
+            a[e] = x
+            rows.append(a.copy())
+    A = np.array(rows)
+    creases = [Crease((x, 0), (x, 1), A[-1, e]) for x, e in zip(range(1, n), es) if A[-1, e] != 0]
+    d = Design.from_creases("strip", n, 1, creases)
+    return Motion(d, np.linspace(0, 1, len(A)), A, np.zeros(len(A)))
+
+
+def test_batched_motion_check_matches_the_stepwise_reference():
+    """Facets, changed-pair filtering and the per-chunk vectorisation give the same first
+    penetrating sample as the plain sample-by-sample tile check, on 80 random strip motions."""
+    rng = np.random.default_rng(11)
+    found = 0
+    for trial in range(80):
+        m = _random_strip_motion(rng, n=int(rng.integers(4, 8)))
+        want = motion_penetration_stepwise(m)
+        for chunk in (None, 1, 7):
+            got = motion_penetration(m, chunk=chunk)
+            assert (got is None) == (want is None), (trial, chunk, got, want)
+            if want is not None:
+                assert got.sample == want.sample, (trial, chunk, got, want)
+        if want is not None:
+            found += 1
+            # the pair reported crosses at that sample, or is a layer pair that changed side
+            fc = folded_state(m.design, m.fold_angles[got.sample]).faces_coords
+            crossing = {tuple(p) for p in penetrating_pairs(m.design.sheet, fc).tolist()}
+            prev = folded_state(m.design, m.fold_angles[got.sample - 1]).faces_coords
+            sides = layer_side(fc, [got.pair]), layer_side(prev, [got.pair])
+            assert got.pair in crossing or sides[0][0] != sides[1][0] or sides[0][0] == 0
+    assert 15 <= found <= 70  # both answers are exercised
+
+
+def test_batched_check_with_substeps_and_planned_motions():
+    bad = _strip_motion([("L", 0, 180), ("R", 0, 180), ("L", 180, 0)])
+    for sub in (1, 3):
+        a, b = motion_penetration(bad, substeps=sub), motion_penetration_stepwise(bad, substeps=sub)
+        assert a is not None and a.sample == b.sample
+    d = simple_fold_design("s", 8, 8, [("x", 4, 180), ("y", 4, -180), ("x", 2, 90)])
+    m = continuous_plan(d, check_penetration=False)
+    assert motion_penetration(m) is None and motion_penetration_stepwise(m) is None
+    # the facet walk, batched over samples, places every tile where the folded state does
+    fm = _FacetMotion(d.sheet, np.deg2rad(m.fold_angles), d.root_tile)
+    F = d.sheet.num_faces
+    for k in (0, len(m.fold_angles) // 3, len(m.fold_angles) - 1):
+        got = fm.tiles(np.full(F, k), np.arange(F))
+        assert np.abs(got - folded_state(d, m.fold_angles[k]).faces_coords).max() < 1e-9
