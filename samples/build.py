@@ -59,15 +59,20 @@ RECIPES = {
         [
             Fold((8, 1), (0, 1), -180.0),
             Fold((0, 7), (8, 7), -180.0),
-            Box((2, 2, 6, 6), 1, flaps="outside", walls="down", turn=("cw", "ccw", "cw", "ccw")),
+            Fold((1, 0), (1, 8), -180.0),
+            Fold((7, 8), (7, 0), -180.0),
+            Fold((3, 1), (1, 3), -90.0),
+            Fold((7, 3), (5, 1), -90.0),
+            Fold((5, 7), (7, 5), -90.0),
+            Fold((1, 5), (3, 7), -90.0),
         ],
-        "A table: a box turned upside down. The flat 4 × 4 top is the tray's base; its edges fold "
-        "down (mountains, −90°) into aprons one unit deep. The front and back strips were first "
-        "folded under (simple folds), so those aprons stop one unit down and leave the space "
-        "under the table open; the corner flaps fold against the side aprons, so the sheet "
-        "beyond the sides hangs on from them as two legs reaching one floor plane two units "
-        "below the top. It shares the base lines x, y = 2, 6 with the 8 × 8 tray.",
-        (20, -60),
+        "A four-legged table. The four edge strips of the sheet fold under (simple folds of the "
+        "whole stack, −180°), leaving a flat 6 × 6 top with doubled edges; then each corner of the "
+        "top folds straight down (−90°) along a 45° line two units from the corner, through every "
+        "layer there, into a triangular leg. The four legs stand apart at the corners, two units "
+        "of open edge between neighbours, and their tips — the four corners of the folded top — "
+        "reach one floor plane √2 below it. Nothing else hangs under the top.",
+        (12, -60),
     ),
     "boat": (
         8,
@@ -118,17 +123,24 @@ RECIPES = {
         8,
         8,
         [
-            Fold((0, 4), (8, 4), 180.0),
-            Box((1, 1, 5, 3), 1, flaps="outside", walls="down", turn=("ccw", "ccw", "cw", "cw")),
-            Fold((6, 0), (6, 4), 90.0),
-            Fold((7, 0), (7, 4), 90.0),
+            Fold((8, 4), (4, 0), -180.0),
+            Fold((4, 8), (8, 4), -180.0),
+            Fold((2, 0), (0, 2), -90.0),
+            Fold((0, 6), (2, 8), -90.0),
+            Fold((4, 2), (6, 4), -90.0, only=(6, 0, 8, 2)),
+            Fold((6, 4), (4, 6), -90.0, only=(6, 6, 8, 8)),
+            Fold((6, 8), (6, 0), -90.0),
+            Fold((7, 8), (7, 0), 90.0),
         ],
-        "An elephant: the sheet folded in half, then a table-like body — a 4 × 2 back on legs "
-        "(skirts) one unit high, standing on the floor — and a trunk. The front corner flaps fold "
-        "against the face, so the sheet beyond the face hangs on from it as a trunk two units "
-        "long; the trunk bends forward along the floor and curls up at its tip. The flaps' fold "
-        "lines run on through the trunk, turning its side parts under it.",
-        (20, -30),
+        "An elephant: a table-like body on four legs, with a head and a trunk. The two front "
+        "corners of the sheet fold under along 45° lines to a point at the front (the head, "
+        "like an airplane's nose); the back corners fold down (−90°) into the hind legs; the "
+        "tips of the two folded-under front flaps — free layers under the body — fold down on "
+        "their own (`only`) into the forelegs, so all four feet stand on one floor √2 below the "
+        "back. The point folds down at x = 6 into the head, one unit high, and its last unit "
+        "bends forward (+90°) as the trunk, held above the floor; trunk plus head (two units "
+        "along the sheet) is longer than a leg.",
+        (10, -100),
     ),
 }
 

@@ -2,6 +2,7 @@
 and each the object it claims to be (checked on the folded geometry, not on pictures)."""
 
 import importlib.util
+import itertools
 
 import numpy as np
 import pytest
@@ -205,25 +206,66 @@ def test_boat_is_a_hull_that_floats():
     assert np.allclose(np.ptp(st.vertices_coords, axis=0), [6, 2, 1])
 
 
-def test_table_top_is_flat_and_its_legs_reach_one_floor():
+def _legs(state, z_below):
+    """Tiles reaching below ``z_below``, grouped into legs: connected through shared edges
+    (sheet adjacency), found by a plain flood fill over the tiles' corners."""
+    s = state.design.sheet
+    F = state.faces_coords
+    low = np.flatnonzero(F[..., 2].min(axis=1) < z_below)
+    key = {f: set(s.faces_vertices[f].tolist()) for f in low}
+    legs, seen = [], set()
+    for f in low:
+        if f in seen:
+            continue
+        group, todo = [], [f]
+        seen.add(f)
+        while todo:
+            g = todo.pop()
+            group.append(g)
+            for h in low:  # neighbours share two sheet vertices (a hinge)
+                if h not in seen and len(key[g] & key[h]) == 2:
+                    seen.add(h)
+                    todo.append(h)
+        legs.append(np.array(sorted(group)))
+    return legs
+
+
+def _feet(state):
+    """Distinct 3-D points at the lowest height (the feet), as (n, 3)."""
+    V = state.vertices_coords
+    low = V[np.abs(V[:, 2] - V[:, 2].min()) < TOL]
+    return np.unique(np.round(low, 9), axis=0)
+
+
+def test_table_has_a_flat_top_and_four_separate_legs_on_one_floor():
     st = state_of("table")
-    top = _tiles(st, 2, 2, 6, 6)
-    assert np.abs(top[..., 2]).max() < TOL
-    z = st.faces_coords[..., 2]
-    assert z.max() < TOL and abs(z.min() + 2) < TOL  # everything hangs below the top, to z = -2
-    F = st.faces_coords
-    # Two legs: the sides x = 2 and x = 6 stand vertical from the top down to the floor z = -2,
-    # and the floor is reached all along their bottom edges.
-    for x in (2, 6):
-        assert covered(_grid((x, 2, -2), (0, 4, 0), (0, 0, 2)), F).all()
-        bottom = st.vertices_coords[(np.abs(st.vertices_coords[:, 0] - x) < TOL) & (np.abs(st.vertices_coords[:, 2] + 2) < TOL)]
-        assert bottom[:, 1].min() < 2 + TOL and bottom[:, 1].max() > 6 - TOL
-    # Aprons one unit deep front and back, and the space under them open between the legs.
-    for y in (2, 6):
-        assert covered(_grid((2, y, -1), (4, 0, 0), (0, 0, 1)), F).all()
-        assert not covered(_grid((2, y, -2), (4, 0, 0), (0, 0, 1)), F).any()
-    inner = (F[..., 0] > 2 + TOL) & (F[..., 0] < 6 - TOL) & (F[..., 1] > 2 + TOL) & (F[..., 1] < 6 - TOL)
-    assert not (inner & (z < -TOL)).any()  # nothing hangs under the top between the legs
+    F, z = st.faces_coords, st.faces_coords[..., 2]
+    assert z.max() < TOL  # nothing rises above the top
+    assert np.abs(_tiles(st, 2, 2, 6, 6)[..., 2]).max() < TOL
+    assert covered(_grid((2, 2, 0), (4, 0, 0), (0, 4, 0)), F).all(), "the top has a hole"
+    # Four feet on one floor: a corner triangle with legs 2 hangs its altitude, √2, below its
+    # hinge, its tip under the hinge's midpoint — here the corners of the square [2, 6]².
+    feet = _feet(st)
+    assert abs(z.min() + np.sqrt(2)) < TOL
+    assert np.allclose(sorted(map(tuple, feet[:, :2])), [(2, 2), (2, 6), (6, 2), (6, 6)], atol=1e-9)
+    # Everything below the top belongs to one of four legs, each a vertical panel in a 45°
+    # plane through its corner; neighbouring legs are two units apart at the top edge.
+    legs = _legs(st, -1e-6)
+    assert len(legs) == 4
+    boxes = []
+    for leg in legs:
+        P = F[leg].reshape(-1, 3)
+        n = st.tile_rotations[leg][:, :, 2]
+        assert np.abs(n[:, 2]).max() < 1e-9  # vertical
+        foot = P[np.argmin(P[:, 2])]
+        assert abs(foot[2] + np.sqrt(2)) < TOL and np.abs(P[:, 2]).max() > -TOL
+        boxes.append((P[:, :2].min(axis=0), P[:, :2].max(axis=0)))
+    for (lo1, hi1), (lo2, hi2) in itertools.combinations(boxes, 2):
+        gap = np.maximum(lo2 - hi1, lo1 - hi2).max()
+        assert gap > 2 - TOL, "two legs closer than two units"
+    # No tile hangs under the middle of the top.
+    mid = (F[..., 0] > 3 + TOL) & (F[..., 0] < 5 - TOL) & (F[..., 1] > 3 + TOL) & (F[..., 1] < 5 - TOL)
+    assert not (mid & (z < -TOL)).any()
 
 
 def test_bench_has_a_flat_seat_a_back_and_legs_on_one_floor():
@@ -266,31 +308,43 @@ def test_airplane_has_level_wings_on_both_sides_of_a_fuselage_below():
     assert abs(np.ptp(t) - 8) < TOL
 
 
-def test_elephant_stands_on_legs_and_has_a_trunk():
+def test_elephant_stands_on_four_legs_and_has_a_trunk():
     st = state_of("elephant")
-    back = _tiles(st, 1, 1, 5, 3)  # the lower layer's back (the upper layer lies under it)
-    assert np.abs(back[..., 2]).max() < TOL
-    z = st.faces_coords[..., 2]
-    assert z.max() < TOL and abs(z.min() + 1) < TOL
-    F = st.faces_coords
-    for cx, cy in [(1, 1), (5, 1), (5, 3), (1, 3)]:  # the corners of the body reach the floor
-        assert covered(np.array([[cx, cy, -1 + 1e-3], [cx, cy, -1e-3]]), F).all()
-    # The face hangs from the front edge x = 5 of the back; the trunk (the sheet beyond x = 6)
-    # runs forward along the floor from the foot of the face and its tip stands up.
-    trunk_floor, trunk_tip = _tiles(st, 6, 0, 7, 8), _tiles(st, 7, 0, 8, 8)
-    assert np.allclose(trunk_floor[..., 2], -1)
-    assert trunk_floor[..., 0].min() > 5 - TOL and trunk_floor[..., 0].max() < 6 + TOL
-    assert np.allclose(trunk_tip[..., 0], 6) and trunk_tip[..., 2].max() > -TOL
-    # As wide as the face, and narrower than the body is long.
-    for part in (trunk_floor, trunk_tip):
-        assert part[..., 1].min() > 1 - TOL and part[..., 1].max() < 3 + TOL
-    assert covered(_grid((5, 1, -1), (1, 0, 0), (0, 2, 0)), F).all()
+    s = st.design.sheet
+    F, V, z = st.faces_coords, st.vertices_coords, st.faces_coords[..., 2]
+    back = _tiles(st, 2, 2, 6, 6)
+    assert np.abs(back[..., 2]).max() < TOL and z.max() < TOL  # a flat back on top
+    # Four feet on one floor √2 below the back: two hind feet at the back corners, two
+    # forefeet further forward (+x, towards the trunk), each pair apart across the body.
+    feet = _feet(st)
+    assert len(feet) == 4 and abs(z.min() + np.sqrt(2)) < TOL
+    hind, fore = feet[feet[:, 0] < 3], feet[feet[:, 0] > 3]
+    assert len(hind) == len(fore) == 2
+    assert fore[:, 0].min() - hind[:, 0].max() > 3 - TOL
+    assert np.ptp(hind[:, 1]) > 2 - TOL and np.ptp(fore[:, 1]) > 2 - TOL
+    # Four distinct legs: below the trunk's height (z = -1) the hanging tiles form four groups,
+    # one per foot, and no two legs share a point below the back.
+    legs = _legs(st, -1 - 1e-6)
+    assert len(legs) == 4
+    pts = [np.unique(np.round(F[leg].reshape(-1, 3), 9), axis=0) for leg in legs]
+    for p, q in itertools.combinations(pts, 2):
+        common = {tuple(r) for r in p} & {tuple(r) for r in q}
+        assert all(c[2] > -TOL for c in common), "two legs touch below the back"
+    # The trunk: the sheet's point (8, 4) hangs from the head line x = 6, one unit down the
+    # head and one unit forward, its tip in front of everything and above the floor.
+    hinge, bend, tip = (V[s.vertex_index(*p)] for p in [(6, 4), (7, 4), (8, 4)])
+    assert np.allclose(hinge, [6, 4, 0]) and np.allclose(bend, [6, 4, -1]) and np.allclose(tip, [7, 4, -1])
+    assert tip[0] > V[:, 0].max() - TOL and tip[2] > z.min() + 0.4
+    trunk = np.linalg.norm(bend - hinge) + np.linalg.norm(tip - bend)
+    assert trunk > np.sqrt(2) + 0.5  # longer than a leg
+    head = _tiles(st, 6, 3, 7, 5)  # the top layer's head, between the forelegs' lines
+    assert head.size and np.allclose(head[..., 0], 6)
 
 
-@pytest.mark.parametrize("name", ["tray", "bench", "airplane"])
+@pytest.mark.parametrize("name", ["tray", "bench", "airplane", "table", "elephant"])
 def test_a_rigid_motion_from_flat_reaches_the_sample(name):
     """Built from safe blocks, so the continuous planner finds a motion (with its penetration
-    checks). The other five plan too (boat and elephant take tens of seconds, so not here)."""
+    checks). The others plan too (tests/test_continuous.py; boat takes longer, so not here)."""
     continuous = pytest.importorskip("planner.continuous")
     d = load_sample(name)
     m = continuous.continuous_plan(d)
