@@ -71,8 +71,9 @@ RECIPES = {
         "top folds straight down (−90°) along a 45° line two units from the corner, through every "
         "layer there, into a triangular leg. The four legs stand apart at the corners, two units "
         "of open edge between neighbours, and their tips — the four corners of the folded top — "
-        "reach one floor plane √2 below it. Nothing else hangs under the top.",
-        (12, -60),
+        "reach one floor plane √2 below it. Nothing else hangs under the top: a low, four-legged "
+        "coffee table.",
+        (22, -60),
     ),
     "boat": (
         8,
@@ -140,7 +141,7 @@ RECIPES = {
         "back. The point folds down at x = 6 into the head, one unit high, and its last unit "
         "bends forward (+90°) as the trunk, held above the floor; trunk plus head (two units "
         "along the sheet) is longer than a leg.",
-        (10, -100),
+        (8, -70),
     ),
 }
 

@@ -80,6 +80,41 @@ def test_only_folds_the_chosen_layers_like_airplane_wings():
     assert np.sign(z[lower_wing].mean()) == -np.sign(z[upper_wing].mean()) != 0
 
 
+def test_a_right_angle_fold_across_a_folded_corner_creases_each_layer_on_its_own_line():
+    # The table's corner: strips folded under along y = 1 and x = 1, then the corner of the
+    # stack folds down along x + y = 4. The top layer is creased on x + y = 4 itself, the strip
+    # folded under y = 1 (face down) on its image x - y = 2 with the sign flipped; the corner
+    # square, folded twice, lies wholly on the corner's side and is not creased.
+    d = author("corner", 8, 8, [Fold((8, 1), (0, 1), -180.0), Fold((1, 0), (1, 8), -180.0), Fold((3, 1), (1, 3), -90.0)])
+    assert angle_at(d, (2, 2), (3, 1)) == -90 and angle_at(d, (1, 3), (2, 2)) == -90
+    assert angle_at(d, (2, 0), (3, 1)) == 90  # the strip under y = 1, face down
+    assert angle_at(d, (0, 1), (1, 0)) == 0  # inside the corner square
+    st = folded_state(d, root=2 * (4 * 8 + 4))
+    assert st.max_closure < 1e-12
+    # The stack's corner (sheet (1, 1)) hangs the triangle's altitude, √2, below the hinge's
+    # midpoint (2, 2); the sheet corner (0, 0), folded onto the hinge line, stays up.
+    s = d.sheet
+    assert np.allclose(st.vertices_coords[s.vertex_index(1, 1)], [2, 2, -np.sqrt(2)])
+    assert np.allclose(st.vertices_coords[s.vertex_index(0, 0)], [2, 2, 0])
+
+
+def test_only_folds_a_free_flap_under_the_stack_like_the_elephants_forelegs():
+    # The corner (8, 0) folds under along x - y = 4; its tip is a free layer under the sheet,
+    # joined to the rest only along that line, so its last triangle can fold down on its own.
+    ops = [Fold((8, 4), (4, 0), -180.0), Fold((4, 2), (6, 4), -90.0, only=(6, 0, 8, 2))]
+    d = author("flap", 8, 8, ops)
+    # Stack line (4,2)-(6,4) is the sheet line (6,0)-(8,2) on the flap, which lies face down.
+    assert angle_at(d, (6, 0), (7, 1)) == angle_at(d, (7, 1), (8, 2)) == 90
+    assert len(d.creases) == 4 + 2
+    st = folded_state(d, root=2 * (2 * 8 + 2))
+    assert st.max_closure < 1e-12
+    assert np.allclose(st.vertices_coords[d.sheet.vertex_index(8, 0)], [5, 3, -np.sqrt(2)])
+    assert abs(st.faces_coords[..., 2].min() + np.sqrt(2)) < 1e-12
+    # Choosing layers the flap is not cut off from tears the sheet and is refused.
+    with pytest.raises(DesignError, match="tear the sheet"):
+        author("bad", 8, 8, [ops[0], Fold((4, 2), (6, 4), -90.0, only=(4, 0, 8, 4))])
+
+
 def test_pleat_is_a_valley_and_a_mountain():
     # The left of x = 3 folds over to the right (valley), then the moved layer folds back one
     # unit further right, at its sheet line x = 2 (a mountain on that face-down layer).
