@@ -45,6 +45,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import dgesv as _gesv
 
 from .design import Design
 from .errors import PlanningError
@@ -59,8 +60,13 @@ except ImportError:  # pragma: no cover - without it BLAS keeps its own thread c
 
 #: Residual ‖Π Rot − I‖_F the corrector reaches at every vertex (every sample ≤ 1e-8 by far).
 CORRECTOR_TOL = 1e-11
-#: Default largest per-crease change per step (degrees).
+#: Default largest per-crease change of a predictor step (degrees). (Tried: 1.5° and 2.5° save
+#: a third and a half of the steps, but on the boat the coarser look-ahead then takes a release
+#: order whose motion passes tiles through each other; 1° is kept.)
 MAX_STEP_DEG = 1.0
+#: Largest per-crease change between consecutive samples after the corrector (degrees): a
+#: step that the corrector carries further is retried at half the length.
+MAX_FRAME_DEG = 3.0
 #: When every crease is within this of 0 (radians) the state is snapped to exactly flat (the
 #: segment to 0 then closes to ~1e-13, far below any tolerance).
 ZERO_TOL = 1e-6
@@ -236,9 +242,17 @@ class _System:
         self.compact = Linkage(edges, dirs, linkage.num_edges, tuple(linkage.vertex_names[r] for r in self.rows))
         v, k = np.nonzero(edges >= 0)
         self.slot_v, self.slot_k, self.slot_e = v, k, edges[v, k]
+        self._last = None
 
     def terms(self, rho):
-        return closure_terms(self.compact, rho)
+        """Closure products and crease directions at ``rho``; the last point is remembered
+        (a step's corrector ends where the next predictor starts)."""
+        key = rho.tobytes()
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        out = closure_terms(self.compact, rho)
+        self._last = (key, out)
+        return out
 
     def matrix(self, W: np.ndarray, col_of: np.ndarray, n: int):
         cols = col_of[self.slot_e]
@@ -257,17 +271,23 @@ class _System:
 
     @classmethod
     def min_norm(cls, C, b: np.ndarray) -> np.ndarray:
-        """``C⁺ b`` through the regularised normal equations (rank-deficient C is expected)."""
+        """``C⁺ b`` through the regularised normal equations (rank-deficient C is expected).
+
+        Solved in the row space, ``Cᵀ (C Cᵀ + λ I)⁻¹ b``: rounding in the (left) null space is
+        removed by ``Cᵀ``. (The column-space form ``(Cᵀ C + λ I)⁻¹ Cᵀ b`` is smaller when
+        there are more rows than creases, but amplifies rounding in C's null space by 1/λ.)
+        """
         if sp.issparse(C):
             A = (C @ C.T).tocsc()
             A = A + cls.REG * (1.0 + abs(A.diagonal()).max(initial=0.0)) * sp.identity(A.shape[0], format="csc")
             y = spla.spsolve(A, b)
             return C.T @ y
         A = C @ C.T
-        A[np.diag_indices_from(A)] += cls.REG * (1.0 + np.abs(np.diag(A)).max(initial=0.0))
-        try:
-            y = np.linalg.solve(A, b)
-        except np.linalg.LinAlgError:
+        d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal
+        d += cls.REG * (1.0 + np.abs(d).max(initial=0.0))
+        # LAPACK gesv directly: np.linalg.solve costs twice as much on these small systems
+        _, _, y, info = _gesv(A, b)
+        if info != 0:
             y = np.linalg.lstsq(A, b, rcond=None)[0]
         return C.T @ y
 
@@ -289,6 +309,8 @@ class _Flow:
 
     def __post_init__(self):
         self.system = _System(self.linkage, self.creases)
+        # consecutive samples differ by at most this much per crease (radians)
+        self.frame_cap = max(self.max_step, min(3.0 * self.max_step, math.radians(MAX_FRAME_DEG)))
 
     def residual(self, rho):
         F, _ = self.system.terms(rho)
@@ -400,7 +422,7 @@ class _Flow:
                     out = c
                     break
                 trial = c
-            if out is not None and np.abs(out - rho).max() <= 3.0 * self.max_step:
+            if out is not None and np.abs(out - rho).max() <= self.frame_cap:
                 self.steps += 1
                 return out, f
             h *= 0.5
