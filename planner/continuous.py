@@ -8,7 +8,7 @@ We do the same with Tachi's projected-gradient method ("Simulation of rigid orig
   directions of its creases, ``Σ ρ̇_k l_k = 0`` (left-trivialised derivative of
   ``Π_k Rot(d_k, ρ_k)``, the product :func:`planner.folded_state.vertex_closure` measures);
 * predictor ``Δρ = −h (I − C⁺C) ∇E`` with ``E = ½ Σ w_k ρ_k²``, the largest per-crease change
-  capped (≈ 1°); corrector Newton steps ``Δρ = −C⁺ r`` on the full residual ``r = log Π_k …``
+  capped (1.5° by default, 1° in the release look-ahead); corrector Newton steps ``Δρ = −C⁺ r`` on the full residual ``r = log Π_k …``
   until ``‖Π − I‖_F`` is below tolerance at every vertex. ``C⁺`` is the minimum-norm least
   squares inverse, computed from the (slightly regularised) normal equations ``C Cᵀ`` —
   dense for small sheets, sparse LU (scipy) for large ones.
@@ -60,13 +60,16 @@ except ImportError:  # pragma: no cover - without it BLAS keeps its own thread c
 
 #: Residual ‖Π Rot − I‖_F the corrector reaches at every vertex (every sample ≤ 1e-8 by far).
 CORRECTOR_TOL = 1e-11
-#: Default largest per-crease change of a predictor step (degrees). (Tried: 1.5° and 2.5° save
-#: a third and a half of the steps, but on the boat the coarser look-ahead then takes a release
-#: order whose motion passes tiles through each other; 1° is kept.)
-MAX_STEP_DEG = 1.0
+#: Default largest per-crease change of a predictor step (degrees): 1.5° takes a third fewer
+#: steps than 1° with the corrector still at about one Newton iteration per step. (2° and more
+#: leave frames too sparse for user motions re-sampled from ours.)
+MAX_STEP_DEG = 1.5
 #: Largest per-crease change between consecutive samples after the corrector (degrees): a
 #: step that the corrector carries further is retried at half the length.
 MAX_FRAME_DEG = 3.0
+#: Step of the release look-ahead (degrees). Finer than the flow: with 1.5° look-ahead steps
+#: the boat takes a release order whose motion passes tiles through each other.
+LOOKAHEAD_STEP_DEG = 1.0
 #: When every crease is within this of 0 (radians) the state is snapped to exactly flat (the
 #: segment to 0 then closes to ~1e-13, far below any tolerance).
 ZERO_TOL = 1e-6
@@ -282,6 +285,8 @@ class _System:
             A = A + cls.REG * (1.0 + abs(A.diagonal()).max(initial=0.0)) * sp.identity(A.shape[0], format="csc")
             y = spla.spsolve(A, b)
             return C.T @ y
+        if C.shape[0] == 0:
+            return np.zeros(C.shape[1])
         A = C @ C.T
         d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal
         d += cls.REG * (1.0 + np.abs(d).max(initial=0.0))
@@ -445,7 +450,7 @@ def rigid_unfold(
     creases=None,
     *,
     weights: np.ndarray | None = None,
-    max_step_deg: float = MAX_STEP_DEG,
+    max_step_deg: float = 1.0,
     max_steps: int = 100_000,
 ) -> UnfoldPath:
     """Bounded projected-gradient flow from a closed state towards flat (Tachi 2009).
@@ -538,12 +543,17 @@ class _Planner:
         """First steps with ``group`` released; kept only if they progress and cross no tiles."""
         f = np.union1d(free, group)
         states, r = [], rho
-        for _ in range(self.lookahead_steps):
-            res = self.flow.step(r, f)
-            if res is None:
-                break
-            r, f = res
-            states.append(r)
+        keep_step = self.flow.max_step
+        self.flow.max_step = min(keep_step, math.radians(LOOKAHEAD_STEP_DEG))
+        try:
+            for _ in range(self.lookahead_steps):
+                res = self.flow.step(r, f)
+                if res is None:
+                    break
+                r, f = res
+                states.append(r)
+        finally:
+            self.flow.max_step = keep_step
         if not states:
             return None, "no step possible"
         moved = np.abs(r[group]) < _PI - 1e-7
@@ -777,7 +787,7 @@ def continuous_plan(
     (seconds) bounds the search; beyond it the planner reports where it got stuck. ``progress`` gets fractions in
     [0, 1]. Raises :class:`PlanningError` when no motion is found (stuck, a ±180° sign no motion
     reaches, or penetration), naming the configuration reached and the blocking vertices.
-    Cost: O(steps × (vertices + solve)); a 1° cap gives ~180 steps per flat fold.
+    Cost: O(steps × (vertices + solve)); a 1.5° cap gives ~120 steps per flat fold.
     """
     if _threadpool_limits is not None:
         with _threadpool_limits(limits=1, user_api="blas"):

@@ -284,3 +284,21 @@ def test_folded_line_groups_of_a_stack():
     # the x = 4 and y = 4 creases land on one line after the diagonal fold; the diagonals on another
     assert sorted(len(g) for g in groups) == [16, 16]
     assert sum(len(g) for g in groups) == len(d.creases)
+
+
+def test_min_norm_solve_matches_the_pseudoinverse():
+    """The corrector's ``C⁺ b`` (regularised normal equations, LAPACK) on rank-deficient
+    systems, dense and sparse, against numpy's SVD pseudoinverse; empty systems too."""
+    import scipy.sparse as sp
+
+    from planner.continuous import _System
+
+    rng = np.random.default_rng(5)
+    for rows, cols, rank in [(12, 8, 5), (30, 40, 20), (9, 9, 9), (24, 6, 3)]:
+        C = rng.normal(size=(rows, rank)) @ rng.normal(size=(rank, cols))
+        b = C @ rng.normal(size=cols)  # consistent right-hand side, as in the corrector
+        want = np.linalg.pinv(C) @ b
+        for M in (C, sp.csr_matrix(C)):
+            got = _System.min_norm(M, b)
+            assert np.abs(got - want).max() <= 1e-8 * (1 + np.abs(want).max())
+    assert _System.min_norm(np.zeros((0, 4)), np.zeros(0)).shape == (4,)
