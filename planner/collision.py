@@ -391,33 +391,33 @@ def _frames(motion, substeps: int):
     return frames, np.concatenate([[0], np.repeat(np.arange(1, len(A)), substeps)])
 
 
-class _FacetMotion:
-    """The sheet's rigid facets along a motion and their placements at every state.
-
-    Tiles joined by hinges that stay at 0 in every state form one *facet*: a flat, rigid piece
-    for the whole motion whose tiles never cross or overlap each other. Placements follow the
-    folded-state walk (paper §3.1, :func:`planner.folded_state.tile_transforms`) on the facet
-    graph, composed one BFS level at a time for all states at once.
+class FacetWalk:
+    """The folded-state walk (paper §3.1) on rigid facets, for states where only ``moving``
+    hinges (bool over edges) may be folded: tiles joined by the other hinges form one flat
+    facet, the walk's BFS tree over facets is built once, and :meth:`place` composes one
+    rotation per tree crease, one BFS level at a time, for many states at once. Same
+    placement as :func:`planner.folded_state.tile_transforms` (which finds facets per state).
     """
 
-    def __init__(self, sheet: Sheet, rad: np.ndarray, root: int):
+    def __init__(self, sheet: Sheet, moving: np.ndarray, root: int):
         from scipy.sparse import coo_matrix
         from scipy.sparse.csgraph import connected_components, shortest_path
 
         F = sheet.num_faces
         h = sheet.hinges
         ef = sheet.edges_faces
-        moving = (rad[:, h] != 0).any(axis=0)
+        moving = np.asarray(moving, bool)[h]
         flat_h, fold_h = h[~moving], h[moving]
         g = coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F))
         n, label = connected_components(g, directed=False)
         la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
         across = la != lb
-        fold_h, la, lb = fold_h[across], la[across], lb[across]
-        T = len(rad)
-        R = np.broadcast_to(np.eye(3), (T, n, 3, 3)).copy()
-        t = np.zeros((T, n, 3))
-        if len(fold_h):
+        self.fold_h, self.la, self.lb = fold_h[across], la[across], lb[across]
+        self.sheet, self.num, self.label = sheet, n, label
+        self.levels = []
+        self.tree_e = np.zeros(0, np.int64)
+        if len(self.fold_h):
+            fold_h, la, lb = self.fold_h, self.la, self.lb
             fg = coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
             dist, pred = shortest_path(fg, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
             child = np.flatnonzero(np.isfinite(dist) & (pred >= 0))
@@ -432,20 +432,57 @@ class _FacetMotion:
             d = np.zeros((len(e), 3))
             d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
             d /= np.linalg.norm(d, axis=1, keepdims=True)
-            phi = np.where(label[ef[e, 0]] == child, 1.0, -1.0)[None, :] * rad[:, e]  # (T, children)
-            Rl = rotations(np.broadcast_to(d, (T,) + d.shape), phi)
-            tl = p[None] - np.einsum("tcij,cj->tci", Rl, p)
+            self.tree_e, self.p, self.d = e, p, d
+            self.sign = np.where(label[ef[e, 0]] == child, 1.0, -1.0)
             slot = np.full(n, -1)
             slot[child] = np.arange(len(child))
             depth = dist[child].astype(np.int64)
             by_depth = child[np.argsort(depth, kind="stable")]
             cuts = np.flatnonzero(np.diff(np.sort(depth))) + 1
-            for level in np.split(by_depth, cuts):
-                par, k = pred[level], slot[level]
+            self.levels = [(lv, pred[lv], slot[lv]) for lv in np.split(by_depth, cuts)]
+        self.tile_flat = sheet.vertices_coords[sheet.faces_vertices].astype(float)  # (F, 3, 2)
+
+    def place(self, rad: np.ndarray):
+        """Facet rotations (T, n, 3, 3) and translations (T, n, 3) for fold angles (T, E) rad."""
+        T, n = len(rad), self.num
+        R = np.broadcast_to(np.eye(3), (T, n, 3, 3)).copy()
+        t = np.zeros((T, n, 3))
+        if len(self.tree_e):
+            phi = self.sign[None, :] * rad[:, self.tree_e]  # (T, children)
+            Rl = rotations(np.broadcast_to(self.d, (T,) + self.d.shape), phi)
+            tl = self.p[None] - np.einsum("tcij,cj->tci", Rl, self.p)
+            for level, par, k in self.levels:
                 Rp = R[:, par]
                 R[:, level] = Rp @ Rl[:, k]
                 t[:, level] = np.einsum("tcij,tcj->tci", Rp, tl[:, k]) + t[:, par]
-        self.sheet, self.num, self.label, self.R, self.t = sheet, n, label, R, t
+        return R, t
+
+    def faces_coords(self, rad: np.ndarray) -> np.ndarray:
+        """(F, 3, 3) tile corners for one state's fold angles (E,) radians."""
+        R, t = self.place(rad[None])
+        R, t = R[0, self.label], t[0, self.label]
+        xy = self.tile_flat
+        return xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
+
+
+class _FacetMotion(FacetWalk):
+    """The sheet's rigid facets along a motion and their placements at every state.
+
+    Tiles joined by hinges that stay at 0 in every state form one *facet*: a flat, rigid piece
+    for the whole motion whose tiles never cross or overlap each other (:class:`FacetWalk`,
+    placed for all states at once).
+    """
+
+    def __init__(self, sheet: Sheet, rad: np.ndarray, root: int):
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import connected_components
+
+        moving = np.zeros(sheet.num_edges, bool)
+        moving[sheet.hinges] = (rad[:, sheet.hinges] != 0).any(axis=0)
+        super().__init__(sheet, moving, root)
+        n, label, T = self.num, self.label, len(rad)
+        fold_h, la, lb = self.fold_h, self.la, self.lb
+        self.R, self.t = self.place(rad)
         # Rigid bodies from state to state: facets joined by creases whose angle did not change.
         self.body = np.broadcast_to(np.arange(n), (T, n)).copy()
         if T > 1 and len(fold_h):
@@ -458,8 +495,7 @@ class _FacetMotion:
         self.members = np.argsort(label, kind="stable")  # tiles facet by facet
         self.count = np.bincount(label, minlength=n)
         self.start = np.cumsum(self.count) - self.count
-        flat = sheet.vertices_coords[sheet.faces_vertices].astype(float)  # (F, 3, 2)
-        self.tile_flat = flat
+        flat = self.tile_flat
         # Convex hull of each facet in the flat sheet (its image's box and plane extent).
         hulls = []
         for f in range(n):

@@ -488,8 +488,20 @@ def rigid_unfold(
 # ----------------------------------------------------------------------------------------------
 # The planner on a box-pleat design
 # ----------------------------------------------------------------------------------------------
+@lru_cache(maxsize=16)
+def _facet_walk(sheet: Sheet, creases: bytes, root: int):
+    from .collision import FacetWalk
+
+    moving = np.zeros(sheet.num_edges, bool)
+    moving[np.frombuffer(creases, dtype=np.int64)] = True
+    return FacetWalk(sheet, moving, root)
+
+
 def _faces(design: Design, rho: np.ndarray) -> np.ndarray:
-    return folded_state(design, np.rad2deg(rho)).faces_coords
+    """Tile corners at ``rho`` (radians; only the design's creases folded), on the design's
+    facets (tiles joined by its flat hinges never move apart: one walk tree per design)."""
+    walk = _facet_walk(design.sheet, np.asarray(design.creases, np.int64).tobytes(), design.root_tile)
+    return walk.faces_coords(rho)
 
 
 def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:

@@ -3,6 +3,7 @@
 import numpy as np
 
 from planner.collision import (
+    FacetWalk,
     _FacetMotion,
     LayerOrder,
     candidate_pairs,
@@ -251,3 +252,6 @@ def test_batched_check_with_substeps_and_planned_motions():
     for k in (0, len(m.fold_angles) // 3, len(m.fold_angles) - 1):
         got = fm.tiles(np.full(F, k), np.arange(F))
         assert np.abs(got - folded_state(d, m.fold_angles[k]).faces_coords).max() < 1e-9
+        walk = FacetWalk(d.sheet, np.isin(np.arange(d.sheet.num_edges), d.creases), d.root_tile)
+        one = walk.faces_coords(np.deg2rad(m.fold_angles[k]))
+        assert np.abs(one - folded_state(d, m.fold_angles[k]).faces_coords).max() < 1e-9
