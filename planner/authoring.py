@@ -50,7 +50,9 @@ class Fold:
     positive angle lifts them towards +z: a valley as seen from above the stack, a mountain on the
     layers lying face down. ``only`` restricts the fold to the layers whose tiles have their sheet
     centroid inside the rectangle ``(x0, y0, x1, y1)`` (sheet coordinates) — e.g. one wing of an
-    airplane folded down, the other up.
+    airplane folded down, the other up, or a free flap: a corner folded under the stack, joined
+    to the rest only along its fold line, whose tip then folds on its own (the elephant's
+    forelegs). Layers the line does not cut off from the rest are refused (the fold would tear).
     """
 
     start: tuple[float, float]

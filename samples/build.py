@@ -68,8 +68,8 @@ RECIPES = {
         ],
         "A four-legged table. The four edge strips of the sheet fold under (simple folds of the "
         "whole stack, −180°), leaving a flat 6 × 6 top with doubled edges; then each corner of the "
-        "top folds straight down (−90°) along a 45° line two units from the corner, through every "
-        "layer there, into a triangular leg. The four legs stand apart at the corners, two units "
+        "top folds straight down (−90°) along the 45° line that cuts two units off both edges, "
+        "through every layer there, into a triangular leg. The four legs stand apart at the corners, two units "
         "of open edge between neighbours, and their tips — the four corners of the folded top — "
         "reach one floor plane √2 below it. Nothing else hangs under the top: a low, four-legged "
         "coffee table.",
