@@ -133,9 +133,10 @@ function toggle(ref, on) {
 
 async function uploadFiles(files) {
   const list = $("upload-messages");
+  list.replaceChildren();  // the messages of this drop only
   for (const f of files) {
     const li = el("li", { text: `${f.name}: uploading…` });
-    list.prepend(li);
+    list.append(li);
     const form = new FormData();
     form.append("file", f, f.name);
     try {
@@ -146,7 +147,7 @@ async function uploadFiles(files) {
       state.selected.add(d.id);
     } catch (e) {
       li.className = "err";
-      const msg = e.message.startsWith(f.name) ? e.message.slice(f.name.length).replace(/^[:\s]+/, "") : e.message;
+      const msg = e.message.startsWith(`${f.name}: `) ? e.message.slice(f.name.length + 2) : e.message;
       li.textContent = `${f.name}: ✗ ${msg}`;
     }
   }
@@ -174,8 +175,13 @@ async function runPlan(ev) {
     err.hidden = false;
     return;
   }
-  const body = { designs: refs, model: $("model").value, objective: $("objective").value,
-                 epsilon: parseFloat($("epsilon").value) };
+  const eps = parseFloat($("epsilon").value);
+  if (!(eps > 0 && eps < 45)) {
+    err.textContent = "ε is the tolerance of the discrete plan in degrees: a number above 0 and below 45.";
+    err.hidden = false;
+    return;
+  }
+  const body = { designs: refs, model: $("model").value, objective: $("objective").value, epsilon: eps };
   $("run").disabled = true;
   try {
     const r = await api("/api/plans", { method: "POST", headers: { "content-type": "application/json" },
@@ -207,7 +213,7 @@ function watchPlan(id) {
     if (p.status === "done") {
       $("run").disabled = false;
       loadPlans();
-      showPlan(id);
+      showPlan(id).catch(showError);
     } else if (p.status === "failed") {
       $("run").disabled = false;
       $("plan-error").textContent = `Plan failed: ${p.error}`;
@@ -218,6 +224,12 @@ function watchPlan(id) {
     }
   };
   tick();
+}
+
+function showError(e) {
+  console.error(e);
+  $("plan-error").textContent = `Could not show the plan: ${e.message || e}`;
+  $("plan-error").hidden = false;
 }
 
 function progressText(p) {
@@ -243,7 +255,7 @@ async function loadPlans() {
   for (const p of plans.slice().reverse()) {
     const names = (p.request.names || []).join(" + ");
     const li = el("li", {}, el("code", { text: p.id.slice(0, 8) }), " ");
-    if (p.status === "done") li.append(el("a", { text: names, onclick: () => showPlan(p.id) }));
+    if (p.status === "done") li.append(el("a", { text: names, onclick: () => showPlan(p.id).catch(showError) }));
     else li.append(el("span", { text: names }));
     li.append(el("span", { class: "muted", text: ` · ${planLabel(p)}` }));
     if (p.status === "failed") li.append(el("div", { class: "plan-failed", text: `failed: ${p.error || "unknown error"}` }));
@@ -318,7 +330,8 @@ function renderMetrics(plan, pj) {
     const v = m[k];
     if (typeof v === "object" && v !== null) continue;
     if (k === "edge_actuators" && !thread && v === m.actuators) continue;  // the same number again
-    const label = k === "edge_actuators" ? "edge actuators" : (METRIC_LABELS[k] || k.replace(/_/g, " "));
+    const label = k === "edge_actuators" ? "edge actuators" : k === "actuators" && thread ? "actuators (one per thread)"
+      : (METRIC_LABELS[k] || k.replace(/_/g, " "));
     const note = k === "edge_actuators" ? "the edge model would need" : (notes[k] || "");
     t.append(el("tr", { title: note }, el("th", { text: label }), el("td", { class: "num", text: fmt(v) }),
                 el("td", { class: "note", text: "" })));
@@ -329,9 +342,12 @@ function renderMetrics(plan, pj) {
     section("orientation search — best vs worst (the paper's Table V)");
     head("minimising", "best", "worst");
     const objective = plan.request.objective;
-    for (const [k, r] of Object.entries(rep)) {
+    const rank = ["actuators", "edge_actuators", "groups", "biedges"];
+    const entries = Object.entries(rep).sort(([a], [b]) => (rank.indexOf(a) + 99) % 99 - (rank.indexOf(b) + 99) % 99);
+    for (const [k, r] of entries) {
       if (!r || typeof r !== "object" || !("best" in r)) continue;
-      const name = METRIC_LABELS[r.metric] || (r.metric || k).replace(/_/g, " ");
+      const name = r.metric === "threads" ? "actuators (threads)" : k === "edge_actuators" ? "edge actuators"
+        : (METRIC_LABELS[r.metric] || (r.metric || k).replace(/_/g, " "));
       const orient = (xs) => (xs || []).join(" · ");
       const tr = el("tr", { class: k === objective ? "chosen" : null },
                     el("th", {}, name, k === objective ? el("span", { class: "badge", text: "optimised" }) : null),
@@ -491,6 +507,8 @@ async function renderSvgFiles(files) {
 function main() {
   setupDrop();
   $("options").addEventListener("submit", runPlan);
+  $("options").addEventListener("input", () => { $("plan-error").hidden = true; });
+  $("inputs").addEventListener("change", (ev) => { if (ev.target.type === "checkbox") $("plan-error").hidden = true; });
   $("draw-design").addEventListener("change", renderDrawing);
   $("draw-mode").addEventListener("change", renderDrawing);
   $("plot-crease").addEventListener("change", renderPlot);

@@ -438,3 +438,21 @@ def test_random_uploads_never_500(tmp_path):
                 assert isinstance(r.json()["detail"], str) and r.json()["detail"]
 
         check()
+
+
+def test_animation_download(client):
+    """A plan's motion as a self-contained HTML animation, per design by index or name."""
+    did = upload(client, design_doc(name="wall")).json()["id"]
+    pid = client.post("/api/plans", json={"designs": [did]}).json()["id"]
+    final, _ = wait_plan(client, pid)
+    assert final["status"] == "done"
+    r = client.get(f"/api/plans/{pid}/animation/0")
+    assert r.status_code == 200 and r.headers["content-type"].startswith("text/html")
+    assert r.headers["content-disposition"] == 'attachment; filename="animation-wall.html"'
+    assert "__VISER_EMBED_DATA__" in r.text and "<script src=" not in r.text.lower()
+    by_name = client.get(f"/api/plans/{pid}/animation/wall")
+    assert by_name.status_code == 200 and by_name.content == r.content
+    for bad in ("7", "nope"):
+        e = client.get(f"/api/plans/{pid}/animation/{bad}")
+        assert e.status_code == 404 and "wall" in e.json()["detail"]
+    assert client.get("/api/plans/0123456789abcdef/animation/0").status_code == 404

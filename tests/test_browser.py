@@ -109,6 +109,12 @@ def test_upload_plan_metrics_download_and_viewer(live_app, tmp_path):
                 page.click("#downloads a[download='plan.json']")
             plan = json.loads(Path(dl.value.path()).read_text())
             assert plan["schema"] == "selffold.plan/1" and plan["designs"][0]["name"] == "tray"
+            # the motion as a self-contained animation page, one link per design
+            with page.expect_download() as dl:
+                page.click("#downloads a.animation[download='animation-tray.html']")
+            anim = Path(dl.value.path()).read_text()
+            assert dl.value.suggested_filename == "animation-tray.html" and "__VISER_EMBED_DATA__" in anim
+            assert "Done" in page.inner_text("#progress-text")
             # The embedded viewer shows the same plan, folded.
             frame = page.locator("#viewer")
             frame.scroll_into_view_if_needed()

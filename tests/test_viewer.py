@@ -10,7 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.viewer import ClientView, SheetGeometry, ViewDesign, ViewPlan, Viewer
+from app.viewer import (MAX_ANIMATION_FRAMES, ClientView, SheetGeometry, ViewDesign, ViewPlan, Viewer,
+                        animation_frame_times, animation_html, camera_pose)
 from helpers import line_fold, tray4
 from planner.folded_state import folded_state
 from planner.motion import Motion
@@ -176,3 +177,77 @@ def test_view_plan_from_a_real_thread_plan():
             assert s.faces_vertices[f, c] == th["vertex"]
         for k, (e, side) in enumerate(th["crosses"]):
             assert side in (1, -1) and th["vertex"] in s.edges_vertices[e]
+
+
+# ---------------------------------------------------------------- animation download
+def decode_animation(html: str) -> tuple[dict, list[bytes]]:
+    """The recording inside viser's standalone page (viser's own format: base64 → zstd → an
+    8-byte length, msgpack, then the 8-byte-aligned binary buffers the messages point to)."""
+    import base64
+    import re
+
+    import msgspec
+    import zstandard
+
+    raw = base64.b64decode(re.search(r'window.__VISER_EMBED_DATA__="([^"]+)"', html).group(1))
+    inner = zstandard.ZstdDecompressor().decompress(raw[8:], max_output_size=int.from_bytes(raw[:8], "little"))
+    n = int.from_bytes(inner[:8], "little")
+    doc = msgspec.msgpack.decode(inner[8 : 8 + n])
+    buffers, at = [], 8 + n
+    for size in doc["binaryBufferLengths"]:
+        at += (8 - at % 8) % 8
+        buffers.append(inner[at : at + size])
+        at += size
+    return doc, buffers
+
+
+def test_animation_frame_times_one_per_sample_or_bounded():
+    d = tray4()
+    few = ViewDesign("tray", "id", d.fold_angles, np.linspace(0, 1, 21), np.zeros((21, d.sheet.num_edges), np.float32),
+                     phase_times=(0.5, 0.73))
+    ts = animation_frame_times(few)
+    assert np.array_equal(ts, np.union1d(np.linspace(0, 1, 21), [0.73]))  # every sample, and each boundary
+    many = ViewDesign("tray", "id", d.fold_angles, np.linspace(0, 1, 5000),
+                      np.zeros((5000, d.sheet.num_edges), np.float32), phase_times=(0.3333,))
+    ts = animation_frame_times(many, frames=50)
+    assert len(ts) == 51 and 0.3333 in ts and ts[0] == 0 and ts[-1] == 1 and np.all(np.diff(ts) > 0)
+
+
+def test_animation_html_is_self_contained_with_one_frame_per_sample():
+    import re
+
+    d = tray4()
+    v = ViewPlan.from_motions([linear_motion(d, T=11)], phase_times=[[0.55]], phase_groups=[[[], []]])
+    html, frames = animation_html(v, 0, seconds=4.0, pause=0.5)
+    assert frames == 12  # 11 samples and the phase boundary
+    assert html.lstrip().lower().startswith("<!doctype html")
+    # nothing is fetched from elsewhere: no external script, style sheet, image or frame
+    assert not re.search(r"""(?:src|href)\s*=\s*["']?(?:https?:)?//""", html, re.I)
+    assert "__VISER_EMBED_DATA__" in html
+    rec, buffers = decode_animation(html)
+    updates = [(t, m["updates"]["vertices"]) for t, m in rec["messages"]
+               if m.get("name") == "/plan/top" and m.get("type") == "SceneNodeUpdateMessage"]
+    times = [t for t, _ in updates]
+    assert len(updates) == frames - 1 and times == sorted(times)  # the first frame creates the mesh
+    # 4 s of motion plus 0.5 s before the start, on the boundary and at the end
+    assert abs(rec["durationSeconds"] - (4.0 + 3 * 0.5)) < 1e-9 and times[-1] < rec["durationSeconds"]
+    # the recorded tiles are the folded state at each frame's time: halfway, and the design at the end
+    g = SheetGeometry(d.sheet)
+    ts = animation_frame_times(v.designs[0])
+    for k in (5, len(ts) - 1):
+        ref = updates[k - 1][1]
+        got = np.frombuffer(buffers[ref["__binary_index"]], dtype=ref["dtype"]).reshape(-1, 3)
+        want = g.tiles(folded_state(d, v.designs[0].angles_at(float(ts[k]))).faces_coords)
+        assert np.allclose(got, want, atol=1e-5)
+    assert np.allclose(want, g.tiles(folded_state(d).faces_coords), atol=1e-5)
+
+
+def test_camera_frames_flat_and_folded_sheet():
+    d = tray4()
+    fc = folded_state(d).faces_coords
+    pos, look = camera_pose(4, 4, fc)
+    pts = np.concatenate([fc.reshape(-1, 3), [[0, 0, 0], [4, 4, 0]]]) - [2, 2, 0]
+    assert np.allclose(look, (pts.min(axis=0) + pts.max(axis=0)) / 2)
+    assert pos[2] > look[2] and pos[1] < look[1]  # above, in front
+    dist = np.linalg.norm(np.subtract(pos, look))
+    assert np.linalg.norm(pts - look, axis=1).max() < dist  # the camera is outside the object
