@@ -28,7 +28,7 @@ SAMPLE_ROOTS: dict[str, tuple[int, int, int]] = {
     "boat": (3, 3, 0),
     "bench": (2, 4, 0),
     "airplane": (1, 7, 0),
-    "elephant": (2, 1, 0),
+    "elephant": (2, 3, 0),
 }
 
 

@@ -126,21 +126,24 @@ RECIPES = {
         [
             Fold((8, 4), (4, 0), -180.0),
             Fold((4, 8), (8, 4), -180.0),
-            Fold((2, 0), (0, 2), -90.0),
-            Fold((0, 6), (2, 8), -90.0),
+            Fold((8, 2), (0, 2), 180.0),
+            Fold((0, 6), (8, 6), 180.0),
+            Fold((2, 2), (0, 4), -90.0),
+            Fold((0, 4), (2, 6), -90.0),
             Fold((4, 2), (6, 4), -90.0, only=(6, 0, 8, 2)),
             Fold((6, 4), (4, 6), -90.0, only=(6, 6, 8, 8)),
             Fold((6, 8), (6, 0), -90.0),
             Fold((7, 8), (7, 0), 90.0),
         ],
         "An elephant: a table-like body on four legs, with a head and a trunk. The two front "
-        "corners of the sheet fold under along 45° lines to a point at the front (the head, "
-        "like an airplane's nose); the back corners fold down (−90°) into the hind legs; the "
-        "tips of the two folded-under front flaps — free layers under the body — fold down on "
+        "corners of the sheet fold under along 45° lines to a point at the front (like an "
+        "airplane's nose), then the side strips fold over the back (simple folds, ±180°), leaving "
+        "a flat back four units wide and six long. The back corners fold down (−90°) into the "
+        "hind legs; the tips of the two front flaps — free layers under the body — fold down on "
         "their own (`only`) into the forelegs, so all four feet stand on one floor √2 below the "
         "back. The point folds down at x = 6 into the head, one unit high, and its last unit "
-        "bends forward (+90°) as the trunk, held above the floor; trunk plus head (two units "
-        "along the sheet) is longer than a leg.",
+        "bends forward (+90°) as the trunk, held above the floor; head and trunk (two units "
+        "along the sheet) are longer than a leg.",
         (8, -70),
     ),
 }

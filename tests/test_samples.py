@@ -322,8 +322,13 @@ def test_elephant_stands_on_four_legs_and_has_a_trunk():
     assert len(hind) == len(fore) == 2
     assert fore[:, 0].min() - hind[:, 0].max() > 3 - TOL
     assert np.ptp(hind[:, 1]) > 2 - TOL and np.ptp(fore[:, 1]) > 2 - TOL
+    # The back (the level tiles at z = 0) is longer, along the trunk's direction, than wide.
+    level = (np.abs(st.tile_rotations[:, 2, 2]) > 1 - 1e-9) & (np.abs(z).max(axis=1) < TOL)
+    span = np.ptp(F[level].reshape(-1, 3), axis=0)
+    assert span[0] > span[1] + 1 and np.allclose(span[:2], [6, 4])
     # Four distinct legs: below the trunk's height (z = -1) the hanging tiles form four groups,
-    # one per foot, and no two legs share a point below the back.
+    # one per foot, and no two legs share a point below the back (each pair meets at one point
+    # of the back's edge, (0, 4) behind and (6, 4) in front, and spreads apart down to the floor).
     legs = _legs(st, -1 - 1e-6)
     assert len(legs) == 4
     pts = [np.unique(np.round(F[leg].reshape(-1, 3), 9), axis=0) for leg in legs]
