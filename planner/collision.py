@@ -16,6 +16,13 @@ uses the same bookkeeping while it unfolds.
 
 Broad phase: axis-aligned boxes, sweep and prune on x (one sort, ``searchsorted``, ``repeat``),
 then y/z box overlap — all vectorised, so 16 × 16 and 32 × 32 sheets are fast.
+
+Along a motion (:func:`motion_penetration`) the work is done on rigid *facets* (tiles joined by
+hinges that never fold, :class:`FacetWalk`), for many samples at once: only pairs of facets
+whose relative placement changed since the previous sample are tested, facets must reach each
+other's planes before their tiles are looked at, and one sweep serves a whole chunk of
+samples. :func:`motion_penetration_stepwise` is the plain sample-by-sample reference (same
+answers, tested on random motions; 10–30× slower).
 """
 
 from __future__ import annotations
