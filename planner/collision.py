@@ -226,13 +226,19 @@ class _State(_Pairs):
         super().__init__(faces_coords[a], faces_coords[b], self.n[a], self.n[b], shared, tol)
 
 
-def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL) -> np.ndarray:
+def _pairs_between_facets(faces_coords, tol, facets):
+    pairs = candidate_pairs(faces_coords, tol)
+    return pairs if facets is None else pairs[facets[pairs[:, 0]] != facets[pairs[:, 1]]]
+
+
+def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL, facets: np.ndarray | None = None) -> np.ndarray:
     """(K, 2) tile pairs whose interiors cross in this state (non-coplanar crossing).
 
     Edge-sharing tiles are skipped (a hinge within ±180° cannot make them cross); coplanar
-    stacked tiles only touch. O(F log F + K) for K box-overlapping pairs.
+    stacked tiles only touch. ``facets`` (F,) optional facet labels (:attr:`FacetWalk.label`):
+    tiles of one flat facet are never tested. O(F log F + K) for K box-overlapping pairs.
     """
-    st = _State(sheet, faces_coords, tol)
+    st = _State(sheet, faces_coords, tol, _pairs_between_facets(faces_coords, tol, facets))
     return st.pairs[st.crossing()]
 
 
@@ -265,15 +271,16 @@ class LayerOrder:
     is the same forwards and backwards in time.
     """
 
-    def __init__(self, sheet: Sheet, tol: float = TOL):
+    def __init__(self, sheet: Sheet, tol: float = TOL, facets: np.ndarray | None = None):
         self.sheet = sheet
         self.tol = tol
+        self.facets = facets  # (F,) flat-facet labels: tiles of one facet never overlap
         self.prev: np.ndarray | None = None
         self.pairs = np.zeros((0, 2), dtype=np.int64)  # coplanar-overlapping at prev
         self.required = np.zeros(0, dtype=np.int64)  # remembered side (0: none known)
 
     def copy(self) -> "LayerOrder":
-        c = LayerOrder(self.sheet, self.tol)
+        c = LayerOrder(self.sheet, self.tol, self.facets)
         c.prev, c.pairs, c.required = self.prev, self.pairs.copy(), self.required.copy()
         return c
 
@@ -286,7 +293,7 @@ class LayerOrder:
         their previous status.
         """
         if state is None:
-            state = _State(self.sheet, faces_coords, self.tol)
+            state = _State(self.sheet, faces_coords, self.tol, _pairs_between_facets(faces_coords, self.tol, self.facets))
         now = state.pairs[state.overlapping()]
         if body is not None and len(self.pairs):
             same = body[self.pairs[:, 0]] == body[self.pairs[:, 1]]

@@ -497,11 +497,14 @@ def _facet_walk(sheet: Sheet, creases: bytes, root: int):
     return FacetWalk(sheet, moving, root)
 
 
+def _walk(design: Design):
+    return _facet_walk(design.sheet, np.asarray(design.creases, np.int64).tobytes(), design.root_tile)
+
+
 def _faces(design: Design, rho: np.ndarray) -> np.ndarray:
     """Tile corners at ``rho`` (radians; only the design's creases folded), on the design's
     facets (tiles joined by its flat hinges never move apart: one walk tree per design)."""
-    walk = _facet_walk(design.sheet, np.asarray(design.creases, np.int64).tobytes(), design.root_tile)
-    return walk.faces_coords(rho)
+    return _walk(design).faces_coords(rho)
 
 
 def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:
@@ -579,7 +582,7 @@ class _Planner:
         sheet = self.design.sheet
         from .collision import penetrating_pairs, tile_label
 
-        hit = penetrating_pairs(sheet, fc)
+        hit = penetrating_pairs(sheet, fc, facets=_walk(self.design).label)
         if len(hit):
             a, b = (int(x) for x in hit[0])
             return None, f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
@@ -638,7 +641,7 @@ class _Planner:
         held0 = np.setdiff1d(creases, free)
         rho[held0] = np.sign(rho[held0]) * _PI
         path = [rho.copy()]
-        order = LayerOrder(design.sheet)
+        order = LayerOrder(design.sheet, facets=_walk(design).label)
         order.update(_faces(design, rho))
         tracked = 0  # index of the last path sample fed to ``order``
         e0 = max(self.energy(rho), 1e-30)

@@ -255,3 +255,22 @@ def test_batched_check_with_substeps_and_planned_motions():
         walk = FacetWalk(d.sheet, np.isin(np.arange(d.sheet.num_edges), d.creases), d.root_tile)
         one = walk.faces_coords(np.deg2rad(m.fold_angles[k]))
         assert np.abs(one - folded_state(d, m.fold_angles[k]).faces_coords).max() < 1e-9
+
+
+def test_facet_labels_skip_only_pairs_that_cannot_meet():
+    """Tiles of one flat facet never cross or stack: with facet labels the single-state checks
+    give the same answers as without, on crossing and flat-folded states."""
+    strip = Design.from_creases("strip", 5, 1, [Crease((2, 0), (2, 1), 150), Crease((3, 0), (3, 1), 150)])
+    stack = simple_fold_design("s", 8, 8, [("x", 4, 180), ("y", 4, 180), ("x", 2, 180)])
+    for d in (strip, stack):
+        walk = FacetWalk(d.sheet, np.isin(np.arange(d.sheet.num_edges), d.creases), d.root_tile)
+        assert walk.num < d.sheet.num_faces
+        fc = folded_state(d).faces_coords
+        with_f = penetrating_pairs(d.sheet, fc, facets=walk.label)
+        assert np.array_equal(with_f, penetrating_pairs(d.sheet, fc))
+        a, b = LayerOrder(d.sheet, facets=walk.label), LayerOrder(d.sheet)
+        flat = folded_state(d, np.zeros(d.sheet.num_edges)).faces_coords
+        for state in (flat, fc):
+            assert a.update(state) == b.update(state)
+            assert np.array_equal(np.sort(a.pairs, axis=0), np.sort(b.pairs, axis=0))
+    assert len(penetrating_pairs(strip.sheet, folded_state(strip).faces_coords)) > 0
