@@ -418,13 +418,16 @@ class ClientView:
         self.title = gui.add_markdown("**selffold** — no plan yet: run one on the page.")
         self.plan_dd = gui.add_dropdown("Plan", self.viewer.plan_options() or ["(none)"])
         self.design_dd = gui.add_dropdown("Design", ["(none)"])
-        self.time_slider = gui.add_slider("Time", min=0.0, max=1.0, step=0.001, initial_value=1.0)
+        self.time_slider = gui.add_slider("Time", min=0.0, max=1.0, step=0.001, initial_value=1.0,
+                                          hint="normalised time: 0 = the flat sheet, 1 = the folded design")
         self.play_cb = gui.add_checkbox("Play", False)
-        self.speed_slider = gui.add_slider("Speed", min=0.1, max=4.0, step=0.1, initial_value=1.0)
+        self.speed_slider = gui.add_slider("Speed", min=0.1, max=4.0, step=0.1, initial_value=1.0,
+                                           hint=f"× normal: the whole motion plays in {PLAY_SECONDS:g} s at 1")
         self.prev_btn = gui.add_button("◀ Previous phase")
         self.next_btn = gui.add_button("Next phase ▶")
         self.phase_md = gui.add_markdown("")
-        self.color_dd = gui.add_dropdown("Creases", COLOR_MODES, initial_value=COLOR_MODES[0])
+        self.color_dd = gui.add_dropdown("Creases", COLOR_MODES, initial_value=COLOR_MODES[0],
+                                         hint="colour the creases by fold direction, by group, or show bidirectional hinges")
         self.legend_md = gui.add_markdown("")
         self.threads_cb = gui.add_checkbox("Threads", True)
         self.actuators_cb = gui.add_checkbox("Actuators", True)
@@ -903,6 +906,8 @@ class Viewer:
 # ========================================================================= animation
 #: Most frames one downloadable animation records (the motion is resampled evenly in time).
 MAX_ANIMATION_FRAMES = 120
+#: Budget of raw frame data (bytes) one animation records; large sheets get fewer frames.
+ANIMATION_BYTES = 40_000_000
 
 
 def animation_frame_times(design: ViewDesign, frames: int = MAX_ANIMATION_FRAMES) -> np.ndarray:
@@ -921,7 +926,8 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
     """A self-contained HTML page (viser's scene serializer; its own play button and scrubber)
     that plays design ``k``'s motion: the two-sided tiles, the creases in mountain/valley
     colours and the thread routes, ``seconds`` long plus ``pause`` seconds held on every phase
-    boundary and at the end. Returns ``(html, number of frames)``.
+    boundary and at the end. Returns ``(html, number of frames)``; large sheets record fewer
+    frames (at most :data:`ANIMATION_BYTES` of frame data, at least 10 frames).
 
     Recording needs a viser server of its own (the app's one draws per browser): a temporary
     one on a free loopback port, stopped before returning.
@@ -935,6 +941,9 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
     sheet = view.sheet
     geom = SheetGeometry(sheet)
     design = Design(d.name, sheet, d.fold_angles)
+    # per frame: the tile vertices (shared by both sides) and two copies of every edge segment
+    per_frame = 36 * sheet.num_faces + 48 * sheet.num_edges
+    frames = max(10, min(int(frames), ANIMATION_BYTES // per_frame))
     ts = animation_frame_times(d, frames)
     finals = np.array([x.fold_angles for x in view.designs])
     creases = np.flatnonzero((finals != 0).any(axis=0))

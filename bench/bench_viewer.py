@@ -11,7 +11,9 @@ really go over the websocket to a browser, then measures for each sheet size:
   changing — on a headless machine both are bound by software WebGL (SwiftShader), not by the
   server, so compare them with each other, not with a desktop browser.
 
-Run by hand:  /tmp/venv/bin/python bench/bench_viewer.py
+Then the downloadable animation (``animation_html``): build time, frames and HTML size.
+
+Run by hand:  /tmp/venv/bin/python bench/bench_viewer.py   (``--animation``: only the animation table)
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from app.viewer import ViewPlan, Viewer  # noqa: E402
+from app.viewer import ViewPlan, Viewer, animation_html  # noqa: E402
 from helpers import tray4  # noqa: E402
 from planner.motion import Motion  # noqa: E402
 
@@ -90,7 +92,25 @@ def main():
     print(f"{'sheet':<16}{'tiles':>7}{'creases':>9}{'frame ms':>10}{'play fps':>10}{'browser fps':>13}{'idle fps':>10}")
     for r in rows:
         print(f"{r[0]:<16}{r[1]:>7}{r[2]:>9}{r[3]:>10.2f}{r[4]:>10.1f}{r[5]:>13.1f}{r[6]:>10.1f}")
+    animations(cases)
+
+
+def animations(cases):
+    """The downloadable animation (GET /api/plans/{id}/animation/{design}): build time and size."""
+    print()
+    print(f"{'animation':<16}{'samples':>8}{'frames':>8}{'build s':>9}{'HTML MB':>9}")
+    for label, d in cases:
+        for T in (50, 400):
+            view = ViewPlan.from_motions([motion(d, T)])
+            s = time.perf_counter()
+            html, frames = animation_html(view, 0)
+            dt = time.perf_counter() - s
+            print(f"{label:<16}{T:>8}{frames:>8}{dt:>9.2f}{len(html) / 2**20:>9.2f}")
 
 
 if __name__ == "__main__":
-    main()
+    if "--animation" in sys.argv:
+        animations([("8x8 tray ×2", tray4().refined(2)), ("16x16 tray ×4", tray4().refined(4)),
+                    ("32x32 tray ×8", tray4().refined(8))])
+    else:
+        main()

@@ -422,7 +422,8 @@ function renderDrawing() {
   if (mode === "mv") { item(COLORS.mountain, "mountain"); item(COLORS.valley, "valley"); }
   else if (mode === "bi") { item(COLORS.bi, `bidirectional (${(v.bidirectional || []).length})`); item(COLORS.neutral, "one direction"); }
   else {
-    const used = [...new Set(creases.map((c) => c.group).filter((g) => g != null))];
+    const used = [...new Set(creases.map((c) => c.group).filter((g) => g != null))]
+      .sort((a, b) => (+a - +b) || String(a).localeCompare(String(b)));
     for (const g of used) item(PALETTE[gi(g) % PALETTE.length], `group ${g}`);
     if (!used.length) lg.append(el("span", { class: "muted", text: "this plan reports no groups" }));
   }
@@ -471,6 +472,9 @@ function renderPlot() {
       label.append(el("title", { text: full }));
       svg.append(label);
     }
+    if (pick !== "all" && !d.creases.some((c) => JSON.stringify(c.hinge) === pick))
+      svg.append(el("text", { x: (L + W - R) / 2, y: y(0) - 8, "text-anchor": "middle", "font-size": 12, fill: "#666",
+                              text: "this crease stays flat (0°) in this design" }));
     for (const c of d.creases) {
       const key = JSON.stringify(c.hinge);
       if (pick !== "all" && key !== pick) continue;
