@@ -985,7 +985,13 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
             threads.append((scene.add_spline_catmull_rom(f"/plan/thread{i}", pts, color=c, thickness=4.0,
                                                          thickness_units="screen"), th))
         n = max(view.nx, view.ny)
-        label = scene.add_label("/plan/title", f"{d.name}: t = {ts[0]:.2f}", position=(0.0, -0.08 * n, 0.0))
+        bounds = d.boundaries
+
+        def caption(t: float) -> str:
+            p = int(min(max(np.searchsorted(bounds, t, side="right") - 1, 0), len(bounds) - 2))
+            return f"{d.name} · phase {p + 1} of {len(bounds) - 1} · t = {t:.2f}"
+
+        label = scene.add_label("/plan/title", caption(float(ts[0])), position=(view.nx / 2, -0.1 * n, 0.0))
         step = seconds / max(len(ts) - 1, 1)
         ser.insert_sleep(pause)
         for i, t in enumerate(ts[1:], start=1):
@@ -997,7 +1003,7 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
             crease_h.points = geom.segments(fc, creases)
             for h, th in threads:
                 h.points = geom.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
-            label.text = f"{d.name}: t = {t:.2f}"
+            label.text = caption(float(t))
             ser.insert_sleep(step + (pause if float(t) in boundaries or i == len(ts) - 1 else 0.0))
         html = ser.as_html()
     finally:

@@ -106,7 +106,7 @@ async function loadDesigns() {
   const box = $("designs");
   box.replaceChildren();
   if (!state.designs.length) box.append(el("span", { class: "muted", text: "none uploaded yet" }));
-  for (const d of state.designs) {
+  for (const d of state.designs.slice().reverse()) {  // newest first: what was just uploaded is on top
     const cb = el("input", { type: "checkbox", value: d.id, "data-design": d.id,
                              onchange: (ev) => toggle(d.id, ev.target.checked) });
     cb.checked = state.selected.has(d.id);
