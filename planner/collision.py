@@ -110,12 +110,8 @@ def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
 
 
 def _normals(T: np.ndarray) -> np.ndarray:
-    u, v = T[:, 1] - T[:, 0], T[:, 2] - T[:, 0]
-    n = np.empty((len(T), 3))
-    n[:, 0] = u[:, 1] * v[:, 2] - u[:, 2] * v[:, 1]
-    n[:, 1] = u[:, 2] * v[:, 0] - u[:, 0] * v[:, 2]
-    n[:, 2] = u[:, 0] * v[:, 1] - u[:, 1] * v[:, 0]
-    return n / np.sqrt(n[:, 0] ** 2 + n[:, 1] ** 2 + n[:, 2] ** 2)[:, None]
+    n = np.cross(T[:, 1] - T[:, 0], T[:, 2] - T[:, 0])
+    return n / np.sqrt(np.einsum("ki,ki->k", n, n))[:, None]
 
 
 def _plane_distances(A, B, nB):
