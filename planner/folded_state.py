@@ -224,7 +224,7 @@ def validate_closure(design: Design, tol: float = CLOSURE_TOL) -> FoldedState:
         bad = int((state.closure > tol).sum())
         raise DesignError(
             f"fold angles do not close at vertex ({i},{j}) (residual {state.max_closure:.3g} > {tol:g}; "
-            f"{bad} vertex{'es' if bad > 1 else ''} fail)",
+            f"{bad} {'vertices fail' if bad > 1 else 'vertex fails'})",
             design.name,
         )
     return state
