@@ -107,6 +107,82 @@ def _sweep_blocks(x: np.ndarray, width: float, block: int = 32) -> np.ndarray:
     return starts
 
 
+def _monotone_pieces(x: np.ndarray):
+    """Maximal monotone runs of every row of ``x`` (C, T), numbered over the flattened array.
+
+    Returns ``piece_of`` (C·T,) the piece of each sample, ``piece_end`` (P,) the flat index one
+    past each piece's last sample, ``rising`` (P,) True for a non-decreasing piece (else
+    non-increasing) and ``count`` (C,) the pieces per row. Within a row, diff ``t`` (sample t →
+    t + 1) takes the direction of the last nonzero diff (equal samples continue a run), and a
+    new piece starts at sample ``t + 1`` where that direction flips: sample t is the extreme
+    closing the previous piece.
+    """
+    C, T = x.shape
+    sgn = np.sign(np.diff(x, axis=1))  # (C, T-1)
+    # Forward-fill zero diffs with the last nonzero direction (leading zeros: rising).
+    idx = np.where(sgn != 0, np.arange(T - 1), -1)
+    np.maximum.accumulate(idx, axis=1, out=idx)
+    direction = np.where(idx >= 0, np.take_along_axis(sgn, np.maximum(idx, 0), axis=1), 1.0)
+    new = np.zeros((C, T), dtype=bool)
+    new[:, 0] = True
+    new[:, 2:] = direction[:, 1:] != direction[:, :-1]
+    piece_of = np.cumsum(new.ravel()) - 1
+    heads = np.flatnonzero(new.ravel())
+    piece_end = np.append(heads[1:], C * T)
+    # A piece's direction: that of the diff entering its first sample (the diffs inside it
+    # share it); the first piece of a row takes that of its first diff.
+    rising = direction[heads // T, np.maximum(heads % T - 1, 0)] > 0
+    return piece_of, piece_end, rising, new.sum(axis=1)
+
+
+def _sweep_pieces(x: np.ndarray, width: float, pieces=None) -> np.ndarray:
+    """The greedy sweep, vectorised over rows, one monotone piece or one step per numpy step.
+
+    Inside a non-decreasing piece the current step's minimum ``lo`` stays put (the piece starts
+    at or above the trough that ended the previous one), so the step ends at the first sample
+    above ``lo + width``: a binary search. Non-increasing pieces mirror this with ``hi − width``.
+    All rows advance together with one ``searchsorted`` on a key sorted over the whole array
+    (each piece's directed values, offset by its number), so the cost is O(C·T) to set up plus
+    (steps + pieces of the worst row) vectorised steps. The offsets round the values by about
+    one unit in the last place of the key, so the caller checks the cuts exactly
+    (:func:`_same_sweep`) and re-sweeps any row where rounding decided a tie.
+    """
+    C, T = x.shape
+    piece_of, piece_end, rising, _ = _monotone_pieces(x) if pieces is None else pieces
+    flat = x.ravel()
+    # Wider than any piece's directed values (±x) and thresholds, so pieces never interleave.
+    span = 2.0 * float(np.abs(flat).max()) + 2.0 * width + 1.0
+    offset = np.arange(len(piece_end)) * span
+    key = offset[piece_of] + np.where(rising[piece_of], flat, -flat)
+    starts = np.zeros(C * T, dtype=bool)
+    starts[::T] = True
+    pos = np.arange(C) * T  # next flat sample to process, per row
+    row_end = pos + T
+    hi, lo = flat[pos].copy(), flat[pos].copy()
+    active = np.arange(C)
+    while len(active):
+        p = pos[active]
+        pc = piece_of[p]
+        up = rising[pc]
+        h, l = hi[active], lo[active]
+        thr = offset[pc] + np.where(up, l + width, width - h)
+        at = np.maximum(np.searchsorted(key, thr, side="right"), p)
+        end = piece_end[pc]
+        cut = at < end
+        # Cut: a new step starts at ``at``; no cut: the piece is absorbed into the step.
+        ca, ct = active[cut], at[cut]
+        starts[ct] = True
+        hi[ca] = lo[ca] = flat[ct]
+        pos[ca] = ct + 1
+        na, ne, nu = active[~cut], end[~cut], up[~cut]
+        last = flat[ne - 1]
+        hi[na] = np.where(nu, np.maximum(hi[na], last), hi[na])
+        lo[na] = np.where(nu, lo[na], np.minimum(lo[na], last))
+        pos[na] = ne
+        active = active[pos[active] < row_end[active]]
+    return starts.reshape(C, T)
+
+
 def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -> np.ndarray:
     """Fewest-steps segmentation of each row of ``samples`` (C, T) within ±``epsilon``.
 
@@ -149,12 +225,42 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
 def _sweep(x: np.ndarray, width: float, method: str) -> np.ndarray:
     C, T = x.shape
     if method == "auto":
-        # Measured costs: ~50 ns per sample scalar; ~25 µs per vectorised block step, of which
-        # there are about (steps of a row + T / 32) — take 20 steps.
-        method = "rows" if 50e-9 * C * T <= 25e-6 * (T / 32 + 20) else "blocks"
+        # Measured costs: ~50 ns per sample scalar; ~15 µs per vectorised piece step, of which
+        # there are (steps + monotone pieces of the worst row), about 20 + pieces.
+        method = "rows" if 50e-9 * C * T <= 15e-6 * 30 + 2e-9 * C * T else "pieces"
     if method == "rows":
         return _sweep_rows(x, width)
-    return _sweep_blocks(x, width)
+    if method == "blocks":
+        return _sweep_blocks(x, width)
+    if T < 2:
+        return _sweep_rows(x, width)
+    return _sweep_checked(x, width)
+
+
+#: Rows with more monotone pieces than this (noisy plateaus) are swept a block at a time.
+_MAX_PIECES = 48
+
+
+def _sweep_checked(x: np.ndarray, width: float) -> np.ndarray:
+    """:func:`_sweep_pieces` on the rows with few monotone pieces, checked exactly.
+
+    Rows with many pieces (noise) go to :func:`_sweep_blocks`; any row whose piece sweep the
+    exact check :func:`_same_sweep` rejects (a tie decided by the key's rounding) is re-swept
+    row by row. The result is therefore always the greedy sweep's.
+    """
+    pieces = _monotone_pieces(x)
+    few = pieces[3] <= _MAX_PIECES
+    if few.all():
+        starts = _sweep_pieces(x, width, pieces)
+    else:
+        starts = np.zeros(x.shape, dtype=bool)
+        if few.any():
+            starts[few] = _sweep_pieces(x[few], width)
+        starts[~few] = _sweep_blocks(x[~few], width)
+    bad = ~_same_sweep(x, starts, width)
+    if bad.any():
+        starts[bad] = _sweep_rows(x[bad], width)
+    return starts
 
 
 def _same_sweep(x: np.ndarray, starts: np.ndarray, width: float) -> np.ndarray:

@@ -74,15 +74,16 @@ def common_scale(sheets: Sequence[Sheet], names: Sequence[str] | None = None) ->
 # ---------------------------------------------------------------------- angled union
 def angled_union(phase_plans: Sequence[PhasePlan]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Every commanded fold as rows ``(edge, angle code, design, phase)``, as four arrays."""
-    rows = [
-        (ph.edges, angle_codes(ph.angles), np.full(len(ph), d), np.full(len(ph), p))
-        for d, pp in enumerate(phase_plans)
-        for p, ph in enumerate(pp.phases)
-    ]
-    if not rows:
+    phases = [(d, p, ph) for d, pp in enumerate(phase_plans) for p, ph in enumerate(pp.phases)]
+    if not phases:
         z = np.zeros(0, dtype=np.int64)
         return z, z, z, z
-    return tuple(np.concatenate([r[k] for r in rows]).astype(np.int64) for k in range(4))
+    sizes = np.array([len(ph) for _, _, ph in phases])
+    edge = np.concatenate([ph.edges for _, _, ph in phases]).astype(np.int64)
+    code = angle_codes(np.concatenate([ph.angles for _, _, ph in phases]))
+    design = np.repeat(np.array([d for d, _, _ in phases], dtype=np.int64), sizes)
+    phase = np.repeat(np.array([p for _, p, _ in phases], dtype=np.int64), sizes)
+    return edge, code, design, phase
 
 
 def _check_same_sheet(phase_plans: Sequence[PhasePlan]) -> Sheet:
@@ -107,12 +108,26 @@ class Group:
 
 def signatures(phase_plans: Sequence[PhasePlan]) -> dict[tuple[int, float], tuple[tuple[int, int], ...]]:
     """Signature of every angled edge: the sorted (design, phase) pairs that command it (§4)."""
-    edge, code, design, phase = angled_union(phase_plans)
+    return _signatures(angled_union(phase_plans))
+
+
+def _signatures(union) -> dict[tuple[int, float], tuple[tuple[int, int], ...]]:
+    edge, code, design, phase = union
     out: dict[tuple[int, float], list] = {}
-    order = np.lexsort((phase, design, code, edge))
-    for e, c, d, p in zip(edge[order].tolist(), code[order].tolist(), design[order].tolist(), phase[order].tolist()):
-        out.setdefault((e, float(CODE_ANGLES[c])), []).append((d, p))
-    return {k: tuple(dict.fromkeys(v)) for k, v in out.items()}
+    if not len(edge):
+        return {}
+    # One row per distinct (angled edge, design, phase), sorted: each angled edge's pairs are a
+    # contiguous, sorted run.
+    key = np.unique(((edge * 5 + code) * (design.max() + 1) + design) * (phase.max() + 1) + phase)
+    dp, ae = key % ((design.max() + 1) * (phase.max() + 1)), key // ((design.max() + 1) * (phase.max() + 1))
+    d_of, p_of = dp // (phase.max() + 1), dp % (phase.max() + 1)
+    head = np.flatnonzero(np.r_[True, ae[1:] != ae[:-1]])
+    pairs = list(zip(d_of.tolist(), p_of.tolist()))
+    bounds = np.r_[head, len(ae)].tolist()
+    angles = CODE_ANGLES[ae[head] % 5].tolist()
+    for k, (e, a) in enumerate(zip((ae[head] // 5).tolist(), angles)):
+        out[(e, a)] = tuple(pairs[bounds[k] : bounds[k + 1]])
+    return out
 
 
 def groups(phase_plans: Sequence[PhasePlan]) -> tuple[Group, ...]:
@@ -125,12 +140,14 @@ def groups(phase_plans: Sequence[PhasePlan]) -> tuple[Group, ...]:
     """
     if phase_plans:
         _check_same_sheet(phase_plans)
+    return _groups(_signatures(angled_union(phase_plans)))
+
+
+def _groups(sigs) -> tuple[Group, ...]:
     by_sig: dict[tuple, list] = {}
-    for ae, sig in signatures(phase_plans).items():
+    for ae, sig in sigs.items():  # angled edges in sorted order, so each group's folds are sorted
         by_sig.setdefault(sig, []).append(ae)
-    return tuple(
-        Group(k + 1, tuple(sorted(by_sig[sig])), sig) for k, sig in enumerate(sorted(by_sig))
-    )
+    return tuple(Group(k + 1, tuple(by_sig[sig]), sig) for k, sig in enumerate(sorted(by_sig)))
 
 
 def edge_actuators(phase_plans: Sequence[PhasePlan]) -> np.ndarray:
@@ -139,16 +156,23 @@ def edge_actuators(phase_plans: Sequence[PhasePlan]) -> np.ndarray:
     When the motions move only the designs' creases (the continuous planner freezes every other
     hinge) these are exactly the hinges that are a crease in at least one design.
     """
-    edge, _, _, _ = angled_union(phase_plans)
-    return np.unique(edge)
+    return _edge_actuators(angled_union(phase_plans))
+
+
+def _edge_actuators(union) -> np.ndarray:
+    return np.unique(union[0])
 
 
 def bidirectional_edges(phase_plans: Sequence[PhasePlan]) -> np.ndarray:
     """Hinges commanded to a valley angle somewhere and a mountain angle somewhere (§3.5)."""
-    edge, code, _, _ = angled_union(phase_plans)
+    return _bidirectional_edges(angled_union(phase_plans))
+
+
+def _bidirectional_edges(union) -> np.ndarray:
+    edge, code, _, _ = union
     valley = np.unique(edge[code > 2])
     mountain = np.unique(edge[code < 2])
-    return np.intersect1d(valley, mountain)
+    return np.intersect1d(valley, mountain, assume_unique=True)
 
 
 @dataclass(frozen=True, eq=False)
@@ -181,7 +205,8 @@ def group_plan(phase_plans: Sequence[PhasePlan]) -> GroupPlan:
     """Angled union, groups, edge actuators and bidirectional hinges of designs on one sheet."""
     phase_plans = tuple(phase_plans)
     sheet = _check_same_sheet(phase_plans)
-    gs = groups(phase_plans)
+    union = angled_union(phase_plans)  # built once for all four results
+    gs = _groups(_signatures(union))
     fired = [[[] for _ in pp.phases] for pp in phase_plans]
     for g in gs:
         for d, p in g.signature:
@@ -191,8 +216,8 @@ def group_plan(phase_plans: Sequence[PhasePlan]) -> GroupPlan:
         phase_plans,
         gs,
         tuple(tuple(tuple(f) for f in per) for per in fired),
-        edge_actuators(phase_plans),
-        bidirectional_edges(phase_plans),
+        _edge_actuators(union),
+        _bidirectional_edges(union),
     )
 
 

@@ -239,3 +239,55 @@ def test_flat_motion_has_no_phases_and_epsilon_must_be_positive():
     with pytest.raises(ValueError):
         phase_plan(m, 0.0)
     assert DEFAULT_EPSILON < 45
+
+
+# ------------------------------------------------------- fast sweeps equal the scalar sweep
+@settings(max_examples=120, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 12),
+    st.integers(2, 90),
+    st.sampled_from([0.5, 3.0, 10.0]),
+    st.sampled_from(["walk", "ties", "uniform", "ramps"]),
+)
+def test_monotone_piece_sweep_equals_scalar_sweep(seed, C, T, eps, kind):
+    """The piece sweep (one binary search per monotone piece or step) and the method the
+    planner picks for large inputs make exactly the scalar greedy's cuts: integer walks with
+    exact 2ε ties, plateaus, noise, and ramps like planned motions."""
+    from planner.discrete import _sweep_checked, _sweep_pieces, _sweep_rows
+
+    rng = np.random.default_rng(seed)
+    if kind == "walk":
+        x = np.round(rng.normal(size=(C, T)).cumsum(axis=1) * 3)
+    elif kind == "ties":
+        x = np.cumsum(rng.choice([0.0, 0.0, 1.0, -1.0], size=(C, T)), axis=1) * eps
+    elif kind == "uniform":
+        x = rng.uniform(-180, 180, size=(C, T))
+    else:
+        t = np.linspace(0, 1, T)
+        x = np.clip((t - rng.uniform(0, 0.7, (C, 1))) / 0.2, 0, 1) * rng.choice([-180, -90, 90, 180], (C, 1))
+        x += rng.normal(scale=1e-9, size=x.shape) * (x != 0)
+    width = 2 * eps + 1e-9
+    want = _sweep_rows(x, width)
+    assert np.array_equal(_sweep_pieces(x, width), want)
+    assert np.array_equal(_sweep_checked(x, width), want)
+    assert np.array_equal(greedy_segments(x, eps, "pieces"), greedy_segments(x, eps, "rows"))
+
+
+def test_fast_sweep_equals_scalar_sweep_on_planned_motions():
+    """Real continuous plans (the samples' motions, cached by the benchmark when present, else
+    staged simple folds): every method gives the scalar sweep's step functions."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
+    from bench_discrete import synthetic_set
+
+    series = [m.fold_angles for m in synthetic_set(8, np.random.default_rng(3), k=4)]
+    cache = Path(__import__("tempfile").gettempdir()) / "selffold-bench-motions"
+    series += [np.load(path)["fold_angles"] for path in (sorted(cache.glob("*.npz"))[:4] if cache.exists() else [])]
+    for a in series:
+        x = a[:, (a != 0).any(axis=0)].T
+        want = greedy_segments(x, DEFAULT_EPSILON, "rows")
+        for method in ("auto", "pieces", "blocks"):
+            assert np.array_equal(greedy_segments(x, DEFAULT_EPSILON, method), want), method

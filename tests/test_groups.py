@@ -160,3 +160,37 @@ def test_tray_4x4_scaled_into_an_8x8_plan():
     gp = check_groups(scaled)
     # Both lines cross the centre: the 4 × 4 fold at y = 2 is the 8 × 8 line y = 4.
     assert gp.metrics == {"actuators": 16, "groups": 2, "bidirectional_edges": 0, "phases": 2}
+
+
+def _reference_signatures(phase_plans):
+    """The definition, directly: for every commanded (hinge, angle), the (design, phase) pairs."""
+    out = {}
+    for d, pp in enumerate(phase_plans):
+        for p, ph in enumerate(pp.phases):
+            for e, a in zip(ph.edges.tolist(), ph.angles.tolist()):
+                out.setdefault((e, float(a)), set()).add((d, p))
+    return {k: tuple(sorted(v)) for k, v in sorted(out.items())}
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 5))
+def test_vectorised_signatures_and_groups_equal_the_definition(seed, k):
+    rng = np.random.default_rng(seed)
+    sheet = sheet_for(4, 4)
+    pool = rng.choice(sheet.hinges, size=10, replace=False)
+    plans = [random_phase_plan(rng, sheet, f"d{i}", pool=pool) for i in range(k)]
+    want = _reference_signatures(plans)
+    got = signatures(plans)
+    assert list(got.items()) == list(want.items())
+    by_sig = {}
+    for ae, sig in want.items():
+        by_sig.setdefault(sig, []).append(ae)
+    assert [(g.id, g.folds, g.signature) for g in groups(plans)] == [
+        (i + 1, tuple(sorted(by_sig[s])), s) for i, s in enumerate(sorted(by_sig))
+    ]
+    gp = group_plan(plans)
+    hinges = {e for e, _ in want}
+    assert gp.edge_actuators.tolist() == sorted(hinges)
+    assert gp.bidirectional_edges.tolist() == sorted(
+        e for e in hinges if (e, 90.0) in want or (e, 180.0) in want if (e, -90.0) in want or (e, -180.0) in want
+    )
