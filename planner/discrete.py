@@ -108,30 +108,29 @@ def _sweep_blocks(x: np.ndarray, width: float, block: int = 32) -> np.ndarray:
 
 
 def _monotone_pieces(x: np.ndarray):
-    """Maximal monotone runs of every row of ``x`` (C, T), numbered over the flattened array.
+    """Monotone runs of every row of ``x`` (C, T), numbered over the flattened array.
 
     Returns ``piece_of`` (C·T,) the piece of each sample, ``piece_end`` (P,) the flat index one
     past each piece's last sample, ``rising`` (P,) True for a non-decreasing piece (else
-    non-increasing) and ``count`` (C,) the pieces per row. Within a row, diff ``t`` (sample t →
-    t + 1) takes the direction of the last nonzero diff (equal samples continue a run), and a
-    new piece starts at sample ``t + 1`` where that direction flips: sample t is the extreme
-    closing the previous piece.
+    decreasing) and ``count`` (C,) the pieces per row. Diff ``t`` (sample t → t + 1) is rising
+    when ``x[t + 1] ≥ x[t]``; a new piece starts at sample ``t + 1`` where the direction of diff
+    t differs from that of diff t − 1 (sample t is the extreme closing the previous piece), so
+    every sample of a piece, including its first, continues the piece's direction from the
+    sample before it.
     """
     C, T = x.shape
-    sgn = np.sign(np.diff(x, axis=1))  # (C, T-1)
-    # Forward-fill zero diffs with the last nonzero direction (leading zeros: rising).
-    idx = np.where(sgn != 0, np.arange(T - 1), -1)
-    np.maximum.accumulate(idx, axis=1, out=idx)
-    direction = np.where(idx >= 0, np.take_along_axis(sgn, np.maximum(idx, 0), axis=1), 1.0)
+    up = x[:, 1:] >= x[:, :-1]  # (C, T-1)
     new = np.zeros((C, T), dtype=bool)
     new[:, 0] = True
-    new[:, 2:] = direction[:, 1:] != direction[:, :-1]
-    piece_of = np.cumsum(new.ravel()) - 1
-    heads = np.flatnonzero(new.ravel())
+    np.not_equal(up[:, 1:], up[:, :-1], out=new[:, 2:])
+    flat_new = new.ravel()
+    piece_of = np.cumsum(flat_new) - 1
+    heads = np.flatnonzero(flat_new)
     piece_end = np.append(heads[1:], C * T)
-    # A piece's direction: that of the diff entering its first sample (the diffs inside it
-    # share it); the first piece of a row takes that of its first diff.
-    rising = direction[heads // T, np.maximum(heads % T - 1, 0)] > 0
+    # A piece's direction: that of the diff entering its first sample (the first piece of a
+    # row: that of the row's first diff).
+    col = heads % T
+    rising = up.ravel()[(heads // T) * (T - 1) + np.maximum(col - 1, 0)]
     return piece_of, piece_end, rising, new.sum(axis=1)
 
 
@@ -156,30 +155,30 @@ def _sweep_pieces(x: np.ndarray, width: float, pieces=None) -> np.ndarray:
     key = offset[piece_of] + np.where(rising[piece_of], flat, -flat)
     starts = np.zeros(C * T, dtype=bool)
     starts[::T] = True
-    pos = np.arange(C) * T  # next flat sample to process, per row
+    pos = np.arange(C) * T  # next flat sample to process, per unfinished row
     row_end = pos + T
-    hi, lo = flat[pos].copy(), flat[pos].copy()
-    active = np.arange(C)
-    while len(active):
-        p = pos[active]
-        pc = piece_of[p]
+    hi, lo = flat[pos], flat[pos]
+    while True:
+        pc = piece_of[pos]
         up = rising[pc]
-        h, l = hi[active], lo[active]
-        thr = offset[pc] + np.where(up, l + width, width - h)
-        at = np.maximum(np.searchsorted(key, thr, side="right"), p)
+        thr = np.where(up, lo + width, width - hi)
+        thr += offset[pc]
+        at = key.searchsorted(thr, side="right")
+        np.maximum(at, pos, out=at)
         end = piece_end[pc]
         cut = at < end
-        # Cut: a new step starts at ``at``; no cut: the piece is absorbed into the step.
-        ca, ct = active[cut], at[cut]
-        starts[ct] = True
-        hi[ca] = lo[ca] = flat[ct]
-        pos[ca] = ct + 1
-        na, ne, nu = active[~cut], end[~cut], up[~cut]
-        last = flat[ne - 1]
-        hi[na] = np.where(nu, np.maximum(hi[na], last), hi[na])
-        lo[na] = np.where(nu, lo[na], np.minimum(lo[na], last))
-        pos[na] = ne
-        active = active[pos[active] < row_end[active]]
+        # Cut: a new step starts at ``at`` with that sample's value; no cut: the step takes in
+        # the rest of the piece, whose last sample is its extreme.
+        starts[at[cut]] = True
+        v = flat[np.where(cut, at, end - 1)]
+        hi = np.where(cut | (up & (v > hi)), v, hi)
+        lo = np.where(cut | (~up & (v < lo)), v, lo)
+        pos = np.where(cut, at + 1, end)
+        going = pos < row_end
+        if not going.all():
+            if not going.any():
+                break
+            pos, row_end, hi, lo = pos[going], row_end[going], hi[going], lo[going]
     return starts.reshape(C, T)
 
 
@@ -214,7 +213,8 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
         # provably makes the same cuts (checked exactly below); sweep the others themselves.
         _, first, inverse = np.unique(np.round(x, 3) @ weights, return_index=True, return_inverse=True)
         if len(first) <= 0.8 * C:
-            starts = _sweep(x[first], width, method)[inverse]
+            # (the check below covers the swept rows too, so the sweep need not check itself)
+            starts = _sweep(x[first], width, method, checked=False)[inverse]
             bad = ~_same_sweep(x, starts, width)
             if bad.any():
                 starts[bad] = _sweep(x[bad], width, method)
@@ -222,7 +222,7 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     return _sweep(x, width, method)
 
 
-def _sweep(x: np.ndarray, width: float, method: str) -> np.ndarray:
+def _sweep(x: np.ndarray, width: float, method: str, checked: bool = True) -> np.ndarray:
     C, T = x.shape
     if method == "auto":
         # Measured costs: ~50 ns per sample scalar; ~15 µs per vectorised piece step, of which
@@ -234,29 +234,36 @@ def _sweep(x: np.ndarray, width: float, method: str) -> np.ndarray:
         return _sweep_blocks(x, width)
     if T < 2:
         return _sweep_rows(x, width)
-    return _sweep_checked(x, width)
+    return _sweep_checked(x, width, checked)
 
 
 #: Rows with more monotone pieces than this (noisy plateaus) are swept a block at a time.
 _MAX_PIECES = 48
 
 
-def _sweep_checked(x: np.ndarray, width: float) -> np.ndarray:
-    """:func:`_sweep_pieces` on the rows with few monotone pieces, checked exactly.
+def _sweep_checked(x: np.ndarray, width: float, checked: bool = True) -> np.ndarray:
+    """:func:`_sweep_pieces` on the samples rounded to 1e-6°, then checked exactly.
 
-    Rows with many pieces (noise) go to :func:`_sweep_blocks`; any row whose piece sweep the
-    exact check :func:`_same_sweep` rejects (a tie decided by the key's rounding) is re-swept
-    row by row. The result is therefore always the greedy sweep's.
+    Rounding removes the planner's round-off wobble (~1e-9°) on plateaus, which would otherwise
+    split a plateau into many tiny monotone pieces; it can only change a cut where a sample lies
+    within 1e-6° of a threshold. So the cuts are checked on the exact samples
+    (:func:`_same_sweep`) and any row the check rejects is re-swept row by row: the result is
+    always the greedy sweep's. Rows with many pieces even so (noisy data) go to
+    :func:`_sweep_blocks`. ``checked=False`` returns the unchecked cuts, for a caller that checks
+    every row anyway.
     """
-    pieces = _monotone_pieces(x)
+    xr = np.round(x, 6)
+    pieces = _monotone_pieces(xr)
     few = pieces[3] <= _MAX_PIECES
     if few.all():
-        starts = _sweep_pieces(x, width, pieces)
+        starts = _sweep_pieces(xr, width, pieces)
     else:
         starts = np.zeros(x.shape, dtype=bool)
         if few.any():
-            starts[few] = _sweep_pieces(x[few], width)
+            starts[few] = _sweep_pieces(xr[few], width)
         starts[~few] = _sweep_blocks(x[~few], width)
+    if not checked:
+        return starts
     bad = ~_same_sweep(x, starts, width)
     if bad.any():
         starts[bad] = _sweep_rows(x[bad], width)
