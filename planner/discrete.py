@@ -206,7 +206,8 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     if C > 1:
         weights = np.cos(np.arange(T) * 0.7548776662466927 + 0.5)  # generic; results verified
         _, first, inverse = np.unique(x @ weights, return_index=True, return_inverse=True)
-        if len(first) < C and np.array_equal(x[first][inverse], x):
+        dup = np.flatnonzero(first[inverse] != np.arange(C))  # rows that repeat an earlier one
+        if len(dup) and np.array_equal(x[dup], x[first[inverse[dup]]]):
             return greedy_segments(x[first], epsilon, method)[inverse]
         # Planned motions give the hinges of one crease line trajectories equal up to round-off:
         # sweep one row per near-equal class and keep its cuts for every member whose own sweep
@@ -333,11 +334,16 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
     Preferring these exact values makes flat and fully folded stretches exactly stationary
     (DESIGN §3.3), so pauses do not depend on floating-point luck.
     """
+    return _step_functions(motion, epsilon)[0]
+
+
+def _step_functions(motion: Motion, epsilon: float) -> tuple[StepFunctions, np.ndarray]:
+    """:func:`step_functions` and the creases' samples ``x`` (C, T), C-contiguous."""
     if not epsilon > 0:
         raise ValueError(f"epsilon must be positive, got {epsilon!r}")
     angles = motion.fold_angles
     edges = np.flatnonzero((angles != 0).any(axis=0) | (motion.design.fold_angles != 0))
-    x = angles[:, edges].T  # (C, T)
+    x = angles.T[edges]  # (C, T), one gather into rows
     C, T = x.shape
     starts = greedy_segments(x, epsilon)
     value = np.zeros(0)
@@ -353,7 +359,7 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
         for pref in (x.min(axis=1)[row], x.max(axis=1)[row], x[:, -1][row], np.zeros_like(lo)):
             fits = (lo - _SLACK <= pref) & (pref <= hi + _SLACK)
             value = np.where(fits, pref, value)
-    return StepFunctions(edges, motion.times, starts, value, starts.sum(axis=1), float(epsilon))
+    return StepFunctions(edges, motion.times, starts, value, starts.sum(axis=1), float(epsilon)), x
 
 
 @dataclass(frozen=True, eq=False)
@@ -444,7 +450,7 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     rounded to an actuator angle (in the phase where a crease moves for the last time, the
     design's own angle, rounded). Ties round away from zero. O(C·T) for C creases, T samples.
     """
-    steps = step_functions(motion, epsilon)
+    steps, x = _step_functions(motion, epsilon)
     times = motion.times
     C, T = steps.starts.shape
     if C == 0 or T < 2:
@@ -457,7 +463,9 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     row_first = np.concatenate([[0], np.cumsum(steps.steps)[:-1]])
     vmin = np.minimum.reduceat(sv, row_first)[:, None]
     vmax = np.maximum.reduceat(sv, row_first)[:, None]
-    vi = sv[steps.step_index[:, first_sample]]  # (C, Q) value on each interval
+    # Steps begin only at interval heads, so counting the starts there gives each interval's step.
+    at_heads = steps.starts[:, first_sample]
+    vi = sv[row_first[:, None] + np.cumsum(at_heads, axis=1) - 1]  # (C, Q) value on each interval
     stationary = (vi == 0) | (np.abs(vi - vmin) <= _SLACK) | (np.abs(vi - vmax) <= _SLACK)
     pause = stationary.all(axis=0)
     pause[0] = pause[-1] = True
@@ -471,10 +479,7 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     # Where each crease rests during a phase's closing pause: the median of its samples there
     # (the step value may sit up to ε off a plateau, which would bias rounding at ties).
     last_of = np.concatenate([first_sample[1:] - 1, [T - 1]])
-    target = np.stack(
-        [np.median(motion.fold_angles[first_sample[q] : last_of[q] + 1][:, steps.edges], axis=0) for q in pauses[1:]],
-        axis=1,
-    )
+    target = np.stack([np.median(x[:, first_sample[q] : last_of[q] + 1], axis=1) for q in pauses[1:]], axis=1)
     # Where a crease moves for the last time it ends at the design's angle (within ε): use that.
     last = nph - 1 - np.argmax(moved[:, ::-1], axis=1)
     has = moved.any(axis=1)
