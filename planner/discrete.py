@@ -152,33 +152,38 @@ def _sweep_pieces(x: np.ndarray, width: float, pieces=None) -> np.ndarray:
     # Wider than any piece's directed values (±x) and thresholds, so pieces never interleave.
     span = 2.0 * float(np.abs(flat).max()) + 2.0 * width + 1.0
     offset = np.arange(len(piece_end)) * span
-    key = offset[piece_of] + np.where(rising[piece_of], flat, -flat)
+    directed = np.where(rising[piece_of], flat, -flat)  # every piece non-decreasing
+    key = offset[piece_of] + directed
+    # Per sample: its piece's offset plus the width, and the end of its piece.
+    off_w, end_of = offset[piece_of] + width, piece_end[piece_of]
     starts = np.zeros(C * T, dtype=bool)
     starts[::T] = True
     pos = np.arange(C) * T  # next flat sample to process, per unfinished row
     row_end = pos + T
-    hi, lo = flat[pos], flat[pos]
+    # The current step's range in the directed values of pos's piece: [dlo, dhi].
+    dlo, dhi = directed[pos], directed[pos]
     while True:
-        pc = piece_of[pos]
-        up = rising[pc]
-        thr = np.where(up, lo + width, width - hi)
-        thr += offset[pc]
-        at = key.searchsorted(thr, side="right")
+        at = key.searchsorted(off_w[pos] + dlo, side="right")
         np.maximum(at, pos, out=at)
-        end = piece_end[pc]
+        end = end_of[pos]
         cut = at < end
-        # Cut: a new step starts at ``at`` with that sample's value; no cut: the step takes in
-        # the rest of the piece, whose last sample is its extreme.
         starts[at[cut]] = True
-        v = flat[np.where(cut, at, end - 1)]
-        hi = np.where(cut | (up & (v > hi)), v, hi)
-        lo = np.where(cut | (~up & (v < lo)), v, lo)
-        pos = np.where(cut, at + 1, end)
+        # Cut: a new step starts at ``at`` with that sample's value; no cut: the step takes in
+        # the rest of the piece, whose last sample is its directed maximum.
+        j = np.where(cut, at, end - 1)
+        v = directed[j]
+        dhi = np.where(cut, v, np.maximum(dhi, v))
+        dlo = np.where(cut, v, dlo)
+        pos = j + 1
+        # Consecutive pieces of a row alternate direction: entering the next one negates the
+        # directed range.
+        flip = pos == end
+        dlo, dhi = np.where(flip, -dhi, dlo), np.where(flip, -dlo, dhi)
         going = pos < row_end
         if not going.all():
             if not going.any():
                 break
-            pos, row_end, hi, lo = pos[going], row_end[going], hi[going], lo[going]
+            pos, row_end, dlo, dhi = pos[going], row_end[going], dlo[going], dhi[going]
     return starts.reshape(C, T)
 
 
@@ -477,12 +482,18 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     col_start = first_sample[pauses[:-1] + 1] - 1
     moved = np.logical_or.reduceat(changes, col_start, axis=1)  # (C, nph)
     # Where each crease rests during a phase's closing pause: the median of its samples there
-    # (the step value may sit up to ε off a plateau, which would bias rounding at ties).
+    # (the step value may sit up to ε off a plateau, which would bias rounding at ties) —
+    # except where a crease moves for the last time: it ends at the design's angle (within ε),
+    # so use that. Only the creases that move in a phase need a target there, so medians are
+    # taken only for moves that are not a crease's last (none in the final phase).
     last_of = np.concatenate([first_sample[1:] - 1, [T - 1]])
-    target = np.stack([np.median(x[:, first_sample[q] : last_of[q] + 1], axis=1) for q in pauses[1:]], axis=1)
-    # Where a crease moves for the last time it ends at the design's angle (within ε): use that.
     last = nph - 1 - np.argmax(moved[:, ::-1], axis=1)
     has = moved.any(axis=1)
+    target = np.zeros((C, nph))
+    for i, q in enumerate(pauses[1:]):
+        rows = np.flatnonzero(moved[:, i] & (last != i))
+        if len(rows):
+            target[rows, i] = np.median(x[rows, first_sample[q] : last_of[q] + 1], axis=1)
     target[np.flatnonzero(has), last[has]] = motion.fold_angles[-1, steps.edges[has]]
     target = snap_to_actuator_angle(target)
     phases = []
