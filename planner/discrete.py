@@ -123,15 +123,14 @@ def _monotone_pieces(x: np.ndarray):
     new = np.zeros((C, T), dtype=bool)
     new[:, 0] = True
     np.not_equal(up[:, 1:], up[:, :-1], out=new[:, 2:])
-    flat_new = new.ravel()
-    piece_of = np.cumsum(flat_new) - 1
-    heads = np.flatnonzero(flat_new)
+    heads = np.flatnonzero(new.ravel())
     piece_end = np.append(heads[1:], C * T)
+    piece_of = np.repeat(np.arange(len(heads)), piece_end - heads)
     # A piece's direction: that of the diff entering its first sample (the first piece of a
     # row: that of the row's first diff).
     col = heads % T
     rising = up.ravel()[(heads // T) * (T - 1) + np.maximum(col - 1, 0)]
-    return piece_of, piece_end, rising, new.sum(axis=1)
+    return piece_of, piece_end, rising, np.bincount(heads // T, minlength=C)
 
 
 def _sweep_pieces(x: np.ndarray, width: float, pieces=None) -> np.ndarray:
@@ -162,28 +161,27 @@ def _sweep_pieces(x: np.ndarray, width: float, pieces=None) -> np.ndarray:
     row_end = pos + T
     # The current step's range in the directed values of pos's piece: [dlo, dhi].
     dlo, dhi = directed[pos], directed[pos]
+    cut_at = []  # per vectorised step: where rows cut (marked at the end, in one go)
     while True:
         at = key.searchsorted(off_w[pos] + dlo, side="right")
         np.maximum(at, pos, out=at)
         end = end_of[pos]
         cut = at < end
-        starts[at[cut]] = True
+        cut_at.append(at[cut])
         # Cut: a new step starts at ``at`` with that sample's value; no cut: the step takes in
-        # the rest of the piece, whose last sample is its directed maximum.
+        # the rest of the piece, whose last sample is its directed maximum. Consecutive pieces
+        # of a row alternate direction, so entering the next one negates the directed range.
         j = np.where(cut, at, end - 1)
         v = directed[j]
-        dhi = np.where(cut, v, np.maximum(dhi, v))
-        dlo = np.where(cut, v, dlo)
         pos = j + 1
-        # Consecutive pieces of a row alternate direction: entering the next one negates the
-        # directed range.
-        flip = pos == end
-        dlo, dhi = np.where(flip, -dhi, dlo), np.where(flip, -dlo, dhi)
+        sv = np.where(pos == end, -v, v)  # a cut at a piece's last sample enters the next one
+        dlo, dhi = np.where(cut, sv, -np.maximum(dhi, v)), np.where(cut, sv, -dlo)
         going = pos < row_end
         if not going.all():
             if not going.any():
                 break
             pos, row_end, dlo, dhi = pos[going], row_end[going], dlo[going], dhi[going]
+    starts[np.concatenate(cut_at)] = True
     return starts.reshape(C, T)
 
 
