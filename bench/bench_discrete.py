@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 print = functools.partial(print, flush=True)  # noqa: A001  (tables appear as they are computed)
 
 from planner.design import Crease, Design  # noqa: E402
-from planner.discrete import phase_plan  # noqa: E402
+from planner.discrete import greedy_segments, phase_plan  # noqa: E402
 from planner.groups import group_plan, scaled_phase_plans  # noqa: E402
 from planner.motion import Motion  # noqa: E402
 from planner.orientation import OBJECTIVES, brute_force_orientations, orientation_search  # noqa: E402
@@ -122,14 +122,21 @@ def sample_motions(names: list[str] | None) -> list[Motion] | None:
 # ------------------------------------------------------------------------------ tables
 def table_discrete(motions, repeat):
     print("\nTable II — discrete planner per design (paper: 22–27 ms; target ≤ 2 ms per 8 × 8)")
-    print(f"{'design':<16s} {'sheet':>7s} {'samples':>7s} {'creases':>7s} {'steps':>6s} {'phases':>6s} {'ms':>8s}")
+    print("  (sweep: greedy_segments as the planner calls it; scalar: the sample-by-sample sweep of every")
+    print("   crease, the reference the fast paths must equal — they do, checked here)")
+    print(f"{'design':<16s} {'sheet':>7s} {'samples':>7s} {'creases':>7s} {'steps':>6s} {'phases':>6s} "
+          f"{'sweep ms':>9s} {'scalar ms':>9s} {'ms':>8s}")
     plans = []
     for m in motions:
         ms, pp = timed(lambda: phase_plan(m), repeat)
         plans.append(pp)
+        x = m.fold_angles.T[pp.steps.edges]
+        sweep_ms, fast = timed(lambda: greedy_segments(x, pp.epsilon), repeat)
+        scalar_ms, ref = timed(lambda: greedy_segments(x, pp.epsilon, "rows"), max(1, repeat // 4))
+        assert np.array_equal(fast, ref), m.design.name
         s = m.design.sheet
         print(f"{m.design.name:<16s} {f'{s.nx}×{s.ny}':>7s} {m.num_samples:7d} {len(pp.steps.edges):7d} "
-              f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {ms:8.3f}")
+              f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {sweep_ms:9.3f} {scalar_ms:9.3f} {ms:8.3f}")
     return plans
 
 

@@ -22,8 +22,12 @@ The start of the motion (flat) and its end (the design) are pauses by definition
 phase records the design's own angles (rounded), so the phases applied in order end exactly at
 the design (:meth:`PhasePlan.fold_angles_after`).
 
-The greedy sweep is O(C·T) for C creases and T samples, done once per distinct trajectory; the
-pauses and phases are vectorised over creases and samples.
+The greedy sweep is done once per distinct trajectory. Small inputs are swept sample by sample;
+larger ones on the monotone pieces of each trajectory, all creases at once: inside a monotone
+piece a step ends at the first sample beyond a threshold, a binary search, so the sweep costs
+O(C·T) vectorised set-up plus (steps + pieces of the worst crease) vectorised binary searches,
+and its cuts are checked exactly against the scalar sweep's definition. The pauses and phases
+are vectorised over creases and samples.
 """
 
 from __future__ import annotations
@@ -196,8 +200,9 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     Returns ``starts`` (C, T) bool: True where a new step begins (always at sample 0).
     O(C·T): rows that repeat (a long crease split into hinges, symmetric creases) are swept once;
     rows equal up to round-off share a sweep where that is provably exact; small inputs are swept
-    row by row (``method="rows"``), large ones all rows at once, vectorised a block of samples at
-    a time (``method="blocks"``). Every method gives the same result.
+    row by row (``method="rows"``), large ones all rows at once, one binary search per monotone
+    piece or step (``method="pieces"``, :func:`_sweep_pieces`, checked exactly), or a block of
+    samples at a time (``method="blocks"``). Every method gives the same result.
     """
     x = np.atleast_2d(np.asarray(samples, dtype=float))
     C, T = x.shape
@@ -463,14 +468,23 @@ def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:
     boundary = changes.any(axis=0)
     first_sample = np.concatenate([[0], np.flatnonzero(boundary) + 1])  # of each interval
     sv = steps.step_values
+    Q = len(first_sample)
     row_first = np.concatenate([[0], np.cumsum(steps.steps)[:-1]])
-    vmin = np.minimum.reduceat(sv, row_first)[:, None]
-    vmax = np.maximum.reduceat(sv, row_first)[:, None]
-    # Steps begin only at interval heads, so counting the starts there gives each interval's step.
-    at_heads = steps.starts[:, first_sample]
-    vi = sv[row_first[:, None] + np.cumsum(at_heads, axis=1) - 1]  # (C, Q) value on each interval
-    stationary = (vi == 0) | (np.abs(vi - vmin) <= _SLACK) | (np.abs(vi - vmax) <= _SLACK)
-    pause = stationary.all(axis=0)
+    row = np.repeat(np.arange(C), steps.steps)  # of each step
+    vmin = np.minimum.reduceat(sv, row_first)[row]
+    vmax = np.maximum.reduceat(sv, row_first)[row]
+    moving = (sv != 0) & (np.abs(sv - vmin) > _SLACK) & (np.abs(sv - vmax) > _SLACK)
+    # An interval is a pause iff no moving (non-stationary) step covers it: count the moving
+    # steps over each interval with a difference array on the intervals each step spans.
+    interval_of = np.concatenate([[0], np.cumsum(boundary)])  # (T,) interval of each sample
+    step_col = np.flatnonzero(steps.starts.ravel()) % T
+    q_start = interval_of[step_col]
+    q_end = np.append(q_start[1:], Q)
+    q_end[row_first[1:] - 1] = Q  # a row's last step runs to the end
+    cover = np.cumsum(
+        np.bincount(q_start[moving], minlength=Q + 1) - np.bincount(q_end[moving], minlength=Q + 1)
+    )[:Q]
+    pause = cover == 0
     pause[0] = pause[-1] = True
     pauses = np.flatnonzero(pause)
     nph = len(pauses) - 1
