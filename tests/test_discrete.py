@@ -291,3 +291,39 @@ def test_fast_sweep_equals_scalar_sweep_on_planned_motions():
         want = greedy_segments(x, DEFAULT_EPSILON, "rows")
         for method in ("auto", "pieces", "blocks"):
             assert np.array_equal(greedy_segments(x, DEFAULT_EPSILON, method), want), method
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([1.0, 5.0, 10.0]))
+def test_pauses_and_phase_times_equal_the_definition_sample_by_sample(seed, eps):
+    """Pauses from the step functions' values at every sample (the definition, O(C·T)) give
+    the phase boundaries and the moved creases the planner finds: random ramps, overshoots,
+    returns to 0 and simultaneous moves on four creases."""
+    rng = np.random.default_rng(seed)
+    sheet = _sheet()
+    hinges = rng.choice(sheet.hinges, size=4, replace=False)
+    T = 121
+    t = np.linspace(0, 1, T)
+    a = np.zeros((T, sheet.num_edges))
+    for e in hinges:
+        for _ in range(rng.integers(1, 3)):
+            t0 = rng.choice([0.1, 0.3, 0.5, 0.7]) + rng.uniform(0, 0.05)
+            a[:, e] += rng.choice([-180, -90, 45, 90, 180]) * ramp(t, t0, t0 + rng.uniform(0.05, 0.2))
+    d = Design("r", sheet, a[-1].copy())
+    m = Motion(d, t, a, np.zeros(T))
+    pp = phase_plan(m, eps)
+    sf = pp.steps
+    v = sf.values  # (C, T)
+    stationary = (v == 0) | (v == v.min(axis=1, keepdims=True)) | (v == v.max(axis=1, keepdims=True))
+    change = np.any(v[:, 1:] != v[:, :-1], axis=0)
+    heads = np.concatenate([[0], np.flatnonzero(change) + 1])
+    pause = stationary[:, heads].all(axis=0)
+    pause[0] = pause[-1] = True
+    pauses = np.flatnonzero(pause)
+    ends = np.concatenate([heads[1:] - 1, [T - 1]])
+    assert len(pp.phases) == len(pauses) - 1
+    for i, ph in enumerate(pp.phases):
+        assert ph.start == t[ends[pauses[i]]] and ph.end == t[heads[pauses[i + 1]]]
+        lo, hi = ends[pauses[i]], heads[pauses[i + 1]]
+        moved = np.flatnonzero(np.any(v[:, lo + 1 : hi + 1] != v[:, lo:hi], axis=1))
+        assert ph.edges.tolist() == sf.edges[moved].tolist()
