@@ -211,12 +211,28 @@ def greedy_segments(samples: np.ndarray, epsilon: float, method: str = "auto") -
     # Creases often share a trajectory (a long crease split into hinges, symmetric creases):
     # segment each distinct row once.
     width = 2.0 * float(epsilon) + _SLACK
+    if C == 1:
+        return _sweep(x, width, method)
+    weights = _weights(T)
+    _, first, inverse = np.unique(x @ weights, return_index=True, return_inverse=True)
+    dup = np.flatnonzero(first[inverse] != np.arange(C))  # rows that repeat an earlier one
+    if len(dup) and np.array_equal(x[dup], x[first[inverse[dup]]]):
+        return _greedy_distinct(x[first], width, method, weights)[inverse]
+    return _greedy_distinct(x, width, method, weights)
+
+
+@lru_cache(maxsize=16)
+def _weights(T: int) -> np.ndarray:
+    """Generic weights whose dot product tells rows apart (equalities found are verified)."""
+    w = np.cos(np.arange(T) * 0.7548776662466927 + 0.5)
+    w.flags.writeable = False
+    return w
+
+
+def _greedy_distinct(x: np.ndarray, width: float, method: str, weights: np.ndarray) -> np.ndarray:
+    """:func:`greedy_segments` of rows that are pairwise distinct."""
+    C = len(x)
     if C > 1:
-        weights = np.cos(np.arange(T) * 0.7548776662466927 + 0.5)  # generic; results verified
-        _, first, inverse = np.unique(x @ weights, return_index=True, return_inverse=True)
-        dup = np.flatnonzero(first[inverse] != np.arange(C))  # rows that repeat an earlier one
-        if len(dup) and np.array_equal(x[dup], x[first[inverse[dup]]]):
-            return greedy_segments(x[first], epsilon, method)[inverse]
         # Planned motions give the hinges of one crease line trajectories equal up to round-off:
         # sweep one row per near-equal class and keep its cuts for every member whose own sweep
         # provably makes the same cuts (checked exactly below); sweep the others themselves.
