@@ -122,8 +122,8 @@ def sample_motions(names: list[str] | None) -> list[Motion] | None:
 # ------------------------------------------------------------------------------ tables
 def table_discrete(motions, repeat):
     print("\nTable II — discrete planner per design (paper: 22–27 ms; target ≤ 2 ms per 8 × 8)")
-    print("  (sweep: greedy_segments as the planner calls it; scalar: the sample-by-sample sweep of every")
-    print("   crease, the reference the fast paths must equal — they do, checked here)")
+    print("  (sweep: greedy_segments as the planner calls it; scalar: the same with the sample-by-sample")
+    print("   sweep, method='rows', the reference the fast paths must equal — they do, checked here)")
     print(f"{'design':<16s} {'sheet':>7s} {'samples':>7s} {'creases':>7s} {'steps':>6s} {'phases':>6s} "
           f"{'sweep ms':>9s} {'scalar ms':>9s} {'ms':>8s}")
     plans = []
