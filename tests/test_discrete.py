@@ -275,17 +275,19 @@ def test_monotone_piece_sweep_equals_scalar_sweep(seed, C, T, eps, kind):
 
 
 def test_fast_sweep_equals_scalar_sweep_on_planned_motions():
-    """Real continuous plans (the samples' motions, cached by the benchmark when present, else
-    staged simple folds): every method gives the scalar sweep's step functions."""
+    """Real continuous plans (two samples' motions, planned here) and staged simple folds:
+    every method gives the scalar sweep's step functions."""
     import sys
     from pathlib import Path
+
+    from planner.continuous import continuous_plan
+    from planner.samples import load_sample
 
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "bench"))
     from bench_discrete import synthetic_set
 
     series = [m.fold_angles for m in synthetic_set(8, np.random.default_rng(3), k=4)]
-    cache = Path(__import__("tempfile").gettempdir()) / "selffold-bench-motions"
-    series += [np.load(path)["fold_angles"] for path in (sorted(cache.glob("*.npz"))[:4] if cache.exists() else [])]
+    series += [continuous_plan(load_sample(name)).fold_angles for name in ("bench", "airplane")]
     for a in series:
         x = a[:, (a != 0).any(axis=0)].T
         want = greedy_segments(x, DEFAULT_EPSILON, "rows")
