@@ -31,7 +31,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .folded_state import rotations
+from .folded_state import FacetWalk, rotations
 from .sheet import Sheet
 
 #: Geometric tolerance (sheet units) for "on the plane" and for overlap lengths.
@@ -399,80 +399,6 @@ def _frames(motion, substeps: int):
     mid[:, -1] = A[1:]  # the sample itself, exactly
     frames = np.concatenate([A[:1], mid.reshape(-1, A.shape[1])])
     return frames, np.concatenate([[0], np.repeat(np.arange(1, len(A)), substeps)])
-
-
-class FacetWalk:
-    """The folded-state walk (paper §3.1) on rigid facets, for states where only ``moving``
-    hinges (bool over edges) may be folded: tiles joined by the other hinges form one flat
-    facet, the walk's BFS tree over facets is built once, and :meth:`place` composes one
-    rotation per tree crease, one BFS level at a time, for many states at once. Same
-    placement as :func:`planner.folded_state.tile_transforms` (which finds facets per state).
-    """
-
-    def __init__(self, sheet: Sheet, moving: np.ndarray, root: int):
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components, shortest_path
-
-        F = sheet.num_faces
-        h = sheet.hinges
-        ef = sheet.edges_faces
-        moving = np.asarray(moving, bool)[h]
-        flat_h, fold_h = h[~moving], h[moving]
-        g = coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F))
-        n, label = connected_components(g, directed=False)
-        la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
-        across = la != lb
-        self.fold_h, self.la, self.lb = fold_h[across], la[across], lb[across]
-        self.sheet, self.num, self.label = sheet, n, label
-        self.levels = []
-        self.tree_e = np.zeros(0, np.int64)
-        if len(self.fold_h):
-            fold_h, la, lb = self.fold_h, self.la, self.lb
-            fg = coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
-            dist, pred = shortest_path(fg, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
-            child = np.flatnonzero(np.isfinite(dist) & (pred >= 0))
-            keys = np.minimum(la, lb) * n + np.maximum(la, lb)
-            order = np.argsort(keys)
-            want = np.minimum(child, pred[child]) * n + np.maximum(child, pred[child])
-            e = fold_h[order[np.searchsorted(keys[order], want)]]
-            ev = sheet.edges_vertices[e]
-            c = sheet.vertices_coords
-            p = np.zeros((len(e), 3))
-            p[:, :2] = c[ev[:, 0]]
-            d = np.zeros((len(e), 3))
-            d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
-            d /= np.linalg.norm(d, axis=1, keepdims=True)
-            self.tree_e, self.p, self.d = e, p, d
-            self.sign = np.where(label[ef[e, 0]] == child, 1.0, -1.0)
-            slot = np.full(n, -1)
-            slot[child] = np.arange(len(child))
-            depth = dist[child].astype(np.int64)
-            by_depth = child[np.argsort(depth, kind="stable")]
-            cuts = np.flatnonzero(np.diff(np.sort(depth))) + 1
-            self.levels = [(lv, pred[lv], slot[lv]) for lv in np.split(by_depth, cuts)]
-        self.tile_flat = sheet.vertices_coords[sheet.faces_vertices].astype(float)  # (F, 3, 2)
-
-    def place(self, rad: np.ndarray):
-        """Facet rotations (T, n, 3, 3) and translations (T, n, 3) for fold angles (T, E) rad."""
-        T, n = len(rad), self.num
-        R = np.broadcast_to(np.eye(3), (T, n, 3, 3)).copy()
-        t = np.zeros((T, n, 3))
-        if len(self.tree_e):
-            phi = self.sign[None, :] * rad[:, self.tree_e]  # (T, children)
-            Rl = rotations(np.broadcast_to(self.d, (T,) + self.d.shape), phi)
-            tl = self.p[None] - np.einsum("tcij,cj->tci", Rl, self.p)
-            for level, par, k in self.levels:
-                Rp = R[:, par]
-                R[:, level] = Rp @ Rl[:, k]
-                t[:, level] = np.einsum("tcij,tcj->tci", Rp, tl[:, k]) + t[:, par]
-        return R, t
-
-    def faces_coords(self, rad: np.ndarray) -> np.ndarray:
-        """(F, 3, 3) tile corners for one state's fold angles (E,) radians."""
-        R, t = self.place(rad[None])
-        R, t = R[0, self.label], t[0, self.label]
-        xy = self.tile_flat
-        return xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
 
 
 class _FacetMotion(FacetWalk):

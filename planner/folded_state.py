@@ -88,61 +88,92 @@ def spanning_tree(sheet: Sheet, root: int) -> SpanningTree:
     return SpanningTree(root, parent, hinge, left, levels)
 
 
+class FacetWalk:
+    """The folded-state walk (paper §3.1) on rigid facets, for states where only ``moving``
+    hinges (bool over edges) may be folded: tiles joined by the other hinges form one flat
+    facet, the walk's BFS tree over facets is built once, and :meth:`place` composes one
+    rotation per tree crease, one BFS level at a time, for many states at once.
+    :func:`tile_transforms` is the one-state case with ``moving`` = the creased hinges.
+    """
+
+    def __init__(self, sheet: Sheet, moving: np.ndarray, root: int):
+        F = sheet.num_faces
+        h = sheet.hinges
+        ef = sheet.edges_faces
+        moving = np.asarray(moving, bool)[h]
+        flat_h, fold_h = h[~moving], h[moving]
+        g = sp.coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F))
+        n, label = connected_components(g, directed=False)
+        la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
+        across = la != lb  # a crease inside one facet cannot be crossed (its closure fails instead)
+        self.fold_h, self.la, self.lb = fold_h[across], la[across], lb[across]
+        self.sheet, self.num, self.label = sheet, n, label
+        self.levels = []
+        self.tree_e = np.zeros(0, np.int64)
+        if len(self.fold_h):
+            fold_h, la, lb = self.fold_h, self.la, self.lb
+            fg = sp.coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
+            dist, pred = shortest_path(fg, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
+            child = np.flatnonzero(np.isfinite(dist) & (pred >= 0))
+            keys = np.minimum(la, lb) * n + np.maximum(la, lb)
+            order = np.argsort(keys)
+            want = np.minimum(child, pred[child]) * n + np.maximum(child, pred[child])
+            e = fold_h[order[np.searchsorted(keys[order], want)]]
+            ev = sheet.edges_vertices[e]
+            c = sheet.vertices_coords
+            p = np.zeros((len(e), 3))
+            p[:, :2] = c[ev[:, 0]]
+            d = np.zeros((len(e), 3))
+            d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            self.tree_e, self.p, self.d = e, p, d
+            # crossing u→v into the tile on its left turns that tile by +ρ about u→v (DESIGN §2)
+            self.sign = np.where(label[ef[e, 0]] == child, 1.0, -1.0)
+            slot = np.full(n, -1)
+            slot[child] = np.arange(len(child))
+            depth = dist[child].astype(np.int64)
+            by_depth = child[np.argsort(depth, kind="stable")]
+            cuts = np.flatnonzero(np.diff(np.sort(depth))) + 1
+            self.levels = [(lv, pred[lv], slot[lv]) for lv in np.split(by_depth, cuts)]
+        self.tile_flat = sheet.vertices_coords[sheet.faces_vertices].astype(float)  # (F, 3, 2)
+
+    def place(self, rad: np.ndarray):
+        """Facet rotations (T, n, 3, 3) and translations (T, n, 3) for fold angles (T, E) rad."""
+        T, n = len(rad), self.num
+        R = np.broadcast_to(np.eye(3), (T, n, 3, 3)).copy()
+        t = np.zeros((T, n, 3))
+        if len(self.tree_e):
+            phi = self.sign[None, :] * rad[:, self.tree_e]  # (T, children)
+            Rl = rotations(np.broadcast_to(self.d, (T,) + self.d.shape), phi)
+            tl = self.p[None] - np.einsum("tcij,cj->tci", Rl, self.p)
+            for level, par, k in self.levels:
+                Rp = R[:, par]
+                R[:, level] = Rp @ Rl[:, k]
+                t[:, level] = np.einsum("tcij,tcj->tci", Rp, tl[:, k]) + t[:, par]
+        return R, t
+
+    def faces_coords(self, rad: np.ndarray) -> np.ndarray:
+        """(F, 3, 3) tile corners for one state's fold angles (E,) radians."""
+        R, t = self.place(rad[None])
+        R, t = R[0, self.label], t[0, self.label]
+        xy = self.tile_flat
+        return xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
+
+
 def tile_transforms(sheet: Sheet, fold_angles_rad: np.ndarray, root: int) -> tuple[np.ndarray, np.ndarray]:
     """World transform ``x ↦ R x + t`` of every tile (flat coordinates, z = 0) → 3-D.
 
     ``fold_angles_rad`` is (E,) radians. Returns ``R`` (F, 3, 3) and ``t`` (F, 3).
 
     Tiles joined by unfolded hinges move as one rigid *facet*, so the walk of paper §3.1 runs on
-    the facet graph (facets joined by creased hinges): one connected-components pass, one BFS in
-    C (scipy), then one composition per facet level. For a valid state any walk gives the same
-    placement; for an invalid one the closure residual says so.
+    the facet graph (:class:`FacetWalk`). For a valid state any walk gives the same placement;
+    for an invalid one the closure residual says so.
     """
-    F = sheet.num_faces
-    h = sheet.hinges
-    ef = sheet.edges_faces
-    creased = fold_angles_rad[h] != 0
-    flat_h, fold_h = h[~creased], h[creased]
-    if len(fold_h) == 0:
-        return np.broadcast_to(np.eye(3), (F, 3, 3)).copy(), np.zeros((F, 3))
-    joined = sp.coo_matrix((np.ones(len(flat_h)), (ef[flat_h, 0], ef[flat_h, 1])), shape=(F, F)).tocsr()
-    n, label = connected_components(joined, directed=False)
-    la, lb = label[ef[fold_h, 0]], label[ef[fold_h, 1]]
-    across = la != lb  # a crease inside one facet cannot be crossed (its closure fails instead)
-    fold_h, la, lb = fold_h[across], la[across], lb[across]
-    g = sp.coo_matrix((np.ones(len(fold_h)), (la, lb)), shape=(n, n)).tocsr()
-    dist, pred = shortest_path(g, directed=False, unweighted=True, indices=label[root], return_predecessors=True)
-    reached = np.isfinite(dist)
-    child = np.flatnonzero(reached & (pred >= 0))
-    # The creased hinge joining each facet to its BFS parent, found by sorted (min, max) keys.
-    keys = np.minimum(la, lb) * n + np.maximum(la, lb)
-    order = np.argsort(keys)
-    want = np.minimum(child, pred[child]) * n + np.maximum(child, pred[child])
-    e = fold_h[order[np.searchsorted(keys[order], want)]]
-    ev = sheet.edges_vertices[e]
-    c = sheet.vertices_coords
-    p = np.zeros((len(e), 3))
-    p[:, :2] = c[ev[:, 0]]
-    d = np.zeros((len(e), 3))
-    d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
-    # crossing u→v into the tile on its left turns that tile by +ρ about u→v (DESIGN §2)
-    phi = np.where(label[ef[e, 0]] == child, 1.0, -1.0) * fold_angles_rad[e]
-    Rl = np.empty((n, 3, 3))
-    tl = np.empty((n, 3))
-    Rl[child] = rotations(d, phi)
-    tl[child] = p - (Rl[child] @ p[:, :, None])[:, :, 0]
-    Rf = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
-    tf = np.zeros((n, 3))
-    depth = np.where(reached, dist, -1).astype(np.int64)
-    by_depth = child[np.argsort(depth[child], kind="stable")]
-    cuts = np.flatnonzero(np.diff(depth[by_depth])) + 1
-    for level in np.split(by_depth, cuts):
-        parent = pred[level]
-        Rp = Rf[parent]
-        Rf[level] = Rp @ Rl[level]
-        tf[level] = (Rp @ tl[level][:, :, None])[:, :, 0] + tf[parent]
-    return Rf[label], tf[label]
+    moving = np.zeros(sheet.num_edges, bool)
+    moving[sheet.hinges] = fold_angles_rad[sheet.hinges] != 0
+    walk = FacetWalk(sheet, moving, root)
+    R, t = walk.place(np.asarray(fold_angles_rad, float)[None])
+    return R[0, walk.label], t[0, walk.label]
 
 
 def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
