@@ -412,6 +412,16 @@ class ClientView:
         self._build_gui()
         self.show_plan(plan_id)
 
+    @contextlib.contextmanager
+    def _quiet(self):
+        """Set controls from Python without their callbacks acting on it (viser runs
+        ``on_update`` at once in the calling thread, notes-viser.md)."""
+        before, self._suppress = self._suppress, True
+        try:
+            yield
+        finally:
+            self._suppress = before
+
     # ------------------------------------------------------------------------- GUI
     def _build_gui(self):
         gui = self.client.gui
@@ -496,14 +506,11 @@ class ClientView:
     def refresh_plan_options(self):
         opts = self.viewer.plan_options() or ["(none)"]
         with self.lock:
-            self._suppress = True
-            try:
+            with self._quiet():
                 cur = self.plan_dd.value
                 self.plan_dd.options = opts
                 match = [o for o in opts if self.plan_id and o.startswith(self.plan_id)]
                 self.plan_dd.value = match[0] if match else (cur if cur in opts else opts[0])
-            finally:
-                self._suppress = False
 
     # ------------------------------------------------------------------- state
     def show_plan(self, plan_id: str | None):
@@ -514,15 +521,12 @@ class ClientView:
             plan = self.viewer.load(plan_id) if plan_id else None
         with self.lock:
             self.plan_id, self.plan, self.k, self.t, self.playing = (plan_id if plan else None), plan, 0, 1.0, False
-            self._suppress = True
-            try:
+            with self._quiet():
                 self.play_cb.value = False
                 self.time_slider.value = 1.0
                 if plan is not None:
                     self.design_dd.options = [d.name for d in plan.designs]
                     self.design_dd.value = plan.designs[0].name
-            finally:
-                self._suppress = False
             self.refresh_plan_options()
             self._rebuild_scene()
 
@@ -530,11 +534,8 @@ class ClientView:
         with self.lock:
             self.t = float(min(max(t, 0.0), 1.0))
             if not from_slider:
-                self._suppress = True
-                try:
+                with self._quiet():
                     self.time_slider.value = round(self.t, 3)
-                finally:
-                    self._suppress = False
             self._update_frame()
 
     def step_phase(self, direction: int):
@@ -550,11 +551,8 @@ class ClientView:
                 prv = [x for x in b if x < self.t - eps]
                 t = prv[-1] if prv else 0.0
             self.playing = False
-            self._suppress = True
-            try:
+            with self._quiet():
                 self.play_cb.value = False
-            finally:
-                self._suppress = False
             self.set_time(t)
 
     def current_phase(self) -> int:
@@ -569,11 +567,8 @@ class ClientView:
             t = self.t + dt * self.speed / PLAY_SECONDS
             if t >= 1.0:
                 t, self.playing = 1.0, False
-                self._suppress = True
-                try:
+                with self._quiet():
                     self.play_cb.value = False
-                finally:
-                    self._suppress = False
             self.set_time(t)
 
     # ---------------------------------------------------------------- drawing

@@ -353,6 +353,15 @@ class _Flow:
         g = self.weights[free] * rho[free]
         return -(g - _System.min_norm(C, C @ g))
 
+    def descent(self, rho: np.ndarray, free: np.ndarray):
+        """The projected direction and its largest component, or None when there is none to
+        follow (no free crease, or the flow has stopped)."""
+        if len(free) == 0:
+            return None
+        d = self.direction(rho, free)
+        size = np.abs(d).max(initial=0.0)
+        return None if size < 1e-10 else (d, size)
+
     def segment(self, rho: np.ndarray, free: np.ndarray):
         """Samples of an exact straight segment of the flow, or None.
 
@@ -362,12 +371,10 @@ class _Flow:
         decreasing along it. Such a segment is sampled at ``max_step`` and accepted when every
         sample closes to the corrector tolerance (one batched evaluation).
         """
-        if len(free) == 0:
+        descent = self.descent(rho, free)
+        if descent is None:
             return None
-        d = self.direction(rho, free)
-        size = np.abs(d).max(initial=0.0)
-        if size < 1e-10:
-            return None
+        d, size = descent
         r, w = rho[free], self.weights[free]
         with np.errstate(divide="ignore", invalid="ignore"):
             to_zero = np.where(r * d < 0, -r / d, np.inf)
@@ -403,12 +410,10 @@ class _Flow:
         A crease the step would carry beyond ±π is clamped there and dropped from ``free``
         (DESIGN §3.2 (a)); the corrector then runs on the remaining creases.
         """
-        if len(free) == 0:
+        descent = self.descent(rho, free)
+        if descent is None:
             return None
-        d = self.direction(rho, free)
-        size = np.abs(d).max(initial=0.0)
-        if size < 1e-10:
-            return None
+        d, size = descent
         h = min(1.0, self.max_step / size)
         while h * size >= self.min_step:
             trial = rho.copy()

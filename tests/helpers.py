@@ -1,8 +1,10 @@
 """Small design builders shared by the tests (independent of the authoring helper)."""
 
 import numpy as np
+from hypothesis import strategies as st
 
 from planner.design import Crease, Design
+from planner.sheet import sheet_for
 
 
 def tray4(branch: str = "inside", wall: float = 90.0, corner: tuple[float, float, float] | None = None) -> Design:
@@ -36,3 +38,19 @@ def line_fold(nx: int, ny: int, p, q, angle: float) -> Design:
 
 def random_valid_angles(rng, sheet) -> np.ndarray:
     return rng.uniform(-180, 180, sheet.num_edges)
+
+
+@st.composite
+def random_designs(draw, max_side: int = 6, description=st.just("")):
+    """Hypothesis: a sheet up to ``max_side`` with random hinges at random angles in [-180, 180].
+
+    Not necessarily a valid folded state: for format round trips, which must be exact anyway.
+    """
+    nx, ny = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
+    s = sheet_for(nx, ny)
+    a = np.zeros(s.num_edges)
+    if len(s.hinges):
+        chosen = draw(st.lists(st.sampled_from(list(s.hinges)), max_size=len(s.hinges), unique=True))
+        a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
+    a[a == 0] = 0.0  # -0.0 is not a crease
+    return Design("random", s, a, draw(description))

@@ -23,6 +23,7 @@ from planner.formats.fold import (
 )
 from planner.motion import Motion
 from planner.sheet import sheet_for
+from helpers import random_designs
 
 DATA = Path(__file__).parent / "data" / "external"
 
@@ -221,20 +222,10 @@ def test_crease_pattern_in_a_child_frame():
 
 
 # ------------------------------------------------------------------------------ round trips
-@st.composite
-def random_designs(draw, max_side=5):
-    nx, ny = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
-    s = sheet_for(nx, ny)
-    a = np.zeros(s.num_edges)
-    if len(s.hinges):
-        chosen = draw(st.lists(st.sampled_from(list(s.hinges)), max_size=len(s.hinges), unique=True))
-        a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
-    a[a == 0] = 0.0
-    return Design("random", s, a)
 
 
 @settings(max_examples=40, deadline=None)
-@given(random_designs())
+@given(random_designs(max_side=5))
 def test_design_fold_design_is_exact(design):
     back = read_fold(write_fold(design), "r.fold")
     assert back.sheet == design.sheet

@@ -14,6 +14,7 @@ from planner.errors import DesignError, FormatError, SelffoldError
 from planner.formats import load_design, read_design_bytes, read_design_json, write_design_json
 from planner.formats.design_json import long_creases
 from planner.sheet import sheet_for
+from helpers import random_designs
 
 TRAY = {
     "schema": "selffold.design/1",
@@ -23,22 +24,10 @@ TRAY = {
 }
 
 
-@st.composite
-def random_designs(draw):
-    nx, ny = draw(st.integers(1, 6)), draw(st.integers(1, 6))
-    s = sheet_for(nx, ny)
-    a = np.zeros(s.num_edges)
-    hinges = s.hinges
-    if len(hinges):
-        chosen = draw(st.lists(st.sampled_from(list(hinges)), max_size=len(hinges), unique=True))
-        values = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
-        a[chosen] = values
-    a[a == 0] = 0.0  # -0.0 is not a crease
-    return Design("random", s, a, draw(st.text(max_size=20)))
 
 
 @settings(max_examples=60, deadline=None)
-@given(random_designs())
+@given(random_designs(description=st.text(max_size=20)))
 def test_round_trip_is_exact(design):
     back = read_design_json(write_design_json(design), "r.json")
     assert back.sheet == design.sheet

@@ -15,6 +15,7 @@ from planner.errors import DesignError, FormatError
 from planner.folded_state import folded_state, validate_closure
 from planner.formats.svg import EXPORT_UNIT, read_svg, write_svg
 from planner.sheet import sheet_for
+from helpers import random_designs
 
 DATA = Path(__file__).parent / "data" / "external" / "origami-simulator"
 
@@ -175,16 +176,6 @@ def test_not_svg_and_empty_and_entities():
 
 
 # ------------------------------------------------------------------------------ export
-@st.composite
-def random_designs(draw):
-    nx, ny = draw(st.integers(1, 6)), draw(st.integers(1, 6))
-    s = sheet_for(nx, ny)
-    a = np.zeros(s.num_edges)
-    if len(s.hinges):
-        chosen = draw(st.lists(st.sampled_from(list(s.hinges)), max_size=len(s.hinges), unique=True))
-        a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
-    a[a == 0] = 0.0
-    return Design("random", s, a)
 
 
 @settings(max_examples=60, deadline=None)
