@@ -250,7 +250,7 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
 def validate_closure(design: Design, tol: float = CLOSURE_TOL) -> FoldedState:
     """The folded state, or DesignError naming the vertex that does not close."""
     state = folded_state(design)
-    if not state.is_valid:
+    if state.max_closure > tol:
         i, j = state.worst_vertex()
         bad = int((state.closure > tol).sum())
         raise DesignError(

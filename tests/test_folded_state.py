@@ -112,6 +112,17 @@ def test_invalid_design_names_the_vertex():
         validate_closure(d)
 
 
+def test_validate_closure_uses_its_tolerance():
+    d = _degree4(90, -45, 90, 45.01)  # 0.01° off the reference state: residual ~1e-4
+    residual = folded_state(d).max_closure
+    assert 1e-6 < residual < 1e-3
+    with pytest.raises(DesignError, match=r"vertex \(1,1\)"):
+        validate_closure(d)  # the default tolerance refuses it
+    assert validate_closure(d, tol=1e-3).max_closure == residual
+    with pytest.raises(DesignError):
+        validate_closure(_degree4(90, -45, 90, 45), tol=-1.0)  # a negative tolerance refuses even a closed vertex
+
+
 def test_large_sheet_folds():
     s = Sheet(128, 128)
     d = line_fold(128, 128, (0, 64), (128, 64), 90)
