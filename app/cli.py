@@ -1,4 +1,4 @@
-"""The ``selffold`` command line (DESIGN §5).
+"""The ``selffold`` command line (docs/design.md §5).
 
 Every command takes designs as file paths (JSON, FOLD, SVG) or sample names. Exit status: 0 on
 success, 2 on bad input with one line on stderr saying what and where (never a traceback) — bad

@@ -1,4 +1,4 @@
-"""Planning jobs: run ``planner.pipeline.plan`` outside the request, several at once (issue 6).
+"""Planning jobs: run ``planner.pipeline.plan`` outside the request, several at once.
 
 A plan is submitted by id; a worker (a separate process by default, so planning neither blocks
 the API nor the viewer on the GIL, and a crash cannot take the server down) opens the database

@@ -1,4 +1,4 @@
-"""The web app: REST API over the planner, the browser page, and the 3-D viewer (issue 6).
+"""The web app: REST API over the planner, the browser page, and the 3-D viewer (docs/design.md §5).
 
 ``create_app(data_dir, viewer=None)`` builds the FastAPI app (OpenAPI at ``/docs``); ``serve``
 runs it under uvicorn together with the viser viewer in one process and stops both on Ctrl-C /

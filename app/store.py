@@ -1,4 +1,4 @@
-"""SQLite persistence for the web app: designs, plans and plan files (DESIGN §4, issue 6).
+"""SQLite persistence for the web app: designs, plans and plan files (docs/design.md §4).
 
 One database file in the data directory, opened in WAL mode so the API threads and the planning
 worker processes read while one of them writes. Every change is one transaction:

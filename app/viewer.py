@@ -1,4 +1,4 @@
-"""The 3-D viewer: a viser server showing a plan's sheet folding, one scene per browser (issue 6).
+"""The 3-D viewer: a viser server showing a plan's sheet folding, one scene per browser.
 
 What it draws comes from :class:`ViewPlan`, the plan reduced to what a viewer needs (per design:
 the continuous motion as fold angles over time, the phase boundaries and which groups fire in

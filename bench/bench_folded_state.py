@@ -1,4 +1,4 @@
-"""Folded-state benchmark (issue 2): median time to fold n × n designs, one core.
+"""Folded-state benchmark: median time to fold n × n designs, one core.
 
 Run by hand: ``python bench/bench_folded_state.py``. Target: a 108 × 108 design (~35k hinges)
 folds in ≤ 20 ms (median). Designs are a pleat every 4 rows plus a 90° fold, so every tile moves.

@@ -1,4 +1,4 @@
-"""Threading benchmark (issue 5), beside the paper's Table IV (threading 42–48 ms, 2008 machine).
+"""Threading benchmark, beside the paper's Table IV (threading 42–48 ms, 2008 machine).
 
 Run by hand: ``python bench/bench_threading.py``. Targets: ≤ 2 ms to thread the groups of three
 8 × 8 designs; ≤ 0.3 s for a 64 × 64 sheet with every hinge creased; time linear in the sheet

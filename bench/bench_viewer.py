@@ -1,4 +1,4 @@
-"""Viewer frame rate on 16 × 16 and larger sheets (issue 6 asks for ≥ 30 updates/s on 16 × 16).
+"""Viewer frame rate on 16 × 16 and larger sheets (the target is ≥ 30 updates/s on 16 × 16).
 
 Starts the viser viewer, connects headless Chromium (Debian's /usr/bin/chromium) so the updates
 really go over the websocket to a browser, then measures for each sheet size:

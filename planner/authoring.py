@@ -3,7 +3,7 @@
 A design is written the way one folds paper: a list of operations, each acting on the *current
 stack* — the sheet as it lies after the previous operations, in the plane of the table. The
 operations are the safe building blocks of the paper's designs (An et al. 2011, §3.2 and Figs. 13–16;
-DESIGN §3 (c), (d)):
+docs/design.md §3.2 (c), (d)):
 
 * :class:`Fold` — a simple fold of the whole stack (or of the layers ``only`` picks) along a grid
   line or a 45° diagonal. Every layer the line crosses gets the crease; its sign alternates with the
@@ -11,7 +11,7 @@ DESIGN §3 (c), (d)):
   folded stack gets alternating mountains and valleys.
 * :class:`Pleat` — two parallel folds: the first folds a side over, the second folds the far part
   of the moved layers back (a Z-pleat), so the sheet gets a valley and a mountain.
-* :class:`Box` — the tray's corner gadget (DESIGN §2) at any size: walls up or down along the
+* :class:`Box` — the tray's corner gadget (docs/design.md §2) at any size: walls up or down along the
   sides of a base rectangle, each corner square folded in half along its diagonal into a two-layer
   flap laid flat against a wall, inside or outside (or continuing a wall past the corner). Sheet
   left beyond a wall whose two flaps lie against it hangs on from that wall (a trunk, a leg).
@@ -77,13 +77,13 @@ class Pleat:
 class Box:
     """A box: walls of ``height`` along the four sides of ``base`` = ``(x0, y0, x1, y1)``.
 
-    The tray's corner gadget of DESIGN §2 at any size: the base edges fold by ±90° (``walls`` "up":
+    The tray's corner gadget of docs/design.md §2 at any size: the base edges fold by ±90° (``walls`` "up":
     valleys, "down": mountains — a box turned upside down, as a table), and at each corner the
     corner square folds in half along its diagonal into a two-layer flap that lies flat against
     one of the two walls: ``flaps`` "inside" (diagonal −180°, the hinge next to that wall +180°,
     for walls up) or "outside" (+180°, −180°). ``turn`` "ccw" lays each flap against the wall that
     follows the corner going counter-clockwise round the base, "cw" against the other one.
-    DESIGN §3 (d): a flap tucked inside sweeps through the walls on the way when it is as tall as
+    docs/design.md §3.2 (d): a flap tucked inside sweeps through the walls on the way when it is as tall as
     the base is wide; fold tall boxes with their flaps outside.
     """
 
@@ -329,7 +329,7 @@ def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tupl
     if not (x1 > x0 and y1 > y0 and h >= 1):
         raise DesignError(f"box base {op.base} must have positive size and height ≥ 1", where)
     if "inside" in flaps and h >= min(x1 - x0, y1 - y0):
-        # DESIGN §3 (d): a tucked flap this tall sweeps through the walls on the way up.
+        # docs/design.md §3.2 (d): a tucked flap this tall sweeps through the walls on the way up.
         raise DesignError(
             f"corner flaps {h} high tucked inside a base {min(x1 - x0, y1 - y0)} wide would sweep "
             "through the walls while folding; fold them outside",
@@ -356,7 +356,7 @@ def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tupl
         far = (cx + h * (a[0] + b[0]), cy + h * (a[1] + b[1]))
         side_a = ((cx, cy), (cx + h * a[0], cy + h * a[1]))
         side_b = ((cx, cy), (cx + h * b[0], cy + h * b[1]))
-        # DESIGN §2 reference (tray, corner (1,1), "ccw"): hinge (0,1)-(1,1) +90 (side a),
+        # docs/design.md §2 reference (tray, corner (1,1), "ccw"): hinge (0,1)-(1,1) +90 (side a),
         # (1,0)-(1,1) +180 (side b, the flap lies against the bottom wall), diagonal −180.
         quarter_side, flat_side = (side_a, side_b) if turn == "ccw" else (side_b, side_a)
         if flap == "extend":

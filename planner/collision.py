@@ -1,4 +1,4 @@
-"""Tile–tile penetration in folded states and along motions (DESIGN §2, §3.2; issue 3).
+"""Tile–tile penetration in folded states and along motions (docs/design.md §2, §3.2, §3.10).
 
 Tiles are rigid zero-thickness triangles. Two tiles *penetrate* in one state when their
 interiors cross: their planes differ and the segments they cut from the planes' common line

@@ -1,4 +1,4 @@
-"""Continuous plan: a rigid folding motion from flat to a design (paper §3.2, DESIGN §3.2).
+"""Continuous plan: a rigid folding motion from flat to a design (paper §3.2, docs/design.md §3.2).
 
 The paper unfolds each target with a modified Rigid Origami Simulator and reverses the result.
 We do the same with Tachi's projected-gradient method ("Simulation of rigid origami", 2009):
@@ -13,7 +13,7 @@ We do the same with Tachi's projected-gradient method ("Simulation of rigid orig
   squares inverse, computed from the (slightly regularised) normal equations ``C Cᵀ`` —
   dense for small sheets, sparse LU (scipy) for large ones.
 
-Robustness through singular (flat-folded) states follows DESIGN §3.2 (a)–(c):
+Robustness through singular (flat-folded) states follows docs/design.md §3.2 (a)–(c):
 
 * a crease never passes ±180° (that is two tiles passing through each other): a crease the
   flow would push beyond is clamped at ±180° and *held* (removed from the unknowns);
@@ -155,7 +155,7 @@ def star_linkage(sector_angles_deg) -> Linkage:
 def closure_terms(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | None = None):
     """``(F, W)`` for the interior vertices ``rows`` (all when None) at fold angles ``rho`` (rad).
 
-    ``F[v] = Π_k Rot(d_k, ρ_k)`` (counter-clockwise product, DESIGN §2) and ``W[v, k]`` the 3-D
+    ``F[v] = Π_k Rot(d_k, ρ_k)`` (counter-clockwise product, docs/design.md §2) and ``W[v, k]`` the 3-D
     direction of the vertex's k-th crease in the frame of its first sector,
     ``R_0 … R_k d_k``: at a closed vertex ``Σ_k ρ̇_k W[v, k]`` is the angular velocity of the
     closure product, so these are the columns of Tachi's constraint matrix.
@@ -408,7 +408,7 @@ class _Flow:
         """One predictor–corrector step; returns ``(rho, free)`` or None when stuck.
 
         A crease the step would carry beyond ±π is clamped there and dropped from ``free``
-        (DESIGN §3.2 (a)); the corrector then runs on the remaining creases.
+        (docs/design.md §3.2 (a)); the corrector then runs on the remaining creases.
         """
         descent = self.descent(rho, free)
         if descent is None:
@@ -513,7 +513,7 @@ def _faces(design: Design, rho: np.ndarray) -> np.ndarray:
 
 
 def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:
-    """Group ``edges`` by the 3-D line their folded images lie on (DESIGN §3.2 (c)).
+    """Group ``edges`` by the 3-D line their folded images lie on (docs/design.md §3.2 (c)).
 
     Lines are compared by direction (sign-normalised) and foot point, rounded to 1e-6 sheet
     units; groups come largest first (the outermost fold of a stack creases every layer).
@@ -791,7 +791,7 @@ def continuous_plan(
     segments: bool = True,
     time_limit: float = 120.0,
 ) -> Motion:
-    """A rigid folding motion from flat to ``design`` (paper §3.2, DESIGN §3.2).
+    """A rigid folding motion from flat to ``design`` (paper §3.2, docs/design.md §3.2).
 
     Unfolds the design by Tachi's projected-gradient flow (module docstring) — holding creases
     at ±180° against the flow, releasing held creases one folded line at a time at stuck

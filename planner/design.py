@@ -1,4 +1,4 @@
-"""A target design: fold angles on the hinges of one box-pleat sheet (DESIGN §1, §2, §4).
+"""A target design: fold angles on the hinges of one box-pleat sheet (docs/design.md §1, §2, §4).
 
 A design is plain data: a sheet and ``fold_angles`` in degrees, one per edge (boundary edges 0),
 valley > 0, mountain < 0. Files list creases by lattice endpoints; a long straight crease is split
@@ -109,7 +109,7 @@ class Design:
     def oriented(self, orientation: str) -> "Design":
         """This design with a D4 element applied to the sheet (paper §6).
 
-        Mirrors keep every crease's sign (DESIGN §1), so angles move with their hinges unchanged.
+        Mirrors keep every crease's sign (docs/design.md §1), so angles move with their hinges unchanged.
         """
         o = self.sheet.orientation(orientation)
         a = np.zeros_like(self.fold_angles)

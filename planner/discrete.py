@@ -9,7 +9,7 @@ The discrete planner therefore
    of points in the plane", 2001 — the greedy sweep below is optimal);
 2. calls a crease *stationary* where its step value is 0 or its global minimum or maximum, a
    *pause* a time where every crease is stationary, and a *phase* the motion between two
-   consecutive pauses (DESIGN §3.3);
+   consecutive pauses (docs/design.md §3.3);
 3. records for each phase the creases whose step value changes in it, each with the angle it rests
    at during the phase's closing pause (median of its samples there) rounded to an actuator angle.
 
@@ -356,7 +356,7 @@ def step_functions(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> StepFunc
     Each step's value is chosen in its feasible interval ``[max − ε, min + ε]`` preferring, in
     order, 0, the crease's final angle, its sample maximum, its sample minimum, else the middle.
     Preferring these exact values makes flat and fully folded stretches exactly stationary
-    (DESIGN §3.3), so pauses do not depend on floating-point luck.
+    (docs/design.md §3.3), so pauses do not depend on floating-point luck.
     """
     return _step_functions(motion, epsilon)[0]
 

@@ -1,4 +1,4 @@
-"""SVG drawings of a plan (DESIGN §4): crease patterns, groups, actuators.
+"""SVG drawings of a plan (docs/design.md §4): crease patterns, groups, actuators.
 
 * :func:`crease_pattern_svg` — one design on its sheet: mountain red, valley blue (the paper's
   colours), ±180° solid and ±90° dashed, the unused grid faint.

@@ -1,4 +1,4 @@
-"""Folded states: rigid placement of every tile from the fold angles (paper §3.1, DESIGN §2).
+"""Folded states: rigid placement of every tile from the fold angles (paper §3.1, docs/design.md §2).
 
 Fix a root tile, walk the dual graph, compose one rotation per hinge crossed: crossing hinge u→v
 into the tile on its left rotates that tile by +ρ about the directed line u→v (valley > 0 lifts
@@ -127,7 +127,7 @@ class FacetWalk:
             d[:, :2] = c[ev[:, 1]] - c[ev[:, 0]]
             d /= np.linalg.norm(d, axis=1, keepdims=True)
             self.tree_e, self.p, self.d = e, p, d
-            # crossing u→v into the tile on its left turns that tile by +ρ about u→v (DESIGN §2)
+            # crossing u→v into the tile on its left turns that tile by +ρ about u→v (docs/design.md §2)
             self.sign = np.where(label[ef[e, 0]] == child, 1.0, -1.0)
             slot = np.full(n, -1)
             slot[child] = np.arange(len(child))

@@ -2,7 +2,7 @@
 
 Designs of different resolutions share the sheet at the least common multiple of their
 resolutions (each hinge of an ``n × n`` design becomes ``s`` hinges of the ``s·n × s·n`` sheet,
-DESIGN §1). An *angled edge* is a pair (hinge, actuator angle); the *angled union* holds every
+docs/design.md §1). An *angled edge* is a pair (hinge, actuator angle); the *angled union* holds every
 angled edge some phase of some design commands. Its *signature* is the sorted list of (design,
 phase) pairs that command it; angled edges with equal signatures are always switched together, so
 wiring each distinct signature as one electrical *group* gives every phase as a union of groups,

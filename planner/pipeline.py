@@ -1,9 +1,9 @@
 """The planning pipeline: designs → one sheet, its groups, actuators and phased plan (paper Fig. 2).
 
-:func:`plan` composes the stages of DESIGN §3 — continuous plan per design (§3.2), discrete
+:func:`plan` composes the stages of docs/design.md §3 — continuous plan per design (§3.2), discrete
 plan (§3.3), common scale (§4), orientation search (§6), groups and actuators (§4, Theorem 1),
 threading for the thread model (§5) — and returns a frozen :class:`Plan` that holds every
-intermediate result and renders the output files (DESIGN §4). The CLI, the REST API and the
+intermediate result and renders the output files (docs/design.md §4). The CLI, the REST API and the
 viewer all call this one function. Motions are planned once per design, in the design's own
 frame; scaling and orienting only permute hinges of the resulting phase plans.
 """
@@ -39,7 +39,7 @@ Progress = Callable[[str, float], None]
 
 @dataclass(frozen=True, eq=False)
 class Plan:
-    """A complete plan for one sheet and k designs (DESIGN §3, §4).
+    """A complete plan for one sheet and k designs (docs/design.md §3, §4).
 
     ``designs``, ``motions`` and ``phases`` are per design, scaled to the common ``sheet`` and
     oriented by ``orientations``; ``scales`` the integer refinement of each; ``groups`` the
@@ -69,7 +69,7 @@ class Plan:
 
     def files(self) -> dict[str, bytes]:
         """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
-        as a FOLD animation and its folded shape as STL and GLB (DESIGN §4)."""
+        as a FOLD animation and its folded shape as STL and GLB (docs/design.md §4)."""
         from . import drawings
         from .folded_state import folded_state
         from .formats.fold import write_motion_fold
@@ -367,7 +367,7 @@ def _num(a) -> float | int:
 
 
 def plan_json(p: Plan, source_sheets: Sequence[Sheet]) -> dict:
-    """The ``selffold.plan/1`` document (DESIGN §4). Design and phase indices are 0-based."""
+    """The ``selffold.plan/1`` document (docs/design.md §4). Design and phase indices are 0-based."""
     s = p.sheet
     gp = p.group_plan
     designs = []

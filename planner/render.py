@@ -3,7 +3,7 @@
 Tiles are drawn with the sheet's two sides in two colours (top side, the +z side of the flat
 sheet, in warm paper; bottom side in grey-blue), so layers folded over show which way they face.
 Creases are drawn along their folded position in the paper's colours: mountain red, valley blue
-(DESIGN §2). mplot3d sorts polygons by depth one by one, so stacked coincident layers can show
+(docs/design.md §2). mplot3d sorts polygons by depth one by one, so stacked coincident layers can show
 either colour; it is a picture, not a proof — the tests check the geometry.
 """
 

@@ -1,4 +1,4 @@
-"""The box-pleat sheet: lattice vertices, hinges and triangular tiles as arrays (DESIGN §1).
+"""The box-pleat sheet: lattice vertices, hinges and triangular tiles as arrays (docs/design.md §1).
 
 A sheet of ``nx × ny`` unit squares has vertex ``(i, j)`` for ``0 ≤ i ≤ nx, 0 ≤ j ≤ ny``; square
 ``(i, j)`` carries the diagonal ``(i, j)–(i+1, j+1)`` ("/") when ``i + j`` is even, else
@@ -62,7 +62,7 @@ class Orientation:
     """A D4 element acting on one sheet: where each vertex, edge and tile goes.
 
     ``edges[e]`` is the index of the image of edge ``e`` (same for ``vertices`` and ``faces``).
-    Fold angles are direction-free (DESIGN §2), so an edge permutation carries them exactly.
+    Fold angles are direction-free (docs/design.md §2), so an edge permutation carries them exactly.
     """
 
     name: str
@@ -359,7 +359,7 @@ class Sheet:
         """(E, s): the fine edges of ``refine(s)`` that make up each edge of this sheet.
 
         Exact for every integer s: the alternating diagonals of square (i, j) scaled by s run
-        through fine squares of the same parity (DESIGN §1).
+        through fine squares of the same parity (docs/design.md §1).
         """
         fine = self.refine(s)
         c = self.vertices_coords[self.edges_vertices]  # (E, 2, 2)

@@ -1,4 +1,4 @@
-"""Threading planner and thread-actuator placement (paper §5, Theorems 2–4; DESIGN §3.6–3.7).
+"""Threading planner and thread-actuator placement (paper §5, Theorems 2–4; docs/design.md §3.6–3.7).
 
 In the thread model every tile has a hole at each of its three corners. A thread of group ``i``
 closes a ±180° crease ``(u, v)`` by passing through the two holes next to ``u`` (or next to ``v``)
@@ -31,7 +31,7 @@ from .twosat import Implication, solve_2sat
 FLAT_FOLD = 180.0
 ANGLE_TOL = 1e-6
 
-#: Clause kinds, numbered as in DESIGN §3.6.
+#: Clause kinds, numbered as in docs/design.md §3.6.
 CLOSE_AT_AN_END, ONE_GROUP_PER_HOLE_PAIR, SHARED_HOLE = 1, 2, 3
 
 
@@ -128,7 +128,7 @@ class Threading:
 
     # ------------------------------------------------------------------ output
     def to_json(self) -> dict:
-        """``{"threads": [...], "actuators": [...], "dropped": [...]}`` (plan.json, DESIGN §4)."""
+        """``{"threads": [...], "actuators": [...], "dropped": [...]}`` (plan.json, docs/design.md §4)."""
         s = self.sheet
         c = s.vertices_coords.tolist()
         tiles = np.sort(s.faces_vertices, axis=1)  # vertex order = lexicographic lattice order
@@ -160,7 +160,7 @@ class Threading:
 
 @dataclass(frozen=True)
 class ThreadingFormula:
-    """The 2-CNF of DESIGN §3.6 for the ±180° folds of some groups.
+    """The 2-CNF of docs/design.md §3.6 for the ±180° folds of some groups.
 
     Variable ``2 f + s`` is x(u, v, i) for fold ``f`` (group ``folds_group[f]``, hinge
     ``folds_edge[f]``) closed at end ``s`` of its edge (``u = edges_vertices[e, s]``).
@@ -267,7 +267,7 @@ def _fold_table(sheet: Sheet, groups) -> tuple[np.ndarray, np.ndarray, np.ndarra
 
 
 def threading_formula(sheet: Sheet, groups: Sequence[Sequence[tuple[int, float]]]) -> ThreadingFormula:
-    """The 2-CNF whose models are the threadings of these groups (paper §5, DESIGN §3.6).
+    """The 2-CNF whose models are the threadings of these groups (paper §5, docs/design.md §3.6).
 
     For every kept fold f = (hinge (u, v), group i): (1) ``x(u,v,i) ∨ x(v,u,i)``; (2) for every
     other group j folding the same hinge, ``¬x(u,v,i) ∨ ¬x(u,v,j)`` and the same at v; (3) for

@@ -1,4 +1,4 @@
-"""User-supplied folding motions: read, validate, and use in place of the computed plan (issue 3).
+"""User-supplied folding motions: read, validate, and use in place of the computed plan (docs/design.md §3.2).
 
 Two formats are accepted.
 
@@ -20,7 +20,7 @@ the design refines by an integer factor.
 The header is ``time`` then one column per crease, named by its lattice endpoints as
 ``(i0,j0)-(i1,j1)`` (the commas inside the parentheses do not split columns; quoting is allowed)
 or ``i0 j0 i1 j1``. A long straight crease stands for all the unit hinges on it. Cells are fold
-angles in degrees (valley > 0, DESIGN §2); hinges not listed stay at 0. Times must increase.
+angles in degrees (valley > 0, docs/design.md §2); hinges not listed stay at 0. Times must increase.
 
 Validation (:func:`validate_motion`), in this order, each failure a one-line error naming the
 frame (file frame index, or CSV line) and the vertex, hinge or tiles:

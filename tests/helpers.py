@@ -8,7 +8,7 @@ from planner.sheet import sheet_for
 
 
 def tray4(branch: str = "inside", wall: float = 90.0, corner: tuple[float, float, float] | None = None) -> Design:
-    """DESIGN §2's 4 × 4 tray: base [1,3]², four walls, corner gadgets 4-fold symmetric.
+    """docs/design.md §2's 4 × 4 tray: base [1,3]², four walls, corner gadgets 4-fold symmetric.
 
     ``corner`` = (wall-side hinge, diagonal, other hinge); default the final state of ``branch``.
     """

@@ -375,7 +375,7 @@ def test_real_pipeline_in_worker_processes(tmp_path):
         assert final["metrics"]["actuators"] == pj["metrics"]["actuators"]
         view = client.get(f"/api/plans/{final['id']}/view").json()
         (d,) = view["designs"]
-        assert len(d["creases"]) == 20  # DESIGN §2 tray: 20 creased unit hinges
+        assert len(d["creases"]) == 20  # docs/design.md §2 tray: 20 creased unit hinges
 
 
 # ------------------------------------------------------------------------ serve()

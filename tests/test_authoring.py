@@ -152,7 +152,7 @@ def test_box_scales_with_the_sheet():
     list(itertools.product(["inside", "outside", "extend"], ["up", "down"], ["ccw", "cw"])),
 )
 def test_every_box_variant_closes_with_walls_at_right_angles(flaps, walls, turn):
-    # Tucked-in flaps must be lower than the base is wide (DESIGN §3 (d)): a square base for them.
+    # Tucked-in flaps must be lower than the base is wide (docs/design.md §3.2 (d)): a square base for them.
     (nx, ny), (x0, y0, x1, y1) = ((8, 8), (2, 2, 6, 6)) if flaps == "inside" else ((8, 6), (2, 2, 6, 4))
     d = author("box", nx, ny, [Box((x0, y0, x1, y1), 2, flaps=flaps, walls=walls, turn=turn)])
     st = folded_state(d)

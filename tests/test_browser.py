@@ -57,7 +57,7 @@ def live_app(tmp_path):
 
 
 def _sample_file(tmp_path) -> Path:
-    """A sample's design file if the samples are installed, else the DESIGN §2 tray."""
+    """A sample's design file if the samples are installed, else the docs/design.md §2 tray."""
     root = Path(__file__).resolve().parent.parent / "samples"
     if (root / "tray.json").exists():
         return root / "tray.json"

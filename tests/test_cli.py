@@ -37,7 +37,7 @@ def test_fold_writes_a_folded_form_matching_the_design(capsys, tmp_path, tray_fi
     assert folded, "a foldedForm frame"
     coords = np.array(folded[0].get("vertices_coords", fold["vertices_coords"]), float)
     assert coords.shape[1] == 3
-    # the sheet corner (0,0) sits on a wall-top midpoint (DESIGN §2), up to the file's vertex order
+    # the sheet corner (0,0) sits on a wall-top midpoint (docs/design.md §2), up to the file's vertex order
     assert np.isclose(np.linalg.norm(coords - [2, 1, 1], axis=1), 0, atol=1e-9).any()
     angles = sorted(a for a in fold["edges_foldAngle"] if a)
     assert angles.count(-180) == 4 and angles.count(180) == 4 and angles.count(90) == 8 + 4

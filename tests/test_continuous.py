@@ -33,7 +33,7 @@ def _sectors(rng):
 
 @pytest.mark.parametrize("seed", range(6))
 def test_degree4_mode_I_tan_law(seed):
-    """DESIGN §3.2: sectors (α, β, π−α, π−β); mode I ρ3 = ρ1, ρ4 = −ρ2, tan(ρ2/2) = −p tan(ρ1/2)."""
+    """docs/design.md §3.2: sectors (α, β, π−α, π−β); mode I ρ3 = ρ1, ρ4 = −ρ2, tan(ρ2/2) = −p tan(ρ1/2)."""
     rng = np.random.default_rng(seed)
     a, b = _sectors(rng)
     link = star_linkage(np.degrees([a, b, math.pi - a, math.pi - b]))
@@ -147,7 +147,7 @@ def test_tray_unfolds_on_its_branch(branch):
 
 
 def _tall_box(flaps):
-    """6 × 6 box: base [2,4]² (2 wide), walls 2 high, corner flaps 2 high (DESIGN §3.2 (d))."""
+    """6 × 6 box: base [2,4]² (2 wide), walls 2 high, corner flaps 2 high (docs/design.md §3.2 (d))."""
     sign = 1 if flaps == "inside" else -1
     base = [((2, 2), (4, 2)), ((4, 2), (4, 4)), ((2, 4), (4, 4)), ((2, 2), (2, 4))]
     d = Design.from_creases("tall box", 6, 6, [Crease(p, q, 90) for p, q in base])

@@ -50,7 +50,7 @@ def test_line_fold_matches_closed_form():
         assert state.max_closure < 1e-12
 
 
-P = np.sqrt(2) - 1  # DESIGN §3: box-pleat p = -q = √2 − 1 for α = 45°, β = 90°
+P = np.sqrt(2) - 1  # docs/design.md §3: box-pleat p = -q = √2 − 1 for α = 45°, β = 90°
 
 
 def _degree4(r1, r2, r3, r4):

@@ -17,7 +17,7 @@ def _r90(p):  # quarter turn of the 4 × 4 sheet about its centre
 
 
 def _tray() -> Design:
-    """DESIGN §2's checked reference: the 4 × 4 tray, corner flaps tucked inside."""
+    """docs/design.md §2's checked reference: the 4 × 4 tray, corner flaps tucked inside."""
     creases = [Crease((1, 1), (3, 1), 90), Crease((3, 1), (3, 3), 90), Crease((3, 3), (1, 3), 90), Crease((1, 3), (1, 1), 90)]
     corner = [((1, 0), (1, 1), 90), ((0, 0), (1, 1), -180), ((0, 1), (1, 1), 180)]  # wall side, diagonal, other
     for _ in range(4):

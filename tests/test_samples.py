@@ -1,4 +1,4 @@
-"""The bundled sample designs (issue 2, item 6): valid, on actuator angles, no crossing tiles,
+"""The bundled sample designs: valid, on actuator angles, no crossing tiles,
 and each the object it claims to be (checked on the folded geometry, not on pictures)."""
 
 import importlib.util

@@ -411,7 +411,7 @@ def test_theorem3_constructive_worst_case(shape):
 
 
 def test_tray_threads_one_per_corner():
-    """DESIGN §2's checked 4 × 4 tray, as one group: its eight ±180° corner folds pair up around
+    """docs/design.md §2's checked 4 × 4 tray, as one group: its eight ±180° corner folds pair up around
     the four base corners (valley corner hinge, mountain diagonal, consecutive), so four threads
     of two crossings each suffice — the fewest possible, as no thread leaves its vertex — and
     its twelve 90° folds are left out."""

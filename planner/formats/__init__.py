@@ -1,4 +1,4 @@
-"""File formats, one module each (DESIGN §4): design JSON, FOLD, SVG, meshes.
+"""File formats, one module each (docs/design.md §4): design JSON, FOLD, SVG, meshes.
 
 ``read_design_bytes`` reads any supported design file (by extension, else by content);
 ``load_design`` takes what a user types: a file path or a sample name.

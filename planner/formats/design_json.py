@@ -1,4 +1,4 @@
-"""Design JSON, schema ``selffold.design/1`` (DESIGN §4).
+"""Design JSON, schema ``selffold.design/1`` (docs/design.md §4).
 
 ``{"schema": "selffold.design/1", "name": "tray", "sheet": {"nx": 4, "ny": 4},
 "creases": [{"from": [1, 1], "to": [3, 1], "angle": 90}, …], "description": "…"}``

@@ -1,10 +1,10 @@
-"""FOLD import and export (DESIGN §4; spec: ``../shared/external/fold-spec/spec.md``).
+"""FOLD import and export (docs/design.md §4; spec: https://github.com/edemaine/fold/blob/main/doc/spec.md).
 
 Import turns a FOLD crease pattern into a :class:`Design` by finding the coarsest box-pleat grid
 that carries it: the boundary (``"B"`` edges) must be an axis-aligned rectangle, which becomes
 the sheet; every crease must run at 0°, 45°, 90° or 135° and end on a lattice point of the grid
 ``nx × ny`` with unit ``u = width / nx = height / ny``; and every diagonal must lie on the
-alternating-diagonal pattern (its lattice points have even ``i + j``, DESIGN §1). The smallest
+alternating-diagonal pattern (its lattice points have even ``i + j``, docs/design.md §1). The smallest
 such ``nx`` is found for all candidates at once (vectorised over ``nx = 1 … MAX_SIDE``), with a
 tolerance that absorbs the rounding noise of real files (3 decimals, float32). Collinear pieces
 of one crease (split by a T-junction, or by a vertex of an edge that is not on the grid) are merged
@@ -896,7 +896,7 @@ class FoldFrames:
 
 
 def edges_fold_angle_from_coords(sheet: Sheet, vertices_coords: np.ndarray, signs: np.ndarray | None = None) -> np.ndarray:
-    """Fold angle (degrees) of every edge from 3-D vertex positions (FOLD's rule, DESIGN §2).
+    """Fold angle (degrees) of every edge from 3-D vertex positions (FOLD's rule, docs/design.md §2).
 
     Crossing hinge u→v into the tile on its left rotates that tile by +ρ about u→v, so with
     n_L, n_R the tiles' normals and d the folded direction of u→v, ρ = atan2((n_R × n_L)·d,
@@ -973,7 +973,7 @@ def _in_polygon(pts: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> np.ndar
 def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     """The imported design plus every other frame as fold angles (and 3-D coordinates) on its sheet.
 
-    For a user-supplied motion (DESIGN §3: "A user may also supply the motion (FOLD
+    For a user-supplied motion (docs/design.md §3: "A user may also supply the motion (FOLD
     ``file_frames``)"): frames are returned in file order without the crease-pattern frame. A
     frame that only moves the vertices gets its angles from the coordinates
     (:func:`edges_fold_angle_from_coords`; the sign at ±180° from its ``edges_assignment``). A

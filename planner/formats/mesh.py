@@ -1,4 +1,4 @@
-"""The folded shape as a triangle mesh: STL and GLB (DESIGN §4).
+"""The folded shape as a triangle mesh: STL and GLB (docs/design.md §4).
 
 One triangle per tile, with the tile's own three corners (vertices are not welded), so flat
 shading shows every fold and an invalid state still shows what each tile's placement is. GLB

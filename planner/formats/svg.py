@@ -1,4 +1,4 @@
-"""SVG crease patterns with Origami Simulator's conventions (DESIGN §4).
+"""SVG crease patterns with Origami Simulator's conventions (docs/design.md §4).
 
 Colours (Origami Simulator's ``typeForStroke``): red mountain, blue valley, black border, yellow
 triangulation / facet lines (flat), magenta "hinge", an undriven crease (flat on a self-folding
@@ -15,7 +15,7 @@ uniform scale and offset, which the grid fit ignores (with ``preserveAspectRatio
 non-uniform stretch is applied); nested ``<svg>`` viewports are treated as groups (their x, y
 and viewBox are not applied), ``<use>`` and text draw nothing, and curved path commands are refused. Lines that cross or meet mid-segment need no explicit
 splitting: each crease is mapped to every unit hinge it covers, so a crossing is simply a lattice
-vertex shared by both (DESIGN §1: on the grid, crossings of grid lines and diagonals of matching
+vertex shared by both (docs/design.md §1: on the grid, crossings of grid lines and diagonals of matching
 parity are lattice points).
 
 Axis convention: SVG's y axis points down; the design's points up. Lattice point (i, j) is drawn
