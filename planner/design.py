@@ -15,7 +15,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 from .errors import DesignError
-from .sheet import Sheet, sheet_for
+from .sheet import Sheet, orient_angles, sheet_for
 
 #: Actuator angles of the paper's sheets (degrees).
 ACTUATOR_ANGLES = (-180.0, -90.0, 0.0, 90.0, 180.0)
@@ -111,10 +111,7 @@ class Design:
 
         Mirrors keep every crease's sign (docs/design.md §1), so angles move with their hinges unchanged.
         """
-        o = self.sheet.orientation(orientation)
-        a = np.zeros_like(self.fold_angles)
-        a[o.edges] = self.fold_angles
-        root = None if self.root is None else int(o.faces[self.root])
+        a, root = orient_angles(self.sheet, orientation, self.fold_angles, self.root)
         return Design(self.name, self.sheet, a, self.description, root)
 
     def refined(self, s: int) -> "Design":

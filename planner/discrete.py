@@ -39,6 +39,7 @@ import numpy as np
 
 from .design import Design, snap_to_actuator_angle
 from .motion import Motion
+from .sheet import orient_angles
 
 #: Default tolerance ε in degrees. The continuous planner caps each crease's change per sample at
 #: about 1° and closes to ~1e-8, so 5° absorbs its numerical wobble and keeps the step count at
@@ -443,9 +444,7 @@ class PhasePlan:
             return self
         d = self.design
         o = sheet_orientation(d.sheet, orientation)
-        a = np.zeros_like(d.fold_angles)
-        a[o.edges] = d.fold_angles  # as Design.oriented, with the cached permutation
-        root = None if d.root is None else int(o.faces[d.root])
+        a, root = orient_angles(d.sheet, orientation, d.fold_angles, d.root)
         design = Design(d.name, d.sheet, a, d.description, root)
         return self._mapped(design, lambda e, ang: (o.edges[e], ang))
 

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .design import Design
+from .sheet import orient_angles
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,9 +51,7 @@ class Motion:
 
     def oriented(self, orientation: str) -> "Motion":
         """The same motion on the sheet turned by a D4 element (a permutation of edges)."""
-        o = self.design.sheet.orientation(orientation)
-        a = np.zeros_like(self.fold_angles)
-        a[:, o.edges] = self.fold_angles
+        a, _ = orient_angles(self.design.sheet, orientation, self.fold_angles)
         return Motion(self.design.oriented(orientation), self.times, a, self.closure, dict(self.info))
 
     def refined(self, s: int) -> "Motion":

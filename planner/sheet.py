@@ -57,6 +57,17 @@ def inverse_orientation(a: str) -> str:
     return next(b for b in ORIENTATIONS if compose_orientations(a, b) == "id")
 
 
+def orient_angles(sheet: "Sheet", orientation: str, angles, root: int | None = None):
+    """``(angles', root')``: fold angles (..., E) and root tile carried by the D4 element
+    ``orientation`` of ``sheet`` (paper §6). Mirrors keep every crease's sign (docs/design.md §1),
+    so angles move with their hinges unchanged; ``root`` None stays None (the centre tile)."""
+    o = sheet.orientation(orientation)
+    angles = np.asarray(angles)
+    a = np.zeros_like(angles)
+    a[..., o.edges] = angles
+    return a, (None if root is None else int(o.faces[root]))
+
+
 @dataclass(frozen=True)
 class Orientation:
     """A D4 element acting on one sheet: where each vertex, edge and tile goes.
@@ -151,7 +162,7 @@ class Sheet:
 
     def edge_indices(self, u, v) -> np.ndarray:
         """Edge index for vertex-index pairs (either order); -1 where no such edge exists."""
-        u, v = np.asarray(u), np.asarray(v)
+        u, v = np.asarray(u, np.int64), np.asarray(v, np.int64)  # keys pass 2³¹ beyond 215 × 215
         lo, hi = np.minimum(u, v), np.maximum(u, v)
         keys = lo * self.num_vertices + hi
         sorted_keys, order = self._edge_keys
