@@ -35,7 +35,7 @@ import numpy as np
 from ..design import Design
 from ..errors import FormatError
 from .design_json import long_runs
-from .fold import design_from_fit, fit_box_pleat_grid
+from .grid_fit import design_from_fit, fit_box_pleat_grid
 
 #: Grid unit of exported drawings (px).
 EXPORT_UNIT = 20.0
