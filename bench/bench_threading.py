@@ -2,7 +2,7 @@
 
 Run by hand: ``python bench/bench_threading.py``. Targets: ≤ 2 ms to thread the groups of three
 8 × 8 designs; ≤ 0.3 s for a 64 × 64 sheet with every hinge creased; time linear in the sheet
-(16, 32, 64, 128). Times are the median of repeated runs of :func:`planner.threading.threading`
+(16, 32, 64, 128). Times are the median of repeated runs of :func:`planner.threads.threading_plan`
 (formula, 2-SAT, threads, actuators), one core; ``validate_threading`` is run once per case.
 
 The three 8 × 8 designs are synthetic stand-ins with the shape of the paper's airplane, boat and
@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 from planner.design import Crease, Design  # noqa: E402
 from planner.sheet import Sheet  # noqa: E402
-from planner.threading import threading, threading_formula, validate_threading  # noqa: E402
+from planner.threads import threading_formula, threading_plan, validate_threading  # noqa: E402
 
 
 def _design(name, creases):
@@ -84,11 +84,11 @@ def every_hinge(n, mixed=False, seed=0):
 
 
 def timed(sheet, groups, repeats):
-    threading(sheet, groups)  # warm: per-sheet hole topology is cached
+    threading_plan(sheet, groups)  # warm: per-sheet hole topology is cached
     times = []
     for _ in range(repeats):
         t = time.perf_counter()
-        th = threading(sheet, groups)
+        th = threading_plan(sheet, groups)
         times.append(time.perf_counter() - t)
     return th, statistics.median(times), min(times)
 
@@ -119,7 +119,7 @@ def main():
         for _ in range(200):
             t = time.perf_counter()
             try:
-                threading(sheet, groups)
+                threading_plan(sheet, groups)
             except type(err):
                 pass
             times.append(time.perf_counter() - t)

@@ -7,6 +7,9 @@
   side by side; bidirectional hinges are marked with a ring.
 * :func:`actuators_svg` — one bar per edge actuator, coloured by the direction it drives
   (valley only, mountain only, both), bidirectional ones ringed.
+* :func:`threads_svg` — a threading of the thread model: holes, thread routes, thread actuators.
+
+Colours come from :mod:`planner.colours`.
 
 The sheet's y axis points up (lattice j), SVG's down, so y is flipped. Every element carries a
 ``class`` naming what it is (``crease mountain``, ``group g3``, ``actuator bidirectional``…) so
@@ -15,38 +18,23 @@ the drawings can be styled and tested.
 
 from __future__ import annotations
 
-import colorsys
 from html import escape
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
+from .colours import BIDIRECTIONAL, BOUNDARY, GRID, MOUNTAIN, VALLEY, group_colours
 from .design import Design
 from .sheet import Sheet
 
-MOUNTAIN, VALLEY, BOTH = "#d62728", "#1f5fd6", "#8e24aa"
-GRID, BOUNDARY = "#d0d0d0", "#000000"
-
-#: Qualitative palette (Tableau 10, then Kelly's) for groups; beyond it, golden-ratio hues.
-_PALETTE = (
-    "#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
-    "#bcbd22", "#17becf", "#f3c300", "#875692", "#f38400", "#a1caf1", "#be0032", "#c2b280",
-    "#848482", "#008856", "#e68fac", "#0067a5",
-)
-
-
-def group_colours(n: int) -> list[str]:
-    """``n`` distinct colours: the palette, then hues spaced by the golden ratio."""
-    out = list(_PALETTE[:n])
-    k = 0
-    while len(out) < n:
-        h = (0.137 + 0.618033988749895 * k) % 1.0
-        r, g, b = colorsys.hls_to_rgb(h, 0.45 + 0.15 * (k % 2), 0.75)
-        c = f"#{int(r * 255):02x}{int(g * 255):02x}{int(b * 255):02x}"
-        if c not in out:
-            out.append(c)
-        k += 1
-    return out
+__all__ = [
+    "actuators_svg",
+    "crease_pattern_svg",
+    "group_colours",
+    "groups_svg",
+    "plan_drawings",
+    "threads_svg",
+]
 
 
 class _Canvas:
@@ -92,7 +80,7 @@ class _Canvas:
         (x0, y0), (x1, y1) = self.xy(p), self.xy(q)
         self.parts.append(
             f'<circle class="{cls}" cx="{(x0 + x1) / 2:.2f}" cy="{(y0 + y1) / 2:.2f}" r="{r:.2f}" '
-            f'fill="none" stroke="{BOTH}" stroke-width="1.6"/>'
+            f'fill="none" stroke="{BIDIRECTIONAL}" stroke-width="1.6"/>'
         )
 
     def svg(self, title: str) -> str:
@@ -161,13 +149,13 @@ def groups_svg(group_plan, unit: float | None = None, names: Sequence[str] | Non
         sig = ", ".join(f"{names[d] if names else d}:{p}" for d, p in g.signature)
         cv.text(x + 20, y, f"G{g.id}: {len(g.folds)} folds — {sig}", cls="legend-label", size=11)
     y = 24 + 18 * (len(gs) + 1)
-    cv.parts.append(f'<circle class="legend bidirectional" cx="{x + 7:.2f}" cy="{y - 5:.2f}" r="6" fill="none" stroke="{BOTH}" stroke-width="1.6"/>')
+    cv.parts.append(f'<circle class="legend bidirectional" cx="{x + 7:.2f}" cy="{y - 5:.2f}" r="6" fill="none" stroke="{BIDIRECTIONAL}" stroke-width="1.6"/>')
     cv.text(x + 20, y, f"bidirectional hinge ({len(group_plan.bidirectional_edges)})", cls="legend-label", size=11)
     return cv.svg("groups")
 
 
 def actuators_svg(group_plan, unit: float | None = None) -> str:
-    """One bar per edge actuator: blue drives valley only, red mountain only, purple both."""
+    """One bar per edge actuator: blue drives valley only, red mountain only, orange both."""
     s = group_plan.sheet
     u = _unit(s, unit)
     cv = _Canvas(s, u, 20.0, legend_width=240.0, legend_rows=5)
@@ -188,23 +176,23 @@ def actuators_svg(group_plan, unit: float | None = None) -> str:
         sg = signs.get(e, set())
         kind = "bidirectional" if e in bi else ("valley" if sg == {True} else "mountain" if sg == {False} else "unfold")
         counts[kind] += 1
-        colour = {"valley": VALLEY, "mountain": MOUNTAIN, "bidirectional": BOTH, "unfold": "#555555"}[kind]
+        colour = {"valley": VALLEY, "mountain": MOUNTAIN, "bidirectional": BIDIRECTIONAL, "unfold": "#555555"}[kind]
         cv.line(p2, q2, f"actuator {kind}", colour, 0.16 * u, title=f"actuator {s.edge_label(e)} ({kind})")
         if kind == "bidirectional":
             cv.ring(p, q, "bidirectional", 0.22 * u)
     x = s.nx * u + 2 * 20.0 + 8
     cv.text(x, 24, f"{len(group_plan.edge_actuators)} edge actuators", weight="bold")
-    for k, (kind, colour) in enumerate((("valley", VALLEY), ("mountain", MOUNTAIN), ("bidirectional", BOTH))):
+    for k, (kind, colour) in enumerate((("valley", VALLEY), ("mountain", MOUNTAIN), ("bidirectional", BIDIRECTIONAL))):
         y = 24 + 18 * (k + 1)
         cv.parts.append(f'<rect class="legend {kind}" x="{x:.2f}" y="{y - 10:.2f}" width="14" height="10" fill="{colour}"/>')
         cv.text(x + 20, y, f"{kind} ({counts[kind]})", cls="legend-label", size=11)
     return cv.svg("edge actuators")
 
 
-def plan_drawings(plan) -> dict[str, str]:
-    """Every drawing of a :class:`planner.pipeline.Plan` by file name."""
-    from .pipeline import file_stem
-
+def plan_drawings(plan, file_stem: Callable[[str], str]) -> dict[str, str]:
+    """Every drawing of a :class:`planner.pipeline.Plan` by file name; ``file_stem`` makes a
+    design name safe as a file name (the plan's own naming, passed in so that this module does
+    not import the pipeline)."""
     out = {}
     for d in plan.designs:
         out[f"crease-{file_stem(d.name)}.svg"] = crease_pattern_svg(d)
@@ -212,5 +200,107 @@ def plan_drawings(plan) -> dict[str, str]:
     out["groups.svg"] = groups_svg(plan.group_plan, names=names)
     out["actuators.svg"] = actuators_svg(plan.group_plan)
     if plan.threading is not None:
-        out["threads.svg"] = plan.threading.svg()
+        out["threads.svg"] = threads_svg(plan.threading)
     return out
+
+
+def threads_svg(th, scale: float | None = None) -> str:
+    """A threading (:class:`planner.threads.Threading`) drawn on its sheet (paper §5,
+    docs/design.md §3.6–3.7): grid, creases, holes, thread routes (on top solid, underneath
+    dashed) and thread actuators as bars, each thread in its group's colour (as in
+    :func:`groups_svg`)."""
+    s = th.sheet
+    if scale is None:
+        scale = max(10.0, min(140.0, 900.0 / max(s.nx, s.ny)))
+    m = scale * 0.6
+    width, height = s.nx * scale + 2 * m, s.ny * scale + 2 * m + 3.2 * max(6.0, min(0.22 * scale, (s.nx * scale + 2 * m) / 60.0))
+    c = s.vertices_coords.astype(float)
+
+    def xy(p):
+        return m + p[..., 0] * scale, m + (s.ny - p[..., 1]) * scale
+
+    fv = s.faces_vertices
+    centroid = c[fv].mean(axis=1)
+    hole_pos = c[fv] + 0.3 * (centroid[:, None, :] - c[fv])  # (F, 3, 2)
+    hole_pos = hole_pos.reshape(-1, 2)
+    out = [
+        f'<svg xmlns="http://www.w3.org/2000/svg" width="{width:.0f}" height="{height:.0f}" '
+        f'viewBox="0 0 {width:.2f} {height:.2f}">',
+        f'<rect width="{width:.2f}" height="{height:.2f}" fill="white"/>',
+        f"<title>threading: {th.num_threads} threads, {th.num_threads} thread actuators</title>",
+    ]
+    ev = s.edges_vertices
+    x0, y0 = xy(c[ev[:, 0]])
+    x1, y1 = xy(c[ev[:, 1]])
+    hinge = s.edges_is_hinge
+    lines = []
+    for k in range(s.num_edges):
+        stroke = GRID if hinge[k] else BOUNDARY
+        w = 0.01 * scale if hinge[k] else 0.03 * scale
+        lines.append(f'<line x1="{x0[k]:.2f}" y1="{y0[k]:.2f}" x2="{x1[k]:.2f}" y2="{y1[k]:.2f}" stroke="{stroke}" stroke-width="{w:.2f}"/>')
+    out.append('<g id="grid">' + "".join(lines) + "</g>")
+    creases = []
+    for e, a in zip(th.folds_edge.tolist(), th.folds_angle.tolist()):
+        colour = VALLEY if a > 0 else MOUNTAIN
+        creases.append(
+            f'<line x1="{x0[e]:.2f}" y1="{y0[e]:.2f}" x2="{x1[e]:.2f}" y2="{y1[e]:.2f}" stroke="{colour}" '
+            f'stroke-opacity="0.5" stroke-width="{0.03 * scale:.2f}"/>'
+        )
+    for d in th.dropped:  # folds the thread model leaves to edge actuators: dotted
+        e, colour = d.edge, VALLEY if d.angle > 0 else MOUNTAIN
+        creases.append(
+            f'<line x1="{x0[e]:.2f}" y1="{y0[e]:.2f}" x2="{x1[e]:.2f}" y2="{y1[e]:.2f}" stroke="{colour}" '
+            f'stroke-opacity="0.35" stroke-width="{0.02 * scale:.2f}" '
+            f'stroke-dasharray="{0.05 * scale:.2f},{0.05 * scale:.2f}"><title>{d.angle:g}° not threaded</title></line>'
+        )
+    out.append('<g id="creases">' + "".join(creases) + "</g>")
+    hx, hy = xy(hole_pos)
+    used = np.zeros(len(hole_pos), dtype=bool)
+    used[th.holes] = True
+    r = 0.045 * scale
+    circles = [
+        f'<circle cx="{hx[h]:.2f}" cy="{hy[h]:.2f}" r="{r:.2f}" fill="{"#333333" if used[h] else "none"}" '
+        f'stroke="#888888" stroke-width="{0.01 * scale:.2f}"/>'
+        for h in range(len(hole_pos))
+    ]
+    out.append('<g id="holes">' + "".join(circles) + "</g>")
+    palette = group_colours(len(th.group_ids))
+    routes = []
+    for t in th.threads:
+        colour = palette[t.group]
+        segs = []
+        for k, side in enumerate(t.sides):
+            a, b = t.holes[k], t.holes[k + 1]
+            dash = "" if side == "top" else f' stroke-dasharray="{0.03 * scale:.2f},{0.025 * scale:.2f}"'
+            segs.append(
+                f'<line x1="{hx[a]:.2f}" y1="{hy[a]:.2f}" x2="{hx[b]:.2f}" y2="{hy[b]:.2f}" stroke="{colour}" '
+                f'stroke-width="{0.03 * scale:.2f}" stroke-linecap="butt"{dash}/>'
+            )
+        routes.append(f'<g class="thread" data-thread="{t.id}" data-group="{th.group_ids[t.group]}">' + "".join(segs) + "</g>")
+    out.append('<g id="threads">' + "".join(routes) + "</g>")
+    acts = []
+    for a in th.actuators:
+        u = int(th.threads_vertex[a.thread])  # the bar starts at the thread's end hole
+        v = int(ev[a.edge, 1] if ev[a.edge, 0] == u else ev[a.edge, 0])
+        p, q = c[u], c[v]
+        cen = centroid[a.tile]
+        inset = 0.12
+        p2, q2 = p + inset * (cen - p), q + inset * (cen - q)
+        start, stop = p2 + 0.12 * (q2 - p2), p2 + 0.5 * (q2 - p2)
+        (ax, ay), (bx, by) = xy(start), xy(stop)
+        colour = palette[th.threads_group[a.thread]]
+        acts.append(
+            f'<line x1="{ax:.2f}" y1="{ay:.2f}" x2="{bx:.2f}" y2="{by:.2f}" stroke="{colour}" stroke-opacity="0.85" '
+            f'stroke-width="{0.06 * scale:.2f}" stroke-linecap="butt"><title>actuator of thread {a.thread}</title></line>'
+        )
+    out.append('<g id="actuators">' + "".join(acts) + "</g>")
+    fs = max(6.0, min(0.22 * scale, width / 60.0))
+    lines = (
+        "thread on top (valley): solid · underneath (mountain): dashed · thread actuators: bars",
+        "dotted creases: not ±180°, left to edge actuators",
+    )
+    for k, text in enumerate(lines):
+        y = s.ny * scale + m + (k + 1.2) * 1.3 * fs
+        out.append(f'<text x="{m:.2f}" y="{y:.2f}" font-family="sans-serif" font-size="{fs:.1f}">{text}</text>')
+    out.append("</svg>")
+    return "\n".join(out)

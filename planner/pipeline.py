@@ -21,6 +21,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
+from . import drawings
 from .design import Design, snap_to_actuator_angle
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
@@ -28,6 +29,7 @@ from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
 from .sheet import Sheet
+from .threads import NoThreadingError, threading_plan
 
 __all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
 
@@ -70,7 +72,6 @@ class Plan:
     def files(self) -> dict[str, bytes]:
         """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
         as a FOLD animation and its folded shape as STL and GLB (docs/design.md §4)."""
-        from . import drawings
         from .folded_state import folded_state
         from .formats.fold import write_motion_fold
         from .formats.mesh import glb_bytes, stl_bytes
@@ -79,7 +80,7 @@ class Plan:
             "plan.json": (json.dumps(self.plan_json, indent=1) + "\n").encode(),
             "phases.csv": phases_csv(self).encode(),
         }
-        for name, svg in drawings.plan_drawings(self).items():
+        for name, svg in drawings.plan_drawings(self, file_stem).items():
             out[name] = svg.encode()
         for d, m in zip(self.designs, self.motions):
             stem = file_stem(d.name)
@@ -250,10 +251,8 @@ def plan(
     th = None
     if model == "thread":
         report_progress("threading", 0.95)
-        from .threading import threading
-
         t0 = time.perf_counter()
-        th = threading(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])
+        th = threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])
         timings["threading"] = time.perf_counter() - t0
 
     metrics = dict(gp.metrics)
@@ -294,8 +293,6 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
     cannot be threaded are counted and skipped. Raises the first combination's conflict when no
     combination can be threaded.
     """
-    from .threading import NoThreadingError, threading
-
     failures: list[NoThreadingError] = []
     best = worst = None
     count = 0
@@ -303,7 +300,7 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
         count += 1
         gp = group_plan(plans)
         try:
-            n = threading(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups]).num_threads
+            n = threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups]).num_threads
         except NoThreadingError as e:
             failures.append(e)
             continue

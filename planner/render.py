@@ -1,7 +1,8 @@
 """PNG pictures of a folded state (matplotlib's mplot3d, Agg backend, imported lazily).
 
 Tiles are drawn with the sheet's two sides in two colours (top side, the +z side of the flat
-sheet, in warm paper; bottom side in grey-blue), so layers folded over show which way they face.
+sheet, in paper white; bottom side in grey-green, as in the viewer; :mod:`planner.colours`), so
+layers folded over show which way they face.
 Creases are drawn along their folded position in the paper's colours: mountain red, valley blue
 (docs/design.md §2). mplot3d sorts polygons by depth one by one, so stacked coincident layers can show
 either colour; it is a picture, not a proof — the tests check the geometry.
@@ -13,12 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .colours import BOTTOM_SIDE, MOUNTAIN, TOP_SIDE, VALLEY
 from .folded_state import FoldedState
 
-TOP_COLOUR = "#f2d49b"
-BOTTOM_COLOUR = "#9fb4c9"
-MOUNTAIN_COLOUR = "#d62728"
-VALLEY_COLOUR = "#1f5fd6"
+TOP_COLOUR = TOP_SIDE
+BOTTOM_COLOUR = BOTTOM_SIDE
+MOUNTAIN_COLOUR = MOUNTAIN
+VALLEY_COLOUR = VALLEY
 
 
 def _view_direction(elev: float, azim: float) -> np.ndarray:

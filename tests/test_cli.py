@@ -155,7 +155,7 @@ def test_plan_phases_applied_in_order_end_at_each_oriented_design(capsys, tmp_pa
 
 
 def test_plan_thread_model_gives_a_valid_threading(capsys, tmp_path):
-    from planner.threading import validate_threading
+    from planner.threads import validate_threading
 
     out = tmp_path / "plan"
     code, _, err = run(capsys, "plan", "tray", "--model", "thread", "-o", str(out), "-q")

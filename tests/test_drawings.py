@@ -6,6 +6,7 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 
+from planner.colours import MOUNTAIN, VALLEY
 from planner.design import Crease, Design
 from planner.discrete import Phase, PhasePlan
 from planner.drawings import actuators_svg, crease_pattern_svg, group_colours, groups_svg
@@ -26,7 +27,7 @@ def test_crease_pattern_colours_and_counts():
     svg = crease_pattern_svg(d)
     m, v = elements(svg, "mountain"), elements(svg, "valley")
     assert len(m) == int((d.fold_angles < 0).sum()) and len(v) == int((d.fold_angles > 0).sum())
-    assert {el.get("stroke") for el in m} == {"#d62728"} and {el.get("stroke") for el in v} == {"#1f5fd6"}
+    assert {el.get("stroke") for el in m} == {MOUNTAIN} and {el.get("stroke") for el in v} == {VALLEY}
     # ±90° dashed, ±180° solid.
     dashed = [el for el in m + v if el.get("stroke-dasharray")]
     assert len(dashed) == int((np.abs(d.fold_angles) == 90).sum())

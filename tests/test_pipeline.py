@@ -207,7 +207,7 @@ def test_thread_model_puts_threads_in_plan_json():
     assert doc["report"]["actuators"]["best"] == doc["metrics"]["threads"]
     assert doc["report"]["edge_actuators"]["best"] <= doc["metrics"]["edge_actuators"]
     assert "threads.svg" in p.files()
-    from planner.threading import validate_threading
+    from planner.threads import validate_threading
 
     assert validate_threading(p.sheet, [list(g.folds) for g in p.groups], p.threading, group_ids=[g.id for g in p.groups]) == []
 
@@ -226,7 +226,7 @@ def test_thread_model_orientation_equals_brute_force_over_all_combinations():
     import itertools
 
     from planner.groups import group_plan
-    from planner.threading import NoThreadingError, threading
+    from planner.threads import NoThreadingError, threading_plan
 
     a_lines = [("h", 1, 180.0), ("h", 2, -180.0)]
     b_lines = [("v", 1, -180.0)]
@@ -239,7 +239,7 @@ def test_thread_model_orientation_equals_brute_force_over_all_combinations():
     for combo in itertools.product(ORIENTATIONS, repeat=2):
         gp = group_plan([pp.oriented(o) for pp, o in zip(plans, combo)])
         try:
-            counts.append(threading(gp.sheet, [list(g.folds) for g in gp.groups]).num_threads)
+            counts.append(threading_plan(gp.sheet, [list(g.folds) for g in gp.groups]).num_threads)
         except NoThreadingError:
             pass
     rep = p.report["actuators"]

@@ -1,4 +1,4 @@
-"""Threading planner (paper §5, Theorems 2–4; planner/threading.py)."""
+"""Threading planner (paper §5, Theorems 2–4; planner/threads/)."""
 
 import itertools
 import xml.etree.ElementTree as ET
@@ -10,13 +10,14 @@ from hypothesis import strategies as st
 
 from planner.errors import PlanningError
 from planner.sheet import Sheet
-from planner.threading import (
+from planner.drawings import threads_svg
+from planner.threads import (
     NoThreadingError,
-    _threads,
-    threading,
     threading_formula,
+    threading_plan,
     validate_threading,
 )
+from planner.threads.extraction import _threads
 from planner.twosat import clause_satisfied
 
 
@@ -92,7 +93,7 @@ def test_formula_models_are_exactly_the_threadings(shape):
         formal = {tuple(m[k] for k in perm) for m in formal}
         assert formal == physical
         try:
-            th = threading(sheet, groups)
+            th = threading_plan(sheet, groups)
         except NoThreadingError as err:
             assert not physical, "the planner missed a threading"
             assert "no threading exists" in str(err)
@@ -112,7 +113,7 @@ def test_one_by_one_sheet_exactly():
     (e,) = sheet.hinges.tolist()
     folds, valid = physical_threadings(sheet, [[(e, 180.0)]])
     assert valid == {(0,), (1,)}
-    th = threading(sheet, [[(e, 180.0)]])
+    th = threading_plan(sheet, [[(e, 180.0)]])
     out = th.to_json()
     assert len(out["threads"]) == 1 and len(out["actuators"]) == 1
     (t,) = out["threads"]
@@ -120,7 +121,7 @@ def test_one_by_one_sheet_exactly():
     assert {tuple(map(tuple, h["tile"])) for h in t["holes"]} == {((0, 0), (1, 0), (1, 1)), ((0, 0), (0, 1), (1, 1))}
     # two groups folding the one hinge take one corner each
     g2 = [[(e, 180.0)], [(e, -180.0)]]
-    th = threading(sheet, g2)
+    th = threading_plan(sheet, g2)
     assert sorted(th.folds_end.tolist()) == [0, 1]
     assert_valid(sheet, g2, th)
 
@@ -155,7 +156,7 @@ def test_theorem3_single_pattern_is_threadable(case):
     all-valley sheet below), and the formula's clauses here are a subset of that one's.
     """
     sheet, groups = case
-    th = threading(sheet, groups)
+    th = threading_plan(sheet, groups)
     assert_valid(sheet, groups, th)
     assert len(th.actuators) == th.num_threads
 
@@ -165,7 +166,7 @@ def test_fig22_every_hinge_valley(n):
     """Paper Fig. 22, the worst case: every hinge a valley in one group."""
     sheet = Sheet(n, n)
     groups = [[(int(e), 180.0) for e in sheet.hinges]]
-    th = threading(sheet, groups)
+    th = threading_plan(sheet, groups)
     assert_valid(sheet, groups, th)
     # no two creases of one direction can share a thread, so one thread per crease
     assert th.num_threads == len(sheet.hinges) == {4: 40, 8: 176}[n]
@@ -182,7 +183,7 @@ def test_alternating_run_is_one_thread():
     centre = int(sheet.vertex_index(1, 1))
     star = sheet.vertices_edges[centre].tolist()
     groups = [[(e, 180.0 if k % 2 == 0 else -180.0) for k, e in enumerate(star)]]
-    th = threading(sheet, groups)
+    th = threading_plan(sheet, groups)
     assert_valid(sheet, groups, th)
     assert any(len(t.crosses) > 1 for t in th.threads)
     for t in th.threads:
@@ -203,7 +204,7 @@ def test_closed_thread_round_a_vertex():
     assert t.closed and len(t.crosses) == 4 and t.holes[0] == t.holes[-1]
     assert_valid(sheet, groups, th)
     # and the planner itself finds some valid threading of the same folds
-    assert_valid(sheet, groups, threading(sheet, groups))
+    assert_valid(sheet, groups, threading_plan(sheet, groups))
 
 
 # -------------------------------------------------------- unthreadable combinations
@@ -216,7 +217,7 @@ def test_unthreadable_combination_reports_conflict():
     folds, valid = physical_threadings(sheet, groups)
     assert valid == set()
     with pytest.raises(PlanningError, match="no threading exists") as info:
-        threading(sheet, groups, group_ids=["valleys", "mountains"])
+        threading_plan(sheet, groups, group_ids=["valleys", "mountains"])
     err = info.value
     assert isinstance(err, NoThreadingError)
     names = {(tuple(map(tuple, h)), g) for h, g in err.conflict.creases}
@@ -234,7 +235,7 @@ def test_hinge_in_three_groups_is_unthreadable():
     (e,) = sheet.hinges.tolist()
     groups = [[(e, 180.0)], [(e, -180.0)], [(e, 180.0)]]
     with pytest.raises(NoThreadingError) as info:
-        threading(sheet, groups)
+        threading_plan(sheet, groups)
     assert "(0,0)-(1,1)" in str(info.value)
 
 
@@ -243,7 +244,7 @@ def test_non_flat_folds_are_dropped_and_reported():
     sheet = Sheet(4, 4)
     e90, e180 = sheet.edge_at((1, 1), (2, 1)), sheet.edge_at((1, 1), (2, 2))
     groups = [[(e90, 90.0), (e180, -180.0)], [(e90, -90.0)], []]
-    th = threading(sheet, groups, group_ids=[1, 2, 3])
+    th = threading_plan(sheet, groups, group_ids=[1, 2, 3])
     assert {(d.group, d.edge, d.angle) for d in th.dropped} == {(0, e90, 90.0), (1, e90, -90.0)}
     out = th.to_json()
     assert {(d["group"], d["angle"]) for d in out["dropped"]} == {(1, 90.0), (2, -90.0)}
@@ -256,22 +257,22 @@ def test_bad_groups_are_user_errors():
     sheet = Sheet(2, 2)
     boundary = sheet.edge_at((0, 0), (1, 0))
     with pytest.raises(PlanningError, match="boundary"):
-        threading(sheet, [[(boundary, 180.0)]])
+        threading_plan(sheet, [[(boundary, 180.0)]])
     with pytest.raises(PlanningError, match="not an edge"):
-        threading(sheet, [[(10_000, 180.0)]])
+        threading_plan(sheet, [[(10_000, 180.0)]])
     e = sheet.edge_at((1, 1), (2, 2))
     with pytest.raises(PlanningError, match="twice"):
-        threading(sheet, [[(e, 180.0), (e, -180.0)]])
+        threading_plan(sheet, [[(e, 180.0), (e, -180.0)]])
     # the same angled edge listed twice is one fold
-    assert threading(sheet, [[(e, 180.0), (e, 180.0)]]).num_threads == 1
-    assert threading(sheet, []).num_threads == 0
+    assert threading_plan(sheet, [[(e, 180.0), (e, 180.0)]]).num_threads == 1
+    assert threading_plan(sheet, []).num_threads == 0
 
 
 def test_json_shape_and_actuator_rule():
     sheet = Sheet(4, 4)
     rng = np.random.default_rng(7)
     groups = [[(int(e), float(rng.choice([-180, 180]))) for e in sheet.hinges if rng.random() < 0.6]]
-    th = threading(sheet, groups)
+    th = threading_plan(sheet, groups)
     out = th.to_json()
     assert len(out["actuators"]) == len(out["threads"]) == th.num_threads
     for t, a in zip(out["threads"], out["actuators"]):
@@ -292,7 +293,7 @@ def test_validator_catches_broken_threadings():
     centre = int(sheet.vertex_index(1, 1))
     star = sheet.vertices_edges[centre].tolist()
     groups = [[(e, 180.0 if k % 2 == 0 else -180.0) for k, e in enumerate(star)]]
-    good = threading(sheet, groups).to_json()
+    good = threading_plan(sheet, groups).to_json()
     assert validate_threading(sheet, groups, good) == []
 
     def broken(mutate):
@@ -325,8 +326,8 @@ def test_svg_drawing():
     signs = rng.choice([-180.0, 180.0], size=len(sheet.hinges))
     groups = [[(int(e), float(a)) for e, a in zip(sheet.hinges, signs) if a > 0],
               [(int(e), float(a)) for e, a in zip(sheet.hinges, signs) if a < 0]]
-    th = threading(sheet, groups)
-    root = ET.fromstring(th.svg())
+    th = threading_plan(sheet, groups)
+    root = ET.fromstring(threads_svg(th))
     ns = "{http://www.w3.org/2000/svg}"
     assert len(root.find(f"{ns}g[@id='holes']")) == 3 * sheet.num_faces
     routes = root.find(f"{ns}g[@id='threads']")
@@ -343,7 +344,7 @@ def test_every_output_passes_the_validator(nx, ny, num_groups, density, seed):
     rng = np.random.default_rng(seed)
     groups = random_groups(rng, sheet, num_groups, int(density * len(sheet.hinges)) + 1, both_groups=0.15)
     try:
-        th = threading(sheet, groups)
+        th = threading_plan(sheet, groups)
     except NoThreadingError as err:
         assert err.conflict.creases and err.conflict.steps
         assert all(g > 0 for g in map(len, (err.conflict.creases, err.conflict.steps)))
@@ -355,7 +356,7 @@ def test_every_output_passes_the_validator(nx, ny, num_groups, density, seed):
 
 
 def test_merging_never_adds_threads():
-    from planner.threading import _choose_ends, _merge_threads
+    from planner.threads.extraction import _choose_ends, _merge_threads
     from planner.twosat import solve_2sat
 
     rng = np.random.default_rng(11)
@@ -407,7 +408,7 @@ def test_theorem3_constructive_worst_case(shape):
     x = np.zeros(formula.num_vars, dtype=bool)
     x[2 * np.arange(len(end)) + end] = True
     assert clause_satisfied(formula.clauses, x).all()
-    assert_valid(sheet, groups, threading(sheet, groups))
+    assert_valid(sheet, groups, threading_plan(sheet, groups))
 
 
 def test_tray_threads_one_per_corner():
@@ -423,7 +424,7 @@ def test_tray_threads_one_per_corner():
         creases += [Crease(corner, base, -180), Crease(wall, base, 90), Crease(other, base, 180)]
     tray = Design.from_creases("tray", 4, 4, creases)
     groups = [[(int(e), float(tray.fold_angles[e])) for e in tray.creases]]
-    th = threading(tray.sheet, groups)
+    th = threading_plan(tray.sheet, groups)
     assert_valid(tray.sheet, groups, th)
     assert len(th.dropped) == 12 and all(d.angle == 90 for d in th.dropped)
     assert th.num_threads == 4
