@@ -29,19 +29,18 @@ from urllib.parse import parse_qs, urlsplit
 
 import numpy as np
 
+from planner import colours
+
 log = logging.getLogger("selffold.viewer")
 
-# Colours (RGB 0-255): the paper's red mountains and blue valleys.
-MOUNTAIN = (214, 39, 40)
-VALLEY = (31, 90, 220)
-NEUTRAL = (150, 150, 150)
-BIDIRECTIONAL = (230, 120, 0)
-TOP_SIDE = (238, 228, 205)
-BOTTOM_SIDE = (168, 196, 178)
-GROUP_PALETTE = (
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
-    (227, 119, 194), (0, 150, 136), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
-)
+# Colours (RGB 0-255) of planner/colours.py: the paper's red mountains and blue valleys.
+MOUNTAIN = colours.rgb(colours.MOUNTAIN)
+VALLEY = colours.rgb(colours.VALLEY)
+NEUTRAL = colours.rgb(colours.NEUTRAL)
+BIDIRECTIONAL = colours.rgb(colours.BIDIRECTIONAL)
+TOP_SIDE = colours.rgb(colours.TOP_SIDE)
+BOTTOM_SIDE = colours.rgb(colours.BOTTOM_SIDE)
+GROUP_PALETTE = tuple(colours.rgb(c) for c in colours.GROUP_PALETTE)
 COLOR_MODES = ("mountain/valley", "group", "bidirectional")
 
 #: Seconds one full motion takes at speed 1.
