@@ -22,6 +22,8 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPool
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
+from planner.formats import read_design_bytes
+
 from .store import Store
 
 log = logging.getLogger("selffold.jobs")
@@ -39,16 +41,6 @@ def _resolve(plan_fn: str | Callable) -> Callable:
 
 def read_design(data: bytes, filename: str):
     """A design from file bytes via ``planner.formats`` (JSON, FOLD or SVG by file name)."""
-    try:
-        from planner.formats import read_design_bytes
-    except ImportError:  # older planner without the format dispatcher: JSON only
-        from planner.errors import FormatError
-        from planner.formats.design_json import read_design_json
-
-        try:
-            return read_design_json(data.decode("utf-8"), filename)
-        except UnicodeDecodeError as e:
-            raise FormatError(f"not UTF-8 text (byte {e.start})", filename) from None
     return read_design_bytes(data, filename)
 
 

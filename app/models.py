@@ -1,4 +1,9 @@
-"""Pydantic models of the REST API (the boundary only; the planner works on its own dataclasses)."""
+"""Pydantic models of the REST API: every request body and every JSON response (docs/design.md §5).
+
+The boundary only; the planner works on its own dataclasses. Each route names its response model,
+so the OpenAPI document at ``/openapi.json`` describes every answer, errors included
+(:class:`ErrorOut`).
+"""
 
 from __future__ import annotations
 
@@ -10,6 +15,12 @@ from pydantic import BaseModel, ConfigDict, Field
 MAX_EPSILON = 45.0
 #: Most designs one plan may combine (the orientation search is exponential in k).
 MAX_PLAN_DESIGNS = 8
+
+
+class ErrorOut(BaseModel):
+    """Every 4xx: one line saying what is wrong and where."""
+
+    detail: str
 
 
 class SheetSize(BaseModel):
@@ -28,6 +39,25 @@ class Validation(BaseModel):
     messages: list[str] = []
 
 
+class CreaseDoc(BaseModel):
+    model_config = ConfigDict(extra="allow", populate_by_name=True)
+
+    from_: list[int] = Field(alias="from", serialization_alias="from")
+    to: list[int]
+    angle: int | float = Field(description="fold angle in degrees, valley > 0, mountain < 0")
+
+
+class DesignDocument(BaseModel):
+    """A design as canonical ``selffold.design/1`` JSON (docs/design.md §4)."""
+
+    model_config = ConfigDict(extra="allow", populate_by_name=True)
+
+    schema_: str = Field(alias="schema", serialization_alias="schema")
+    name: str
+    sheet: SheetSize
+    creases: list[CreaseDoc]
+
+
 class DesignOut(BaseModel):
     id: str
     name: str
@@ -36,6 +66,12 @@ class DesignOut(BaseModel):
     sheet: SheetSize
     validation: Validation
     created: float
+
+
+class DesignDetail(DesignOut):
+    """An uploaded design with its canonical document."""
+
+    design: DesignDocument
 
 
 class SampleOut(BaseModel):
@@ -78,6 +114,44 @@ class FileOut(BaseModel):
     name: str
     size: int
     url: str
+
+
+class ViewCrease(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    hinge: list[list[int]]
+    final: float
+    group: int | str | None = None
+    angles: list[float]
+
+
+class ViewDesign(BaseModel):
+    model_config = ConfigDict(extra="allow")
+
+    name: str
+    orientation: str | None = None
+    times: list[float]
+    phase_times: list[float]
+    phase_groups: list[list[int | str]]
+    creases: list[ViewCrease]
+
+
+class PlanView(BaseModel):
+    """A plan as the viewer shows it: per design each crease's fold angle over time (Fig. 8)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    sheet: SheetSize
+    model: str | None = None
+    designs: list[ViewDesign]
+    groups: list[dict] = []
+    bidirectional: list[list[list[int]]] = []
+
+
+class ViewerInfo(BaseModel):
+    running: bool
+    port: int | None = None
+    url: str | None = None
 
 
 class Health(BaseModel):

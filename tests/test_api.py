@@ -108,6 +108,29 @@ def test_health_docs_and_page(client):
     assert page.status_code == 200 and "text/html" in page.headers["content-type"]
 
 
+def test_openapi_describes_every_response(client):
+    """Every route names its answer: a JSON schema, or the media types of a download; errors are
+    ``{"detail": str}``."""
+    doc = client.get("/openapi.json").json()
+    schemas = doc["components"]["schemas"]
+    assert "HTTPValidationError" not in schemas  # our 422s are one line, not FastAPI's list
+    for path, ops in doc["paths"].items():
+        for method, op in ops.items():
+            for status, resp in op["responses"].items():
+                where = f"{method.upper()} {path} {status}"
+                if status == "204":
+                    assert not resp.get("content"), where
+                    continue
+                content = resp.get("content")
+                assert content, where
+                if status.startswith("2"):
+                    if list(content) == ["application/json"]:
+                        assert content["application/json"].get("schema"), where
+                else:
+                    assert content["application/json"]["schema"] == {"$ref": "#/components/schemas/ErrorOut"}, where
+    assert "text/html" in doc["paths"]["/api/plans/{plan_id}/animation/{design}"]["get"]["responses"]["200"]["content"]
+
+
 def test_samples_listed(client):
     r = client.get("/api/samples")
     assert r.status_code == 200

@@ -1,0 +1,76 @@
+"""FastAPI dependencies: the app's store, job runner and viewer, and "get it or 404" (docs/design.md §5).
+
+The objects live on ``app.state`` (set by :func:`app.server.create_app`); routes receive them
+through ``Depends`` so that a router never reaches for a global and tests can override any of
+them with ``app.dependency_overrides``.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Path, Request
+
+from .jobs import JobRunner
+from .store import DesignRecord, PlanRecord, Store
+
+
+def get_store(request: Request) -> Store:
+    return request.app.state.store
+
+
+def get_runner(request: Request) -> JobRunner:
+    return request.app.state.jobs
+
+
+def get_viewer(request: Request):
+    """The :class:`app.viewer.Viewer` started with the app, or None."""
+    return request.app.state.viewer
+
+
+class AnimationCache:
+    """The last few animation pages built, by (plan id, design index): building one takes a while."""
+
+    def __init__(self, size: int = 8):
+        self.size = size
+        self._items: dict[tuple[str, int], tuple[str, bytes]] = {}
+        self._lock = threading.Lock()
+
+    def get(self, key: tuple[str, int]) -> tuple[str, bytes] | None:
+        with self._lock:
+            return self._items.get(key)
+
+    def put(self, key: tuple[str, int], value: tuple[str, bytes]) -> None:
+        with self._lock:
+            while len(self._items) >= self.size:
+                self._items.pop(next(iter(self._items)))
+            self._items[key] = value
+
+
+def get_animations(request: Request) -> AnimationCache:
+    return request.app.state.animations
+
+
+StoreDep = Annotated[Store, Depends(get_store)]
+RunnerDep = Annotated[JobRunner, Depends(get_runner)]
+
+
+def design_or_404(design_id: Annotated[str, Path(description="a design id from POST /api/designs")],
+                  store: StoreDep) -> DesignRecord:
+    rec = store.get_design(design_id)
+    if rec is None:
+        raise HTTPException(404, f"design {design_id!r} not found")
+    return rec
+
+
+def plan_or_404(plan_id: Annotated[str, Path(description="a plan id from POST /api/plans")],
+                store: StoreDep) -> PlanRecord:
+    rec = store.get_plan(plan_id)
+    if rec is None:
+        raise HTTPException(404, f"plan {plan_id!r} not found")
+    return rec
+
+
+DesignDep = Annotated[DesignRecord, Depends(design_or_404)]
+PlanDep = Annotated[PlanRecord, Depends(plan_or_404)]

@@ -1,0 +1,120 @@
+"""``/api/plans``: submit a plan, follow its progress, read its files, view and animations.
+
+A plan runs in the worker pool of :mod:`app.jobs`; this router only queues it and reads what the
+worker stored (docs/design.md §5).
+"""
+
+from __future__ import annotations
+
+import mimetypes
+from pathlib import Path
+from typing import Annotated
+
+from fastapi import APIRouter, Depends, HTTPException, Response
+
+from .. import models
+from ..deps import AnimationCache, PlanDep, RunnerDep, StoreDep, get_animations
+from ..store import Store
+from ..viewer import ViewPlan, animation_html
+from .common import ERRORS, design_json_bytes, load_sample, safe_name, sample_names
+
+router = APIRouter(prefix="/api/plans", tags=["plans"], responses={422: ERRORS[422]})
+
+#: Media types of the plan's files by extension (the rest by ``mimetypes``).
+MEDIA_TYPES = {".fold": "application/json", ".stl": "model/stl", ".glb": "model/gltf-binary",
+               ".csv": "text/csv", ".svg": "image/svg+xml", ".json": "application/json"}
+
+
+def resolve_design(store: Store, ref: str) -> dict:
+    """An uploaded design id or a sample name as the canonical JSON the worker reads."""
+    rec = store.get_design(ref)
+    if rec is not None:
+        return {"ref": ref, "name": rec.name, "json": rec.design_json.decode()}
+    if ref in sample_names():
+        d = load_sample(ref)
+        return {"ref": ref, "name": d.name, "json": design_json_bytes(d).decode()}
+    raise HTTPException(404, f"designs: {ref!r} is neither an uploaded design id nor a sample name")
+
+
+def plan_out(rec) -> models.PlanOut:
+    request = {k: v for k, v in rec.request.items() if k != "resolved"}
+    request["names"] = [d["name"] for d in rec.request.get("resolved", [])]
+    return models.PlanOut(id=rec.id, status=rec.status, progress=rec.progress, stage=rec.stage,
+                          metrics=rec.metrics, report=rec.report, error=rec.error, request=request,
+                          created=rec.created, finished=rec.finished, files=rec.files)
+
+
+@router.post("", status_code=202, response_model=models.PlanCreated, responses={404: ERRORS[404]})
+def create_plan(req: models.PlanRequest, store: StoreDep, runner: RunnerDep):
+    resolved = [resolve_design(store, ref) for ref in req.designs]
+    request = req.model_dump()
+    request["resolved"] = resolved
+    rec = store.add_plan(request)
+    runner.submit(rec.id)
+    return models.PlanCreated(id=rec.id, status=rec.status)
+
+
+@router.get("", response_model=list[models.PlanOut])
+def list_plans(store: StoreDep):
+    return [plan_out(r) for r in store.list_plans()]
+
+
+@router.get("/{plan_id}", response_model=models.PlanOut, responses={404: ERRORS[404]})
+def get_plan(rec: PlanDep):
+    return plan_out(rec)
+
+
+@router.get("/{plan_id}/files", response_model=list[models.FileOut], responses={404: ERRORS[404]})
+def list_plan_files(rec: PlanDep, store: StoreDep):
+    return [models.FileOut(name=n, size=s, url=f"/api/plans/{rec.id}/files/{n}")
+            for n, s in store.plan_files(rec.id).items()]
+
+
+@router.get("/{plan_id}/files/{name}", response_class=Response, response_model=None,
+            responses={404: ERRORS[404], 200: {"description": "one of the plan's files",
+                             "content": {t: {} for t in sorted(set(MEDIA_TYPES.values()))}}})
+def get_plan_file(rec: PlanDep, name: str, store: StoreDep):
+    data = store.plan_file(rec.id, name)
+    if data is None:
+        why = "" if rec.status == "done" else f" (the plan is {rec.status})"
+        raise HTTPException(404, f"plan {rec.id}: no file {name!r}{why}")
+    media = MEDIA_TYPES.get(Path(name).suffix.lower(), mimetypes.guess_type(name)[0] or "application/octet-stream")
+    return Response(data, media_type=media, headers={"Content-Disposition": f'inline; filename="{name}"'})
+
+
+@router.get("/{plan_id}/view", response_model=models.PlanView, responses={404: ERRORS[404]})
+def get_plan_view(rec: PlanDep, store: StoreDep, samples: int = 200):
+    """The plan as the viewer shows it: per design, each crease's fold angle over time and the
+    phase boundaries (the paper's Fig. 8), decimated to about ``samples`` time samples."""
+    blob = store.plan_view(rec.id)
+    if blob is None:
+        raise HTTPException(404, f"plan {rec.id}: no viewer data (the plan is {rec.status})")
+    return ViewPlan.from_bytes(blob).summary(max(2, min(int(samples), 2000)))
+
+
+@router.get("/{plan_id}/animation/{design}", response_class=Response, response_model=None,
+            responses={404: ERRORS[404], 200: {"description": "a self-contained HTML animation", "content": {"text/html": {}}}})
+def get_plan_animation(rec: PlanDep, design: str, store: StoreDep,
+                       animations: Annotated[AnimationCache, Depends(get_animations)]):
+    """A self-contained HTML page that plays one design's motion (its own play button and
+    scrubber; nothing fetched from elsewhere), ``design`` given by name or index in the plan.
+    Downloaded as ``animation-<design>.html``."""
+    blob = store.plan_view(rec.id)
+    if blob is None:
+        raise HTTPException(404, f"plan {rec.id}: no motion to animate (the plan is {rec.status})")
+    view = ViewPlan.from_bytes(blob)
+    names = [d.name for d in view.designs]
+    if design in names:
+        k = names.index(design)
+    elif design.isdigit() and int(design) < len(names):
+        k = int(design)
+    else:
+        raise HTTPException(404, f"plan {rec.id}: no design {design!r} (it has {', '.join(names)})")
+    hit = animations.get((rec.id, k))
+    if hit is None:
+        html, _ = animation_html(view, k)
+        hit = (f"animation-{safe_name(names[k])}.html", html.encode())
+        animations.put((rec.id, k), hit)
+    filename, data = hit
+    return Response(data, media_type="text/html",
+                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})
