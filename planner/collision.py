@@ -31,7 +31,11 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .folded_state import FacetWalk, rotations
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from . import kinematics
+from .kinematics import FacetWalk, flat_to_world, rotations  # noqa: F401  (FacetWalk, rotations re-exported)
 from .sheet import Sheet
 
 #: Geometric tolerance (sheet units) for "on the plane" and for overlap lengths.
@@ -295,6 +299,7 @@ class LayerOrder:
             same = body[self.pairs[:, 0]] == body[self.pairs[:, 1]]
             now = np.concatenate([self.pairs[same], now])
         n = self.sheet.num_faces
+        now = now.astype(np.int64, copy=False)  # pair keys pass 2³¹ on large sheets
         key_now = now[:, 0] * n + now[:, 1]
         key_old = self.pairs[:, 0] * n + self.pairs[:, 1]
         stay = np.isin(key_old, key_now)
@@ -318,21 +323,13 @@ class LayerOrder:
 
 
 def faces_coords(design, fold_angles_deg: np.ndarray) -> np.ndarray:
-    """(F, 3, 3) tile corners of ``design``'s sheet folded at ``fold_angles_deg`` (root fixed)."""
-    from .folded_state import tile_transforms
-
-    sheet = design.sheet
-    R, t = tile_transforms(sheet, np.deg2rad(fold_angles_deg), design.root_tile)
-    flat = np.zeros((sheet.num_vertices, 3))
-    flat[:, :2] = sheet.vertices_coords
-    return (R @ flat[sheet.faces_vertices].transpose(0, 2, 1) + t[:, :, None]).transpose(0, 2, 1)
+    """(F, 3, 3) tile corners of ``design``'s sheet folded at ``fold_angles_deg`` (degrees, root
+    fixed): :func:`planner.kinematics.faces_coords` at the degree boundary."""
+    return kinematics.faces_coords(design.sheet, np.deg2rad(fold_angles_deg), design.root_tile)
 
 
 def rigid_bodies(sheet: Sheet, before: np.ndarray, after: np.ndarray) -> np.ndarray:
     """(F,) labels: tiles joined by hinges whose angle did not change move as one rigid body."""
-    from scipy.sparse import coo_matrix
-    from scipy.sparse.csgraph import connected_components
-
     h = sheet.hinges
     keep = h[before[h] == after[h]]
     ef = sheet.edges_faces
@@ -410,12 +407,7 @@ class _FacetMotion(FacetWalk):
     """
 
     def __init__(self, sheet: Sheet, rad: np.ndarray, root: int):
-        from scipy.sparse import coo_matrix
-        from scipy.sparse.csgraph import connected_components
-
-        moving = np.zeros(sheet.num_edges, bool)
-        moving[sheet.hinges] = (rad[:, sheet.hinges] != 0).any(axis=0)
-        super().__init__(sheet, moving, root)
+        super().__init__(sheet, kinematics.creased(sheet, rad), root)
         n, label, T = self.num, self.label, len(rad)
         fold_h, la, lb = self.fold_h, self.la, self.lb
         self.R, self.t = self.place(rad)
@@ -432,26 +424,28 @@ class _FacetMotion(FacetWalk):
         self.count = np.bincount(label, minlength=n)
         self.start = np.cumsum(self.count) - self.count
         flat = self.tile_flat
-        # Convex hull of each facet in the flat sheet (its image's box and plane extent).
-        hulls = []
-        for f in range(n):
-            pts = np.unique(flat[label == f].reshape(-1, 2), axis=0)
-            hulls.append(_hull2(pts))
-        H = max(len(x) for x in hulls)
-        self.hull = np.stack([np.concatenate([x, np.repeat(x[-1:], H - len(x), axis=0)]) for x in hulls])
+        # Convex hull of each facet in the flat sheet (its image's box and plane extent); a
+        # one-tile facet is its own hull, so only larger facets take the Python hull.
+        one = self.count == 1
+        big = np.flatnonzero(~one)
+        hulls = [_hull2(np.unique(flat[self.members[self.start[f] : self.start[f] + self.count[f]]].reshape(-1, 2), axis=0)) for f in big]
+        H = max([3] + [len(x) for x in hulls])
+        self.hull = np.empty((n, H, 2))
+        single = np.flatnonzero(one)
+        self.hull[single, :3] = flat[self.members[self.start[single]]]
+        self.hull[single, 3:] = self.hull[single, 2:3]
+        for f, x in zip(big, hulls):
+            self.hull[f, : len(x)] = x
+            self.hull[f, len(x) :] = x[-1]
 
     def hull_points(self, states: np.ndarray) -> np.ndarray:
         """(S, n, H, 3) world hull corners of every facet at the given states."""
-        R, t = self.R[states], self.t[states]
-        x, y = self.hull[None, :, :, 0, None], self.hull[None, :, :, 1, None]
-        return x * R[:, :, None, :, 0] + y * R[:, :, None, :, 1] + t[:, :, None, :]
+        return flat_to_world(self.hull[None], self.R[states], self.t[states])
 
     def tiles(self, states: np.ndarray, tiles: np.ndarray) -> np.ndarray:
         """(K, 3, 3) world corners of ``tiles[k]`` at ``states[k]``."""
         f = self.label[tiles]
-        R, t = self.R[states, f], self.t[states, f]
-        xy = self.tile_flat[tiles]
-        return xy[..., 0, None] * R[:, None, :, 0] + xy[..., 1, None] * R[:, None, :, 1] + t[:, None, :]
+        return flat_to_world(self.tile_flat[tiles], self.R[states, f], self.t[states, f])
 
 
 def _hull2(pts: np.ndarray) -> np.ndarray:
