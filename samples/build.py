@@ -29,7 +29,7 @@ RECIPES = {
         [Box((1, 1, 3, 3), 1, flaps="inside")],
         "A 4 × 4 tray: a 2 × 2 base with walls one unit high on all four sides (valleys, +90°). "
         "Each corner square folds in half along its diagonal (−180°) into a two-layer triangle "
-        "that tucks inside against the next wall (+180°) — the checked reference of DESIGN §2; "
+        "that tucks inside against the next wall (+180°) — the checked reference of docs/design.md §2; "
         "the sheet corner (0,0) lands on a wall-top midpoint.",
         (28, -60),
     ),
@@ -49,7 +49,7 @@ RECIPES = {
         "A cup that holds water: a 2 × 2 base and four walls three units high, closed at every "
         "corner by the corner square folded into a two-layer flap. The flaps are taller than the "
         "base is wide, so they fold against the outside of the walls (diagonal +180°, hinge "
-        "−180°); tucked inside they would sweep through the walls on the way (DESIGN §3 (d)). "
+        "−180°); tucked inside they would sweep through the walls on the way (docs/design.md §3.2 (d)). "
         "Each flap reaches one unit past its wall, like a small fin.",
         (35, -50),
     ),
