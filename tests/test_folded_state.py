@@ -169,3 +169,97 @@ def test_facet_walk_equals_the_naive_tile_walk(name):
     for f, (R, t) in _naive_walk(d).items():
         assert np.allclose(state.tile_rotations[f], R, atol=1e-9)
         assert np.allclose(state.tile_translations[f], t, atol=1e-9)
+
+
+# ---------------------------------------------------------------- every hinge creased, 256 × 256
+def _full_crease_angle(p, q, alpha):
+    """A valid state with every hinge creased: horizontal hinge (i,j)–(i+1,j) at α_j(−1)^i, every
+    vertical and diagonal hinge at ±180° (sign by a parity rule). At each interior vertex the
+    rotations by π compose, between the two horizontal hinges, to a half turn about +y, which
+    conjugates Rot(x, ρ) into Rot(x, −ρ): the product is Rot(x, ρ_+x + ρ_−x) = I."""
+    (i0, j0), (i1, j1) = p, q
+    if j0 == j1:
+        return alpha[j0] * (1.0 if i0 % 2 == 0 else -1.0)
+    return 180.0 if (7 * i0 + 3 * j0 + i1) % 2 else -180.0
+
+
+def _fully_creased(n: int, seed: int = 0) -> tuple[Design, np.ndarray]:
+    rng = np.random.default_rng(seed)
+    alpha = rng.uniform(15.0, 165.0, n + 1) * rng.choice([-1.0, 1.0], n + 1)
+    s = Sheet(n, n)
+    c = s.vertices_coords[s.edges_vertices]  # (E, 2, 2) sorted endpoints
+    (i0, j0), (i1, j1) = c[:, 0].T, c[:, 1].T
+    a = np.where(j0 == j1, alpha[j0] * np.where(i0 % 2 == 0, 1.0, -1.0), np.where((7 * i0 + 3 * j0 + i1) % 2 == 1, 180.0, -180.0))
+    a[~s.edges_is_hinge] = 0.0
+    return Design("full", s, a), alpha
+
+
+def _reference_tile_placements(design, alpha, targets):
+    """Slow and independent: a plain Python BFS over tiles (adjacency from shared corners), then
+    3 × 3 rotations (scipy's rotation vectors, angles from the lattice rule) composed along the
+    BFS path from the root to each target tile."""
+    from collections import deque
+
+    from scipy.spatial.transform import Rotation
+
+    s = design.sheet
+    corners = [tuple(map(tuple, t)) for t in s.vertices_coords[s.faces_vertices].tolist()]
+    by_side = {}
+    for f, tri in enumerate(corners):
+        for k in range(3):
+            by_side.setdefault(tuple(sorted((tri[k], tri[(k + 1) % 3]))), []).append(f)
+    neighbours = [[] for _ in corners]
+    for (p, q), fs in by_side.items():
+        if len(fs) == 2:
+            a, b = fs
+            neighbours[a].append((b, p, q))
+            neighbours[b].append((a, p, q))
+    root = design.root_tile
+    parent = {root: None}
+    queue = deque([root])
+    while queue:
+        f = queue.popleft()
+        for g, p, q in neighbours[f]:
+            if g not in parent:
+                parent[g] = (f, p, q)
+                queue.append(g)
+    out = {}
+    for target in targets:
+        path, f = [], target
+        while parent[f] is not None:
+            path.append((f,) + parent[f])
+            f = parent[f][0]
+        R, t = np.eye(3), np.zeros(3)
+        for g, f, p, q in reversed(path):  # root first: crossing from f into g over p→q
+            u, v = np.array(p + (0,), float), np.array(q + (0,), float)
+            w = [x for x in corners[g] if x not in (p, q)][0]
+            left = (v[0] - u[0]) * (w[1] - u[1]) - (v[1] - u[1]) * (w[0] - u[0]) > 0
+            rho = np.deg2rad(_full_crease_angle(p, q, alpha)) * (1.0 if left else -1.0)
+            axis = (v - u) / np.linalg.norm(v - u)
+            Rl = Rotation.from_rotvec(rho * axis).as_matrix()
+            R, t = R @ Rl, R @ (u - Rl @ u) + t
+        out[target] = np.array([R @ np.array(x + (0,), float) + t for x in corners[target]])
+    return out
+
+
+def test_fully_creased_256_sheet_folds_and_matches_a_slow_reference():
+    # 131,072 facets: keys of facet pairs pass 2³¹ (the walk once raised IndexError here)
+    d, alpha = _fully_creased(256)
+    assert (d.fold_angles[d.sheet.hinges] != 0).all()
+    state = folded_state(d)
+    assert state.max_closure < 1e-9
+    assert state.vertex_spread.max() < 1e-8
+    F = d.sheet.num_faces
+    targets = [0, F - 1, 2 * 255, F - 2 * 256, 12345, 98765, d.root_tile]
+    for f, want in _reference_tile_placements(d, alpha, targets).items():
+        assert np.allclose(state.faces_coords[f], want, atol=1e-8), f
+        assert np.allclose(state.vertices_coords[d.sheet.faces_vertices[f]], want, atol=1e-8), f
+
+
+def test_fully_creased_small_sheet_matches_the_naive_tile_walk():
+    d, _ = _fully_creased(9, seed=3)
+    state = folded_state(d)
+    assert state.max_closure < 1e-12
+    for f, (R, t) in _naive_walk(d).items():
+        assert np.allclose(state.tile_rotations[f], R, atol=1e-9)
+        assert np.allclose(state.tile_translations[f], t, atol=1e-9)
