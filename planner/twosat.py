@@ -1,4 +1,5 @@
-"""Linear-time 2-SAT (Aspvall, Plass & Tarjan 1979), used by the threading planner (paper §5).
+"""Linear-time 2-SAT (Aspvall, Plass & Tarjan 1979), used by the threading planner (paper §5;
+docs/design.md §3.6).
 
 Literals are integers: variable ``v`` is literal ``2 v`` and its negation ``2 v + 1``, so
 ``lit ^ 1`` negates. A clause ``(a, b)`` means ``a ∨ b`` and gives the implications ``¬a → b`` and

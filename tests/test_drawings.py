@@ -77,3 +77,17 @@ def test_actuators_drawing_one_bar_per_actuator():
 def test_many_distinct_group_colours():
     c = group_colours(60)
     assert len(set(c)) == 60
+
+
+def test_threads_drawn_in_their_groups_colours():
+    """A thread has the colour its group has in the groups drawing (one colour table)."""
+    from planner.drawings import threads_svg
+    from planner.threads import threading_plan
+
+    gp = _two_plans()
+    th = threading_plan(gp.sheet, [list(g.folds) for g in gp.groups], group_ids=[g.id for g in gp.groups])
+    assert th.num_threads > 0
+    groups = groups_svg(gp)
+    want = {g.id: next(el.get("stroke") for el in elements(groups, f"g{g.id}") if el.tag == NS + "line") for g in gp.groups}
+    for route in elements(threads_svg(th), "thread"):
+        assert {line.get("stroke") for line in route} == {want[int(route.get("data-group"))]}
