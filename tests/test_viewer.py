@@ -1,17 +1,22 @@
-"""app/viewer.py: the plan's view data, the mesh/line geometry, and per-browser scenes.
+"""app/view_model.py, app/scene.py, app/viewer.py: the plan's view data, the mesh/line geometry, per-browser scenes.
 
 The last test connects two headless Chromium pages to a live viser server (marked ``browser``;
 skipped when /usr/bin/chromium is missing); tests/test_browser.py checks the rendered pixels.
 """
 
+import html
+import re
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+from app.scene import motion_bounds
+from app.view_model import ViewExecution, view_execution
 from app.viewer import (MAX_ANIMATION_FRAMES, ClientView, SheetGeometry, ViewDesign, ViewPlan, Viewer,
-                        animation_frame_times, animation_html, camera_pose)
+                        animation_frame_times, animation_html, camera_pose, md_text)
 from helpers import line_fold, tray4
 from planner.folded_state import folded_state
 from planner.motion import Motion
@@ -242,12 +247,189 @@ def test_animation_html_is_self_contained_with_one_frame_per_sample():
     assert np.allclose(want, g.tiles(folded_state(d).faces_coords), atol=1e-5)
 
 
-def test_camera_frames_flat_and_folded_sheet():
+def test_camera_frames_the_whole_motion_flat_and_folded():
     d = tray4()
-    fc = folded_state(d).faces_coords
-    pos, look = camera_pose(4, 4, fc)
-    pts = np.concatenate([fc.reshape(-1, 3), [[0, 0, 0], [4, 4, 0]]]) - [2, 2, 0]
-    assert np.allclose(look, (pts.min(axis=0) + pts.max(axis=0)) / 2)
-    assert pos[2] > look[2] and pos[1] < look[1]  # above, in front
-    dist = np.linalg.norm(np.subtract(pos, look))
-    assert np.linalg.norm(pts - look, axis=1).max() < dist  # the camera is outside the object
+    track = ViewPlan.from_motions([linear_motion(d)]).designs[0]
+    lo, hi = motion_bounds(d, [track], samples=11)
+    fc = folded_state(d).faces_coords.reshape(-1, 3)
+    assert np.all(lo <= fc.min(axis=0) + 1e-9) and np.all(hi >= fc.max(axis=0) - 1e-9)
+    assert np.all(lo <= [0, 0, 0]) and np.all(hi >= [4, 4, 0])  # the flat sheet too
+    fov = np.radians(75)
+    for aspect in (0.5, 1.0, 2.0):
+        pos, look = camera_pose(lo, hi, fov, aspect, offset=(-2, -2, 0))
+        assert np.allclose(look, (lo + hi) / 2 + [-2, -2, 0])
+        assert pos[2] > look[2] and pos[1] < look[1]  # above, in front
+        # every corner of the box lies inside the view cone of the narrower angle
+        axis = np.subtract(look, pos) / np.linalg.norm(np.subtract(look, pos))
+        half = min(fov / 2, np.arctan(np.tan(fov / 2) * aspect))
+        corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - [2, 2, 0]
+        v = corners - pos
+        ang = np.arccos(np.clip(v @ axis / np.linalg.norm(v, axis=1), -1, 1))
+        assert np.all(ang < half)
+    # a narrow (portrait) frame puts the camera further away than a wide one
+    assert np.linalg.norm(np.subtract(*camera_pose(lo, hi, fov, 0.5))) > np.linalg.norm(np.subtract(*camera_pose(lo, hi, fov, 2.0)))
+
+
+# ------------------------------------------------------------------ user strings are text
+NASTY = ["<iframe src=x>", "<img src=x onerror=alert(1)>", "<script>alert(1)</script>", "[click](javascript:alert(1))",
+         "**bold** _it_ `code`", "a & b; &lt;"]
+
+
+def test_md_text_escapes_html_and_markdown():
+    for s in NASTY:
+        out = md_text(s)
+        assert not re.search(r"[<>\[\]()`*_&](?![#0-9]*;)", out.replace("&#", "")), out
+        assert "<" not in out and ">" not in out and "[" not in out and "`" not in out
+        assert html.unescape(out) == s  # the entities spell the original text
+    assert md_text("a\nb   c") == "a b c" and md_text("x" * 50, limit=10) == "x" * 9 + "…"
+
+
+class _FakeClient:
+    """Stands in for a viser client: every GUI and scene call returns a recording mock."""
+
+    def __init__(self):
+        from unittest.mock import MagicMock
+
+        def element(kind):
+            def make(label="", *args, **kwargs):
+                h = MagicMock()
+                if kind == "add_markdown":
+                    h.content = label
+                h.options = list(args[0]) if args and isinstance(args[0], (list, tuple)) else None
+                h.value = kwargs.get("initial_value", args[0] if args and not isinstance(args[0], (list, tuple)) else None)
+                h.visible = kwargs.get("visible", True)
+                h.disabled = False
+                return h
+            return make
+
+        self.client_id = 1
+        self.gui = MagicMock()
+        for kind in ("add_markdown", "add_dropdown", "add_slider", "add_checkbox", "add_button"):
+            setattr(self.gui, kind, element(kind))
+        self.scene = MagicMock()
+        self.scene.add_line_segments = lambda *a, **k: MagicMock()
+        self.camera = MagicMock()
+        self.camera.fov = np.radians(75)
+        self.camera.aspect = 1.5
+        self.atomic = MagicMock()
+
+
+def _client_view(view, plan_id="p"):
+    v = Viewer()
+    v.add_plan(plan_id, view)
+    return ClientView(v, _FakeClient(), plan_id)
+
+
+def test_viewer_panel_shows_user_strings_as_text():
+    d = tray4()
+    from planner.design import Design
+
+    nasty = Design(NASTY[0], d.sheet, d.fold_angles, NASTY[1])
+    cv = _client_view(ViewPlan.from_motions([linear_motion(nasty)]))
+    title = cv.title.content
+    assert "<iframe" not in title and "<img" not in title
+    assert html.unescape(re.sub(r"\\(.)", r"\1", title)).count(NASTY[0]) == 1
+    assert "&#60;img src=x onerror=alert&#40;1&#41;&#62;" in title
+    assert all("<" not in str(o) or "<iframe" in str(o) for o in cv.design_dd.options)  # dropdowns render text
+
+
+# ------------------------------------------------------------------ simulated execution
+def _fake_execution(design, fail_second=False):
+    """An Execution-like object as planner/execution.py makes it: 1 flat frame, then 5 frames per
+    phase; phase 1 folds the walls, phase 2 the corners (or stops halfway when ``fail_second``)."""
+    walls = [int(e) for e in design.creases if design.fold_angles[e] == 90]
+    rest = [int(e) for e in design.creases if design.fold_angles[e] != 90]
+    final = design.fold_angles
+    frames, phase_of = [np.zeros_like(final)], [0]
+    a = np.zeros_like(final)
+    for w in np.linspace(0.2, 1, 5):
+        a = np.zeros_like(final)
+        a[walls] = w * final[walls]
+        frames.append(a)
+        phase_of.append(1)
+    for w in np.linspace(0.2, 0.4 if fail_second else 1, 5 if not fail_second else 2):
+        b = a.copy()
+        b[rest] = w * final[rest]
+        frames.append(b)
+        phase_of.append(2)
+    phases = [SimpleNamespace(reached=True, reason=None, commanded=walls),
+              SimpleNamespace(reached=not fail_second, commanded=rest,
+                              reason="tiles <b>3</b> and 7 cross at vertex (2,2)" if fail_second else None)]
+    return SimpleNamespace(fold_angles=np.array(frames), phase_of_frame=np.array(phase_of), phases=phases), walls, rest
+
+
+def _tray_groups(d, walls, rest):
+    return [{"id": 1, "edges": walls, "angles": [90.0] * len(walls), "signature": [[0, 0]]},
+            {"id": 2, "edges": rest, "angles": [float(d.fold_angles[e]) for e in rest], "signature": [[0, 1]]}]
+
+
+def test_execution_view_from_an_execution_like_object():
+    d = tray4()
+    ex, walls, rest = _fake_execution(d, fail_second=True)
+    groups = _tray_groups(d, walls, rest)
+    ve = view_execution(ex, d.sheet.num_edges, groups, 0, {"file": "execution-tray.fold", "margin": {"held": 3.5, "compliant": 1.0},
+                                                            "phases": [{"max_error": 0.2}, {"max_error": 41.0}]})
+    assert isinstance(ve, ViewExecution) and len(ve.motion) == 8 and not ve.reached and ve.failed_phase == 1
+    assert [p.groups for p in ve.phases] == [(0,), (1,)]  # derived from the commanded hinges
+    assert ve.phases[1].max_error == 41.0 and ve.file == "execution-tray.fold" and ve.margin["held"] == 3.5
+    assert ve.phase_at(0.0) == 0 and ve.phase_at(1.0) == 1 and ve.phase_at(4 / 7) == 0 and ve.phase_at(5 / 7) == 1
+    assert ve.phase_times == pytest.approx((5 / 7,))  # phase 2 starts where phase 1 ended (frame 5 of 0..7)
+    assert np.allclose(ve.angles_at(1.0), ex.fold_angles[-1])
+    v = ViewPlan.from_motions([linear_motion(d)], phase_times=[[0.6]], phase_groups=[[[0], [1]]], groups=groups,
+                              executions=[ve])
+    assert v.designs[0].files["execution"] == "execution-tray.fold" and v.designs[0].files["motion"] == "motion-tray.fold"
+    w = ViewPlan.from_bytes(v.to_bytes())
+    we = w.designs[0].execution
+    assert np.allclose(we.motion, ve.motion) and np.array_equal(we.phase_of_frame, ve.phase_of_frame)
+    assert [(p.reached, p.reason, p.commanded, p.groups) for p in we.phases] == \
+        [(p.reached, p.reason, p.commanded, p.groups) for p in ve.phases]
+    s = w.summary(samples=8)["designs"][0]
+    assert s["execution"]["reached"] is False and [p["reached"] for p in s["execution"]["phases"]] == [True, False]
+    assert s["execution"]["phases"][1]["groups"] == [2] and s["files"]["execution"] == "execution-tray.fold"
+    assert all(len(c["executed"]) == 8 for c in s["creases"])
+    # an old plan (no execution) still reads, shows and summarises
+    old = ViewPlan.from_motions([linear_motion(d)])
+    assert old.designs[0].execution is None and old.summary()["designs"][0]["execution"] is None
+    with pytest.raises(ValueError):
+        view_execution(SimpleNamespace(fold_angles=np.zeros((3, 5)), phase_of_frame=np.zeros(3), phases=[]),
+                       d.sheet.num_edges)
+
+
+def test_viewer_plays_the_execution_phase_by_phase_and_shows_where_it_fails():
+    d = tray4()
+    ex, walls, rest = _fake_execution(d, fail_second=True)
+    groups = _tray_groups(d, walls, rest)
+    v = ViewPlan.from_motions([linear_motion(d)], phase_times=[[0.6]], phase_groups=[[[0], [1]]], groups=groups,
+                              executions=[ex])
+    cv = _client_view(v)
+    assert cv.track_dd.options == ["planned motion", "simulated execution"] and cv.track_dd.disabled is False
+    cv.set_time(0.3)  # planned motion, phase 1: the walls' group fires
+    assert cv.current_phase() == 0 and set(cv.sheet_scene.firing) == set(walls) and not cv.sheet_scene.failed
+    cv.set_track("simulated execution")
+    assert cv.t == 0.0 and cv.track is v.designs[0].execution
+    assert "stops in phase 2 of 2" in cv.phase_md.content
+    cv.step_phase(+1)  # to the start of phase 2
+    cv.set_time(0.9)
+    assert cv.current_phase() == 1 and set(cv.sheet_scene.firing) == set(rest) and cv.sheet_scene.failed
+    cv.set_time(1.0)  # the end of the frames: where it stopped, still red, with the reason as text
+    text = cv.phase_md.content
+    assert "phase 2 stops here" in text and "<b>3</b>" not in text and "&#60;b&#62;3&#60;/b&#62;" in text
+    assert cv.sheet_scene.failed and set(cv.sheet_scene.firing) == set(rest)
+    # the scene shows the simulated angles, not the planned ones
+    assert np.allclose(cv.track.angles_at(1.0), ex.fold_angles[-1])
+    cv.set_track("planned motion")
+    cv.set_time(1.0)
+    assert len(cv.sheet_scene.firing) == 0 and "Phase **2** of 2" in cv.phase_md.content
+    # a design without an execution offers only the planned motion
+    cv2 = _client_view(ViewPlan.from_motions([linear_motion(d)]))
+    assert cv2.track_dd.options == ["planned motion"] and cv2.track_dd.disabled is True
+    cv2.set_track("simulated execution")
+    assert cv2.track_name == "planned motion"
+
+
+def test_callback_errors_are_logged_and_shown(caplog):
+    d = tray4()
+    cv = _client_view(ViewPlan.from_motions([linear_motion(d)]))
+    cv.show_error("testing", RuntimeError("<b>boom</b>"))
+    assert "boom" in caplog.text and cv.error_md.visible is True
+    assert "&#60;b&#62;boom" in cv.error_md.content and "<b>" not in cv.error_md.content

@@ -1,0 +1,363 @@
+"""One scene builder for the live viewer and the offline animation (docs/design.md §5).
+
+:class:`SheetScene` draws one design of a :class:`app.view_model.ViewPlan` into a viser scene —
+a browser's ``client.scene`` in the live viewer, or a temporary server's scene recorded by
+:func:`animation_html` — and moves it to any fold angles. Rendering: the tiles are two meshes
+sharing one vertex array — the top side with counter-clockwise faces, the bottom side with the
+faces reversed, both single-sided, so each side shows its own colour; animation assigns
+``.vertices`` (only that array is sent). Creases are line segments drawn just above and below
+the surface, coloured by mountain/valley, by group, or with bidirectional hinges highlighted; the
+hinges of the phase being run can be drawn over them, thick, in amber (or red for a phase that
+fails). The camera frames the bounding box of the whole motion, flat and folded
+(:func:`camera_pose` of :func:`motion_bounds`), so the sheet stays in view while it plays.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+
+import numpy as np
+
+from planner.folded_state import folded_state
+
+from .view_model import ViewDesign, ViewPlan
+
+log = logging.getLogger("selffold.viewer")
+
+# Colours (RGB 0-255): the paper's red mountains and blue valleys.
+MOUNTAIN = (214, 39, 40)
+VALLEY = (31, 90, 220)
+NEUTRAL = (150, 150, 150)
+BIDIRECTIONAL = (230, 120, 0)
+FIRING = (255, 196, 0)
+FAILED = (220, 0, 0)
+GRID = (90, 90, 90)
+TOP_SIDE = (238, 228, 205)
+BOTTOM_SIDE = (168, 196, 178)
+GROUP_PALETTE = (
+    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
+    (227, 119, 194), (0, 150, 136), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
+)
+COLOR_MODES = ("mountain/valley", "group", "bidirectional")
+
+#: Seconds one full motion takes at speed 1.
+PLAY_SECONDS = 8.0
+#: viser's default vertical field of view (radians).
+DEFAULT_FOV = 75.0 * np.pi / 180.0
+
+
+# ============================================================================ geometry
+class SheetGeometry:
+    """Index arrays that turn a folded state into mesh and line arrays (vectorised, cached)."""
+
+    def __init__(self, sheet, shrink: float = 0.015):
+        self.sheet = sheet
+        self.shrink = shrink
+        F = sheet.num_faces
+        self.top_faces = np.arange(3 * F, dtype=np.uint32).reshape(F, 3)
+        self.bottom_faces = self.top_faces[:, ::-1].copy()
+        fv, ef, ev = sheet.faces_vertices, sheet.edges_faces, sheet.edges_vertices
+        # Each edge is drawn from the tile on its left (or the only tile, on the boundary).
+        f = np.where(ef[:, 0] >= 0, ef[:, 0], ef[:, 1])
+        self.edge_face = f
+        self.edge_corners = np.stack([(fv[f] == ev[:, k : k + 1]).argmax(axis=1) for k in (0, 1)], axis=1)
+        self.hinges = sheet.hinges
+        self.boundary = np.flatnonzero(~sheet.edges_is_hinge)
+
+    def tiles(self, faces_coords: np.ndarray) -> np.ndarray:
+        """(3F, 3) float32 mesh vertices, each tile shrunk a little towards its centre."""
+        c = faces_coords.mean(axis=1, keepdims=True)
+        return (faces_coords + self.shrink * (c - faces_coords)).reshape(-1, 3).astype(np.float32)
+
+    def segments(self, faces_coords: np.ndarray, edges: np.ndarray, lift: float = 0.004) -> np.ndarray:
+        """(2N, 2, 3) float32: each edge just above and just below its tile's surface."""
+        f = self.edge_face[edges]
+        fc = faces_coords[f]  # (N, 3, 3)
+        k = self.edge_corners[edges]
+        p = np.take_along_axis(fc, k[:, :, None].repeat(3, axis=2), axis=1)  # (N, 2, 3)
+        n = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0])
+        n /= np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
+        off = lift * n[:, None, :]
+        return np.concatenate([p + off, p - off]).astype(np.float32)
+
+    def thread_route(self, faces_coords, holes, crosses, vertex=None, inset=0.22, lift=0.05) -> np.ndarray:
+        """(2H − 1, 3) points: hole, crossing, hole, … for one thread around its vertex (paper §5)."""
+        fc = faces_coords
+        pts = []
+        ev = self.sheet.edges_vertices
+        for k, (f, c) in enumerate(holes):
+            corner = fc[f, c]
+            pts.append(corner + inset * (fc[f].mean(axis=0) - corner))
+            if k < len(crosses):
+                e, side = crosses[k]
+                g = self.edge_face[e]
+                n = np.cross(fc[g, 1] - fc[g, 0], fc[g, 2] - fc[g, 0])
+                n /= max(np.linalg.norm(n), 1e-12)
+                ku, kv = self.edge_corners[e]
+                pu, pv = fc[g, ku], fc[g, kv]
+                if vertex is not None and ev[e, 1] == vertex:
+                    pu, pv = pv, pu
+                pts.append(pu + inset * (pv - pu) + side * lift * n)
+        return np.asarray(pts, float)
+
+    def points(self, faces_coords: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+        """World position of lattice vertices (from the first tile found at each)."""
+        fv = self.sheet.faces_vertices
+        V = self.sheet.num_vertices
+        where = np.full((V, 2), -1)
+        f_idx, k_idx = np.nonzero(fv >= 0)
+        where[fv[f_idx, k_idx]] = np.stack([f_idx, k_idx], axis=1)
+        w = where[vertices]
+        return faces_coords[w[:, 0], w[:, 1]]
+
+
+def motion_bounds(design, tracks, samples: int = 24) -> tuple[np.ndarray, np.ndarray]:
+    """``(lo, hi)`` of every tile corner over ``samples`` times of each track (and the flat sheet),
+    in sheet coordinates: the box the camera must keep in view while the motion plays."""
+    nx, ny = design.sheet.nx, design.sheet.ny
+    lo, hi = np.array([0.0, 0.0, 0.0]), np.array([float(nx), float(ny), 0.0])
+    for track in tracks:
+        if track is None:
+            continue
+        for t in np.linspace(0.0, 1.0, samples):
+            fc = folded_state(design, track.angles_at(float(t))).faces_coords.reshape(-1, 3)
+            lo, hi = np.minimum(lo, fc.min(axis=0)), np.maximum(hi, fc.max(axis=0))
+    return lo, hi
+
+
+def camera_pose(lo, hi, fov: float = DEFAULT_FOV, aspect: float = 1.0, offset=(0.0, 0.0, 0.0),
+                direction=(0.45, -1.0, 0.85), margin: float = 1.08) -> tuple[tuple, tuple]:
+    """Camera ``(position, look_at)`` that shows the whole box ``lo``–``hi`` (shifted by ``offset``,
+    the scene position of the sheet's origin) seen from ``direction`` (front-right, above), for a
+    perspective camera of vertical field of view ``fov`` (radians) and width/height ``aspect``:
+    the box's bounding sphere fits the narrower of the two view angles."""
+    lo, hi = np.asarray(lo, float) + offset, np.asarray(hi, float) + offset
+    centre = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
+    half_v = fov / 2
+    half_h = np.arctan(np.tan(half_v) * max(float(aspect), 1e-3))
+    dist = margin * radius / np.sin(min(half_v, half_h))
+    d = np.asarray(direction, float)
+    position = centre + dist * d / np.linalg.norm(d)
+    return tuple(float(x) for x in position), tuple(float(x) for x in centre)
+
+
+# ============================================================================== scene
+class SheetScene:
+    """Design ``k`` of ``view`` drawn under ``root`` in a viser scene (``client.scene`` or a
+    server's scene); :meth:`update` folds it to new angles and sends only the moving arrays.
+
+    ``firing`` edges (the hinges the current phase commands) are drawn over the creases, thick,
+    in amber, or in red when ``failed``.
+    """
+
+    def __init__(self, scene, view: ViewPlan, k: int, geom: SheetGeometry, angles: np.ndarray, *,
+                 color_mode: str = COLOR_MODES[0], threads: bool = True, actuators: bool = True,
+                 root: str = "/plan"):
+        self.scene, self.view, self.k, self.geom, self.root = scene, view, k, geom, root
+        self.d: ViewDesign = view.designs[k]
+        self.design = self.d.design(view.sheet)
+        self.color_mode = color_mode
+        self.handles: dict = {}
+        self.crease_edges = view.crease_edges()
+        self.grid_edges = np.setdiff1d(np.union1d(geom.hinges, geom.boundary), self.crease_edges)
+        acts = [a for a in view.actuators if a.get("edge") is not None]
+        self.act_edges = np.array([a["edge"] for a in acts], int)
+        self.firing = np.zeros(0, int)
+        self.failed = False
+        self.fc = folded_state(self.design, angles).faces_coords
+        g, fc = geom, self.fc
+        self.offset = (-view.nx / 2, -view.ny / 2, 0.0)
+        scene.add_frame(root, show_axes=False, position=self.offset)
+        v = g.tiles(fc)
+        h = self.handles
+        h["top"] = scene.add_mesh_simple(f"{root}/top", v, g.top_faces, color=TOP_SIDE, side="front", flat_shading=True)
+        h["bottom"] = scene.add_mesh_simple(f"{root}/bottom", v, g.bottom_faces, color=BOTTOM_SIDE, side="front",
+                                            flat_shading=True)
+        h["grid"] = scene.add_line_segments(f"{root}/grid", g.segments(fc, self.grid_edges), colors=GRID,
+                                            thickness=1.0, thickness_units="screen")
+        h["creases"] = scene.add_line_segments(f"{root}/creases", g.segments(fc, self.crease_edges),
+                                               colors=self.crease_colors(), thickness=4.0, thickness_units="screen")
+        if len(self.act_edges):
+            col = np.tile(np.array((40, 40, 40), np.uint8), (len(self.act_edges), 1))
+            col[np.isin(self.act_edges, np.asarray(view.bidirectional, int))] = BIDIRECTIONAL
+            h["actuators"] = scene.add_point_cloud(f"{root}/actuators", self._actuator_points(fc), colors=col,
+                                                   point_size=0.05, point_shape="diamond")
+            h["actuators"].visible = bool(actuators)
+        pal = np.array(GROUP_PALETTE, np.uint8)
+        gid = {gr["id"]: i for i, gr in enumerate(view.groups)}
+        self.threads: list = []
+        for i, th in enumerate(view.threads):
+            pts = g.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
+            if len(pts) < 2:
+                continue
+            c = tuple(int(x) for x in pal[gid.get(th.get("group"), i) % len(pal)])
+            hd = scene.add_spline_catmull_rom(f"{root}/thread{i}", pts, color=c, thickness=4.0, thickness_units="screen")
+            hd.visible = bool(threads)
+            self.threads.append((hd, th))
+
+    # ---------------------------------------------------------------------- drawing
+    def _actuator_points(self, fc) -> np.ndarray:
+        return self.geom.segments(fc, self.act_edges, lift=0.03)[: len(self.act_edges)].mean(axis=1)
+
+    def update(self, angles: np.ndarray) -> None:
+        """Fold to ``angles`` (degrees, per edge) and send the moved arrays."""
+        g = self.geom
+        fc = self.fc = folded_state(self.design, angles).faces_coords
+        h = self.handles
+        v = g.tiles(fc)
+        h["top"].vertices = v
+        h["bottom"].vertices = v
+        h["grid"].points = g.segments(fc, self.grid_edges)
+        h["creases"].points = g.segments(fc, self.crease_edges)
+        if "actuators" in h:
+            h["actuators"].points = self._actuator_points(fc)
+        if "firing" in h:
+            h["firing"].points = g.segments(fc, self.firing, lift=0.008)
+        for hd, th in self.threads:
+            hd.points = g.thread_route(fc, th["holes"], th["crosses"], th.get("vertex"))
+
+    def set_firing(self, edges, failed: bool = False) -> None:
+        """Draw ``edges`` (the hinges the running phase commands) over the creases: amber, or red
+        when the phase fails; no edges removes the overlay."""
+        edges = np.unique(np.asarray(edges, int)) if len(edges) else np.zeros(0, int)
+        if np.array_equal(edges, self.firing) and failed == self.failed and ("firing" in self.handles) == bool(len(edges)):
+            return
+        self.firing, self.failed = edges, failed
+        old = self.handles.pop("firing", None)
+        if old is not None:
+            old.remove()
+        if len(edges):
+            self.handles["firing"] = self.scene.add_line_segments(
+                f"{self.root}/firing", self.geom.segments(self.fc, edges, lift=0.008),
+                colors=FAILED if failed else FIRING, thickness=8.0, thickness_units="screen")
+
+    def crease_colors(self, mode: str | None = None) -> np.ndarray:
+        """(2N, 2, 3) uint8 colours of the crease segments in colour ``mode``."""
+        mode = mode or self.color_mode
+        ce = self.crease_edges
+        final = self.d.fold_angles[ce]
+        col = np.tile(np.array(NEUTRAL, np.uint8), (len(ce), 1))
+        if mode == "mountain/valley":
+            col[final < 0] = MOUNTAIN
+            col[final > 0] = VALLEY
+        elif mode == "group":
+            eg = self.view.edge_groups(self.k)[ce]
+            pal = np.array(GROUP_PALETTE, np.uint8)
+            col[eg >= 0] = pal[eg[eg >= 0] % len(pal)]
+        else:
+            col[np.isin(ce, np.asarray(self.view.bidirectional, int))] = BIDIRECTIONAL
+        col2 = np.concatenate([col, col])  # top and bottom copies
+        return np.repeat(col2[:, None, :], 2, axis=1)
+
+    def set_color_mode(self, mode: str) -> None:
+        self.color_mode = mode
+        self.handles["creases"].colors = self.crease_colors(mode)
+
+    def legend(self, mode: str | None = None) -> list[tuple[tuple, str]]:
+        """What the crease colours mean: ``[(rgb, text)…]`` (text made of numbers and fixed words)."""
+        mode = mode or self.color_mode
+        if mode == "mountain/valley":
+            return [(MOUNTAIN, "mountain"), (VALLEY, "valley"), (NEUTRAL, "flat in this design")]
+        if mode == "group":
+            eg = self.view.edge_groups(self.k)
+            used = sorted({int(g) for g in eg[self.crease_edges] if g >= 0}) if len(self.crease_edges) else []
+            parts = [(GROUP_PALETTE[g % len(GROUP_PALETTE)], f"group {self.view.groups[g]['id']}") for g in used]
+            return parts + [(NEUTRAL, "not in this design")]
+        return [(BIDIRECTIONAL, f"bidirectional ({len(self.view.bidirectional)} hinges)"), (NEUTRAL, "one direction")]
+
+    def set_visible(self, threads: bool | None = None, actuators: bool | None = None) -> None:
+        if threads is not None:
+            for hd, _ in self.threads:
+                hd.visible = bool(threads)
+        if actuators is not None and "actuators" in self.handles:
+            self.handles["actuators"].visible = bool(actuators)
+
+    def remove(self) -> None:
+        """Remove every node this scene added (errors are logged, and the rest still removed)."""
+        nodes = list(self.handles.values()) + [hd for hd, _ in self.threads]
+        self.handles, self.threads = {}, []
+        for x in nodes:
+            try:
+                x.remove()
+            except Exception:
+                log.exception("viewer: removing a scene node")
+
+    def camera(self, fov: float = DEFAULT_FOV, aspect: float = 1.0, samples: int = 24) -> tuple[tuple, tuple]:
+        """Camera pose framing the whole motion of this design, flat and folded, planned and executed."""
+        lo, hi = motion_bounds(self.design, [self.d, self.d.execution], samples)
+        return camera_pose(lo, hi, fov, aspect, self.offset)
+
+
+# ========================================================================= animation
+#: Most frames one downloadable animation records (the motion is resampled evenly in time).
+MAX_ANIMATION_FRAMES = 120
+#: Budget of raw frame data (bytes) one animation records; large sheets get fewer frames.
+ANIMATION_BYTES = 40_000_000
+
+
+def animation_frame_times(design: ViewDesign, frames: int = MAX_ANIMATION_FRAMES) -> np.ndarray:
+    """Times (0 → 1) of an animation's frames: one per motion sample when there are at most
+    ``frames`` samples, else ``frames`` evenly spaced times; phase boundaries are always frames
+    (the recording pauses on them)."""
+    ts = np.asarray(design.times, float)
+    if len(ts) > frames:
+        ts = np.linspace(float(ts[0]), float(ts[-1]), max(int(frames), 2))
+    ts = np.union1d(ts, [t for t in design.phase_times if ts[0] < t < ts[-1]])
+    return ts
+
+
+def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAMES,
+                   seconds: float = PLAY_SECONDS, pause: float = 0.6) -> tuple[str, int]:
+    """A self-contained HTML page (viser's scene serializer; its own play button and scrubber)
+    that plays design ``k``'s motion — the scene of :class:`SheetScene`, with a caption — ``seconds``
+    long plus ``pause`` seconds held at the start, on every phase boundary and at the end.
+    Returns ``(html, number of frames)``; large sheets record fewer frames (at most
+    :data:`ANIMATION_BYTES` of frame data, at least 10 frames).
+
+    The page shows its first frame as it is from the start: lights and camera are set before any
+    node is added, and the first recorded state is the flat sheet at t = 0. Recording needs a
+    viser server of its own (the app's one draws per browser): a temporary one on a free
+    loopback port, stopped before returning.
+    """
+    import viser
+
+    d = view.designs[k]
+    sheet = view.sheet
+    geom = SheetGeometry(sheet)
+    per_frame = 36 * sheet.num_faces + 48 * sheet.num_edges  # tile vertices + two copies of every segment
+    frames = max(10, min(int(frames), ANIMATION_BYTES // per_frame))
+    ts = animation_frame_times(d, frames)
+    boundaries = set(float(x) for x in d.phase_times)
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        scene = server.scene
+        scene.set_up_direction("+z")
+        ser = server.get_scene_serializer()
+        sc = SheetScene(scene, view, k, geom, d.angles_at(float(ts[0])), actuators=False)
+        position, look_at = sc.camera(aspect=1.0)
+        server.initial_camera.up_direction = (0.0, 0.0, 1.0)
+        server.initial_camera.position = position
+        server.initial_camera.look_at = look_at
+        n = max(view.nx, view.ny)
+
+        def caption(t: float) -> str:
+            p = d.phase_at(t)
+            return f"{d.name} · phase {p + 1} of {len(d.boundaries) - 1} · t = {t:.2f}"
+
+        label = scene.add_label(f"{sc.root}/title", caption(float(ts[0])), position=(view.nx / 2, -0.1 * n, 0.0))
+        step = seconds / max(len(ts) - 1, 1)
+        ser.insert_sleep(pause)
+        for i, t in enumerate(ts[1:], start=1):
+            sc.update(d.angles_at(float(t)))
+            label.text = caption(float(t))
+            ser.insert_sleep(step + (pause if float(t) in boundaries or i == len(ts) - 1 else 0.0))
+        html = ser.as_html()
+    finally:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+    return html, len(ts)
