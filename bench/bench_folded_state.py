@@ -1,7 +1,9 @@
 """Folded-state benchmark: median time to fold n × n designs, one core.
 
 Run by hand: ``python bench/bench_folded_state.py``. Target: a 108 × 108 design (~35k hinges)
-folds in ≤ 20 ms (median). Designs are a pleat every 4 rows plus a 90° fold, so every tile moves.
+folds in ≤ 20 ms (median). ``pleat`` designs are a pleat every 4 rows plus a 90° fold, so every
+tile moves; ``full`` designs crease every hinge (one facet per tile: 131,072 at 256 × 256, where
+facet-pair keys pass 2³¹). Each row also shows peak traced memory (tracemalloc).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import os
 import statistics
 import time
+import tracemalloc
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -16,6 +19,8 @@ import numpy as np  # noqa: E402
 
 from planner.design import Crease, Design  # noqa: E402
 from planner.folded_state import folded_state  # noqa: E402
+from planner.kinematics import _facet_walk, facet_walk  # noqa: E402
+from planner.sheet import sheet_for  # noqa: E402
 
 
 def pleated(n: int) -> Design:
@@ -28,18 +33,60 @@ def pleated(n: int) -> Design:
     return Design.from_creases(f"pleat{n}", n, n, creases)
 
 
-def main(sizes=(16, 64, 108, 128), repeats=15):
-    print(f"{'sheet':>9s} {'hinges':>7s} {'creased':>8s} {'median ms':>10s} {'min ms':>8s} {'closure':>9s}")
-    for n in sizes:
-        d = pleated(n)
-        state = folded_state(d)  # warm: topology and BFS tree are cached per sheet
+def fully_creased(n: int, seed: int = 0) -> Design:
+    """Every hinge creased, closing exactly: horizontal hinge (i, j)–(i+1, j) at α_j(−1)^i, all
+    vertical and diagonal hinges at ±180° (tests/test_folded_state.py checks it against a slow
+    reference). n facets = n tiles, so facet-pair keys pass 2³¹ from 216 × 216."""
+    rng = np.random.default_rng(seed)
+    alpha = rng.uniform(15.0, 165.0, n + 1) * rng.choice([-1.0, 1.0], n + 1)
+    s = sheet_for(n, n)
+    c = s.vertices_coords[s.edges_vertices]
+    (i0, j0), (i1, j1) = c[:, 0].T, c[:, 1].T
+    a = np.where(j0 == j1, alpha[j0] * np.where(i0 % 2 == 0, 1.0, -1.0), np.where((7 * i0 + 3 * j0 + i1) % 2 == 1, 180.0, -180.0))
+    a[~s.edges_is_hinge] = 0.0
+    return Design(f"full{n}", s, a)
+
+
+def _cold(d: Design):
+    """A first fold of ``d``: the facet walk is built (topology stays cached per sheet)."""
+    _facet_walk.cache_clear()
+    return folded_state(d)
+
+
+def _peak_mib(fn) -> float:
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
+ROWS = [("pleat", pleated, n) for n in (16, 64, 108, 128, 256)] + [("full", fully_creased, n) for n in (128, 256)]
+
+
+def main(rows=ROWS, repeats=15):
+    """Median warm time (walk cached per crease pattern), one cold fold (walk built), and the
+    peak traced memory (tracemalloc) of a warm and a cold fold."""
+    print(f"{'design':>6s} {'sheet':>9s} {'hinges':>7s} {'creased':>8s} {'facets':>7s} {'median ms':>10s} {'min ms':>8s} "
+          f"{'cold ms':>8s} {'peak MiB':>9s} {'cold MiB':>9s} {'closure':>9s}")
+    for kind, build, n in rows:
+        d = build(n)
+        folded_state(d)  # the sheet's topology (stars, corners) is built once per sheet
+        t = time.perf_counter()
+        state = _cold(d)
+        cold = time.perf_counter() - t
+        reps = repeats if n <= 128 else max(3, repeats // 3)
         times = []
-        for _ in range(repeats):
+        for _ in range(reps):
             t = time.perf_counter()
             state = folded_state(d)
             times.append(time.perf_counter() - t)
-        print(f"{n:>4d} × {n:<3d} {len(d.sheet.hinges):>7d} {len(d.creases):>8d} "
-              f"{1e3 * statistics.median(times):>10.2f} {1e3 * min(times):>8.2f} {state.max_closure:>9.1e}")
+        peak, cold_peak = _peak_mib(lambda: folded_state(d)), _peak_mib(lambda: _cold(d))
+        facets = facet_walk(d.sheet, d.fold_angles != 0, d.root_tile).num
+        print(f"{kind:>6s} {n:>4d} × {n:<3d} {len(d.sheet.hinges):>7d} {len(d.creases):>8d} {facets:>7d} "
+              f"{1e3 * statistics.median(times):>10.2f} {1e3 * min(times):>8.2f} {1e3 * cold:>8.1f} "
+              f"{peak:>9.1f} {cold_peak:>9.1f} {state.max_closure:>9.1e}")
 
 
 if __name__ == "__main__":
