@@ -1,9 +1,11 @@
 """A target design: fold angles on the hinges of one box-pleat sheet (docs/design.md §1, §2, §4).
 
-A design is plain data: a sheet and ``fold_angles`` in degrees, one per edge (boundary edges 0),
-valley > 0, mountain < 0. Files list creases by lattice endpoints; a long straight crease is split
-into unit hinges here, and every problem is reported with the crease (by its endpoints and its
-place in the file) or the vertex it concerns.
+A design is plain data: a sheet, ``fold_angles`` in degrees, one per edge (boundary edges 0),
+valley > 0, mountain < 0, and the ``root`` tile held fixed when folding (which decides which way
+up the folded object stands; None means the centre tile). Files list creases by lattice endpoints
+and the root by its three corners (:func:`tile_name`, :func:`tile_at`); a long straight crease is
+split into unit hinges here, and every problem is reported with the crease (by its endpoints and
+its place in the file) or the vertex it concerns.
 """
 
 from __future__ import annotations
@@ -44,6 +46,11 @@ class Design:
             raise DesignError(f"expected {self.sheet.num_edges} fold angles, got {a.shape}")
         a.setflags(write=False)
         object.__setattr__(self, "fold_angles", a)
+        if self.root is not None:
+            r = self.root
+            if isinstance(r, bool) or not isinstance(r, (int, np.integer)) or not 0 <= r < self.sheet.num_faces:
+                raise DesignError(f"root tile {r!r} is not a tile of the {self.sheet.nx}×{self.sheet.ny} sheet")
+            object.__setattr__(self, "root", int(r))
 
     # ------------------------------------------------------------ construction
     @classmethod
@@ -98,6 +105,11 @@ class Design:
         return out
 
     @property
+    def root_corners(self) -> list[list[int]] | None:
+        """The root tile as its file name (sorted lattice corners), None for the default."""
+        return None if self.root is None else tile_name(self.sheet, self.root)
+
+    @property
     def root_tile(self) -> int:
         if self.root is not None:
             return int(self.root)
@@ -115,16 +127,90 @@ class Design:
         return Design(self.name, self.sheet, a, self.description, root)
 
     def refined(self, s: int) -> "Design":
-        """The same design on the ``s``-times finer grid (each hinge becomes s hinges)."""
+        """The same design on the ``s``-times finer grid (each hinge becomes s hinges).
+
+        The root becomes a fine tile inside the coarse root (:func:`refined_tile`), so the fine
+        design folds to the coarse folded state scaled by ``s``, placed the same way.
+        """
         if s == 1:
             return self
         fine = self.sheet.refine(s)
         a = np.zeros(fine.num_edges)
         a[self.sheet.refinement_edges(s)] = self.fold_angles[:, None]
-        return Design(self.name, fine, a, self.description)
+        root = None if self.root is None else refined_tile(self.sheet, self.root, s)
+        return Design(self.name, fine, a, self.description, root)
 
     def with_angles(self, fold_angles: np.ndarray) -> "Design":
         return Design(self.name, self.sheet, fold_angles, self.description, self.root)
+
+
+def tile_name(sheet: Sheet, f: int) -> list[list[int]]:
+    """The file name of tile ``f``: its three lattice corners, sorted ``[[i, j], [i, j], [i, j]]``."""
+    c = sheet.vertices_coords[np.sort(sheet.faces_vertices[f])]
+    return c.tolist()
+
+
+def tile_at(sheet: Sheet, corners, loc: str = "") -> int:
+    """The tile whose corners are the three lattice points ``corners`` (any order).
+
+    Raises :class:`DesignError` at ``loc`` when they are not a tile of the sheet (off the sheet,
+    not half of one unit square, or across the square's other diagonal).
+    """
+    pts = []
+    for p in corners:
+        pts.append(_lattice_point(p, loc))
+    if len(pts) != 3 or len(set(pts)) != 3:
+        raise DesignError(f"a tile has three distinct corners, got {len(set(pts))}", loc)
+    shown = ", ".join(f"({i},{j})" for i, j in sorted(pts))
+    for i, j in pts:
+        if not (0 <= i <= sheet.nx and 0 <= j <= sheet.ny):
+            raise DesignError(f"corner ({i},{j}) is off the {sheet.nx}×{sheet.ny} sheet", loc)
+    i0, j0 = min(p[0] for p in pts), min(p[1] for p in pts)
+    if max(p[0] for p in pts) - i0 == 1 and max(p[1] for p in pts) - j0 == 1:
+        v = np.sort(sheet.vertex_index(*np.array(pts).T))
+        f = 2 * (i0 * sheet.ny + j0)
+        for k in (f, f + 1):
+            if np.array_equal(np.sort(sheet.faces_vertices[k]), v):
+                return k
+        raise DesignError(
+            f"{shown} is not a tile: square ({i0},{j0}) is cut along its other diagonal", loc
+        )
+    raise DesignError(f"{shown} is not a tile of the box-pleat grid (a tile is half a unit square)", loc)
+
+
+def tile_containing(sheet: Sheet, point, eps: float = 1e-9) -> int:
+    """The tile whose interior holds the flat point ``(x, y)`` (lattice units), or -1 when the
+    point is off the sheet or within ``eps`` of a tile's side."""
+    x, y = (float(c) for c in point)
+    i, j = math.floor(x), math.floor(y)
+    if not (0 <= i < sheet.nx and 0 <= j < sheet.ny):
+        return -1
+    u, v = x - i, y - j
+    if (i + j) % 2 == 0:  # "/" diagonal: tile 0 below it (v < u)
+        d, first = v - u, v < u
+    else:  # "\" diagonal: tile 0 below it (u + v < 1)
+        d, first = u + v - 1.0, u + v < 1.0
+    if min(u, v, 1.0 - u, 1.0 - v, abs(d) / math.sqrt(2.0)) <= eps:
+        return -1
+    return 2 * (i * sheet.ny + j) + (0 if first else 1)
+
+
+def refined_tile(sheet: Sheet, f: int, s: int) -> int:
+    """The tile of ``sheet.refine(s)`` that stands for tile ``f`` of ``sheet``.
+
+    It is the sub-tile of the same orientation at the first end of ``f``'s diagonal (the corner
+    ``p`` with the diagonal ``p→q`` and the side ``p→r``: fine corners ``s p``, ``s p + (q − p)``,
+    ``s p + (r − p)``). It lies inside ``f``, on the fine grid's piece of ``f``'s diagonal, so
+    all of ``f``'s fine tiles move with it and a fold from it places the sheet as a fold from
+    ``f`` does, scaled by ``s`` (docs/design.md §1).
+    """
+    if s == 1:
+        return int(f)
+    c = sheet.vertices_coords
+    diag = next(e for e in sheet.faces_edges[f] if sheet.edges_is_diagonal[e])
+    p, q = (c[v] for v in sheet.edges_vertices[diag])
+    (r,) = (c[v] for v in sheet.faces_vertices[f] if v not in sheet.edges_vertices[diag])
+    return tile_at(sheet.refine(s), [s * p, s * p + (q - p), s * p + (r - p)])
 
 
 def _pt(p) -> str:

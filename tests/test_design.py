@@ -1,9 +1,14 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
-from planner.design import Crease, Design, snap_to_actuator_angle
+from helpers import tray4
+from planner.design import Crease, Design, refined_tile, snap_to_actuator_angle, tile_at, tile_containing, tile_name
 from planner.errors import DesignError
-from planner.sheet import ORIENTATIONS, compose_orientations
+from planner.folded_state import folded_state
+from planner.samples import load_sample
+from planner.sheet import ORIENTATIONS, compose_orientations, sheet_for
 
 
 def test_long_creases_split_into_unit_hinges():
@@ -82,3 +87,57 @@ def test_refined_design_keeps_angles_on_every_sub_hinge():
 
 def test_snap_to_actuator_angle():
     assert list(snap_to_actuator_angle([0, 44, 46, 135, -135, 179, -91, 20])) == [0, 0, 90, 180, -180, 180, -90, 0]
+
+
+# ------------------------------------------------------------------------------ the root tile
+def _scaled_match(coarse: Design, s: int) -> float:
+    """Largest distance between the fine folded vertices at the coarse lattice points and the
+    coarse folded vertices scaled by s."""
+    fine = coarse.refined(s)
+    a = folded_state(coarse).vertices_coords
+    b = folded_state(fine).vertices_coords
+    c = coarse.sheet.vertices_coords
+    return float(np.abs(b[fine.sheet.vertex_index(s * c[:, 0], s * c[:, 1])] - s * a).max())
+
+
+def test_airplane_root_survives_refinement_and_folds_scaled():
+    airplane = load_sample("airplane")
+    assert airplane.root == 30
+    for s in (2, 3):
+        fine = airplane.refined(s)
+        assert fine.root == refined_tile(airplane.sheet, 30, s)
+        assert _scaled_match(airplane, s) < 1e-12
+    assert airplane.refined(2).root_corners == [[2, 14], [3, 14], [3, 15]]  # inside (1,7),(2,7),(2,8)
+
+
+@pytest.mark.parametrize("s", [2, 3, 4])
+def test_refined_root_of_every_tile_keeps_the_placement(s):
+    d = tray4("inside")
+    for f in range(d.sheet.num_faces):
+        rooted = dataclasses.replace(d, root=f)
+        assert _scaled_match(rooted, s) < 1e-12, f
+        # the fine root lies inside the coarse one
+        fine = d.sheet.refine(s)
+        centre = fine.vertices_coords[fine.faces_vertices[refined_tile(d.sheet, f, s)]].mean(0) / s
+        assert tile_containing(d.sheet, centre) == f
+
+
+def test_root_kept_by_with_angles_and_oriented():
+    d = dataclasses.replace(tray4("inside"), root=5)
+    assert d.with_angles(d.fold_angles * 0.5).root == 5
+    o = d.oriented("r90")
+    assert o.root == int(d.sheet.orientation("r90").faces[5])
+    assert Design("x", d.sheet, d.fold_angles).root is None and d.refined(2).refined(1).root == d.refined(2).root
+
+
+def test_tile_names_round_trip_and_bad_roots():
+    s = sheet_for(3, 2)
+    for f in range(s.num_faces):
+        assert tile_at(s, tile_name(s, f)) == f
+        assert tile_containing(s, s.vertices_coords[s.faces_vertices[f]].mean(0)) == f
+    assert tile_containing(s, (0.5, 0.5)) == -1  # on a diagonal
+    assert tile_containing(s, (3.5, 0.5)) == -1  # off the sheet
+    with pytest.raises(DesignError, match="other diagonal"):
+        tile_at(s, [(0, 0), (1, 0), (0, 1)], "here")
+    with pytest.raises(DesignError, match="root tile 12 is not a tile of the 3×2 sheet"):
+        Design("x", s, np.zeros(s.num_edges), root=12)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from planner.design import Crease, Design
 from planner.errors import DesignError, FormatError
 from planner.folded_state import folded_state
+from planner.formats import load_design
 from planner.formats.fold import (
     import_fold,
     read_fold,
@@ -231,6 +233,62 @@ def test_design_fold_design_is_exact(design):
     assert back.sheet == design.sheet
     assert np.array_equal(back.fold_angles, design.fold_angles)
     assert back.name == design.name
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_designs(max_side=5), st.data())
+def test_root_round_trip_folds_identically(design, data):
+    """A design with any root tile reads back from FOLD with that root and the same placements."""
+    root = data.draw(st.integers(0, design.sheet.num_faces - 1))
+    design = dataclasses.replace(design, root=root)
+    back = read_fold(write_fold(design), "r.fold")
+    assert back.root == root
+    a, b = folded_state(design), folded_state(back)
+    assert np.array_equal(a.tile_rotations, b.tile_rotations) and np.array_equal(a.tile_translations, b.tile_translations)
+
+
+def test_airplane_root_survives_fold_files():
+    airplane = load_design("airplane")
+    assert airplane.root == 30
+    doc = json.loads(write_fold(airplane))
+    assert doc["selffold:root"] == [[1, 7], [2, 7], [2, 8]]
+    assert read_fold(json.dumps(doc), "a.fold").root == 30
+    m = Motion(airplane, np.array([0.0, 1.0]), np.stack([0 * airplane.fold_angles, airplane.fold_angles]), np.zeros(2))
+    assert read_fold_frames(write_motion_fold(m), "m.fold").design.root == 30
+    # scaled and shifted coordinates: the root is found on the fitted grid
+    doc["vertices_coords"] = (2.5 * np.array(doc["vertices_coords"]) + [7, -3]).tolist()
+    doc["selffold:root"] = (2.5 * np.array(doc["selffold:root"]) + [7, -3]).tolist()
+    assert read_fold(json.dumps(doc), "a.fold").root == 30
+    # the refined airplane reads back at its own resolution with the refined root
+    assert read_fold(write_fold(airplane.refined(2)), "a2.fold").root == airplane.refined(2).root
+    assert read_fold(write_fold(dataclasses.replace(airplane, root=None)), "a.fold").root is None
+
+
+def test_root_read_onto_a_coarser_grid_is_the_tile_holding_it():
+    # a root given as a tile of a finer grid (half the units) lands in the tile that holds it
+    d = Design.from_creases("c", 2, 2, [Crease((1, 0), (1, 2), 90)])
+    doc = json.loads(write_fold(d))
+    doc["selffold:root"] = [[0.5, 1.5], [1.0, 1.0], [1.0, 1.5]]  # inside tile (0,2),(1,1),(1,2)
+    assert read_fold(json.dumps(doc), "c.fold").root_corners == [[0, 2], [1, 1], [1, 2]]
+
+
+@pytest.mark.parametrize(
+    "root, error, fragment",
+    [
+        ([[0, 0], [1, 0]], FormatError, "three corners"),
+        ("tile 3", FormatError, "three corners"),
+        ([[0, 0], [1, 0], [1, 1, 0]], FormatError, "same number of coordinates"),
+        ([[0, 0, 0], [1, 0, 0], [1, 1, 0]], FormatError, "2 coordinates"),
+        ([[5, 5], [6, 5], [6, 6]], DesignError, "(5,5), (6,5), (6,6) is not a tile of the 2×2 sheet"),
+        ([[0, 0], [2, 0], [0, 2]], DesignError, "is not a tile"),  # its centroid is on a diagonal
+    ],
+)
+def test_a_bad_root_gives_a_located_error(root, error, fragment):
+    doc = json.loads(write_fold(Design.from_creases("c", 2, 2, [Crease((1, 0), (1, 2), 90)])))
+    doc["selffold:root"] = root
+    with pytest.raises(error) as info:
+        read_fold(json.dumps(doc), "x.fold")
+    assert str(info.value).startswith("x.fold: selffold:root") and fragment in str(info.value), str(info.value)
 
 
 @st.composite

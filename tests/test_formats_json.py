@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
@@ -12,7 +13,8 @@ from hypothesis import strategies as st
 from planner.design import Crease, Design
 from planner.errors import DesignError, FormatError, SelffoldError
 from planner.formats import load_design, read_design_bytes, read_design_json, write_design_json
-from planner.formats.design_json import long_creases
+from planner.folded_state import folded_state
+from planner.formats.design_json import design_to_dict, long_creases
 from planner.sheet import sheet_for
 from helpers import random_designs
 
@@ -33,6 +35,31 @@ def test_round_trip_is_exact(design):
     assert back.sheet == design.sheet
     assert np.array_equal(back.fold_angles, design.fold_angles)
     assert back.description == design.description
+
+
+@settings(max_examples=60, deadline=None)
+@given(random_designs(), st.data())
+def test_root_round_trip_folds_identically(design, data):
+    """A design with any root tile reads back with that root and folds to identical placements."""
+    root = data.draw(st.integers(0, design.sheet.num_faces - 1))
+    design = dataclasses.replace(design, root=root)
+    back = read_design_json(write_design_json(design), "r.json")
+    assert back.root == root
+    a, b = folded_state(design), folded_state(back)
+    assert np.array_equal(a.tile_rotations, b.tile_rotations) and np.array_equal(a.tile_translations, b.tile_translations)
+
+
+def test_root_is_written_as_its_sorted_corners_and_optional():
+    airplane = load_design("airplane")
+    assert airplane.root == 30
+    doc = design_to_dict(airplane)
+    assert doc["root"] == [[1, 7], [2, 7], [2, 8]]
+    assert read_design_json(json.dumps(doc), "a.json").root == 30
+    doc["root"] = [[2, 8], [1, 7], [2, 7]]  # any order
+    assert read_design_json(json.dumps(doc), "a.json").root == 30
+    assert read_design_json(write_design_json(airplane), "a.json").root == 30
+    assert "root" not in design_to_dict(Design.from_creases("t", 2, 2, []))
+    assert read_design_json(json.dumps(TRAY), "t.json").root is None  # absent: the centre tile
 
 
 def test_long_creases_are_merged_and_split_back():
@@ -96,6 +123,13 @@ def _bad(**changes):
         (_bad(creases__1__from=[0, 0], creases__1__to=[4, 0]), DesignError, ["creases[1]", "boundary"]),
         (_bad(creases__1__from=[2, 1], creases__1__to=[3, 1]), DesignError, ["creases[1]", "inconsistent", "creases[0]"]),
         (_bad(colour="red"), FormatError, ["unknown key 'colour'"]),
+        (_bad(root=5), FormatError, ["f.json: root", "three corners"]),
+        (_bad(root=[[0, 0], [1, 0]]), FormatError, ["f.json: root", "three corners"]),
+        (_bad(root=[[0, 0], [1, 0], [1, "1"]]), FormatError, ["f.json: root[2]", "integer"]),
+        (_bad(root=[[0, 0], [1, 0], [0, 1]]), DesignError, ["f.json: root", "(0,0), (0,1), (1,0) is not a tile", "other diagonal"]),
+        (_bad(root=[[0, 0], [2, 0], [2, 2]]), DesignError, ["f.json: root", "not a tile of the box-pleat grid"]),
+        (_bad(root=[[3, 3], [4, 3], [4, 5]]), DesignError, ["f.json: root", "corner (4,5) is off the 4×4 sheet"]),
+        (_bad(root=[[0, 0], [0, 0], [1, 1]]), DesignError, ["f.json: root", "three distinct corners"]),
     ],
 )
 def test_malformed_input_gives_one_located_error(text, error, fragments):

@@ -1,7 +1,11 @@
 """Design JSON, schema ``selffold.design/1`` (docs/design.md §4).
 
 ``{"schema": "selffold.design/1", "name": "tray", "sheet": {"nx": 4, "ny": 4},
-"creases": [{"from": [1, 1], "to": [3, 1], "angle": 90}, …], "description": "…"}``
+"creases": [{"from": [1, 1], "to": [3, 1], "angle": 90}, …], "description": "…",
+"root": [[1, 1], [2, 1], [2, 2]]}``
+
+``root`` (optional) is the tile held fixed when folding, by its three lattice corners sorted
+(:func:`planner.design.tile_name`); without it the design folds from the centre tile.
 
 Reading is strict and every error says where: the file name, the JSON ``line:column`` of a syntax
 error, the key path (``creases[3].angle``) of a wrong value. Writing merges collinear unit hinges
@@ -16,12 +20,12 @@ from collections import defaultdict
 
 import numpy as np
 
-from ..design import Design, unit_hinges
+from ..design import Design, tile_at, unit_hinges
 from ..errors import DesignError, FormatError, SelffoldError
 from ..sheet import sheet_for
 
 SCHEMA = "selffold.design/1"
-_KNOWN_KEYS = {"schema", "name", "sheet", "creases", "description"}
+_KNOWN_KEYS = {"schema", "name", "sheet", "creases", "description", "root"}
 
 
 def _reject_constant(token: str):
@@ -144,7 +148,16 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
                     loc,
                 )
             angles[e], owner[e] = a, k
-    return Design(name=name, sheet=sheet, fold_angles=angles, description=description)
+    root = _root(doc["root"], sheet, f"{filename}: root") if "root" in doc else None
+    return Design(name=name, sheet=sheet, fold_angles=angles, description=description, root=root)
+
+
+def _root(value, sheet, where: str) -> int:
+    """The tile named by ``"root": [[i, j], [i, j], [i, j]]`` (its corners, any order)."""
+    if not isinstance(value, list) or len(value) != 3:
+        raise FormatError(f"root must be a tile's three corners [[i, j], [i, j], [i, j]], got {json.dumps(value)}", where)
+    corners = [_point(p, f"{where}[{k}]") for k, p in enumerate(value)]
+    return tile_at(sheet, corners, where)
 
 
 def long_creases(design: Design) -> list[tuple[tuple[int, int], tuple[int, int], float]]:
@@ -206,6 +219,8 @@ def design_to_dict(design: Design) -> dict:
     }
     if design.description:
         doc["description"] = design.description
+    if design.root is not None:
+        doc["root"] = design.root_corners
     return doc
 
 

@@ -19,10 +19,17 @@ sign at ±180°). So a 3-D export of a box-pleated model imports too.
 Export: frame 0 is the crease pattern (2-D lattice coordinates, every edge of the sheet,
 ``edges_assignment``, ``edges_foldAngle``, ``faces_vertices``), followed by ``foldedForm`` frames
 that inherit it and override ``vertices_coords`` (3-D) and ``edges_foldAngle``.
+
+The design's root tile (the tile held fixed when folding) is the file-level key
+``"selffold:root"``: its three corners ``[[x, y], [x, y], [x, y]]`` in the coordinates of the
+crease-pattern frame (lattice points, sorted, in files written here). On import the tile is the
+one holding the corners' centroid on the fitted grid, so a scaled or shifted file, or one read
+onto a coarser grid, keeps its root; the key is optional (absent: the centre tile).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass, field
@@ -30,8 +37,8 @@ from pathlib import PurePath
 
 import numpy as np
 
-from ..design import Design
-from ..errors import FormatError
+from ..design import Design, tile_containing
+from ..errors import DesignError, FormatError
 from ..sheet import Sheet
 from .design_json import parse_json
 from .grid_fit import DECIMAL_NOISE, RELATIVE_NOISE, GridFit, design_from_fit, fit_box_pleat_grid
@@ -309,10 +316,49 @@ def import_fold(text: str, filename: str = "<fold>") -> FoldImport:
     name = _title(doc, f, filename)
     description = doc.get("file_description") if isinstance(doc.get("file_description"), str) else ""
     design = design_from_fit(fit, angles[sel], lambda k: labels(sel[k]), name, description, fw)
+    if "selffold:root" in doc:
+        coords = _array(f, "vertices_coords", fw, width=(2, 3))
+        root = _root_tile(doc["selffold:root"], fit, xy, coords, unfolded, f"{filename}: selffold:root")
+        design = dataclasses.replace(design, root=root)
     hinges = [np.zeros(0, dtype=np.int64) for _ in range(len(ev))]
     for k, s in enumerate(sel):
         hinges[s] = fit.segment_hinges[k]
     return FoldImport(design, i, frames, fit, fit.to_lattice(xy), hinges)
+
+
+def _root_tile(value, fit: GridFit, xy: np.ndarray, coords: np.ndarray, unfolded: bool, where: str) -> int:
+    """The tile named by ``"selffold:root"`` (see the module docstring) on the fitted sheet.
+
+    ``coords`` are the imported frame's own vertices, ``xy`` their flat positions. 2-D corners of
+    a 2-D crease pattern are used as they are; otherwise (a 3-D planar frame, or a folded form
+    that was unfolded) each corner must be one of the frame's vertices and is taken at its flat
+    position.
+    """
+    if not isinstance(value, list) or len(value) != 3 or not all(
+        isinstance(p, list) and len(p) in (2, 3) and all(_is_num(x) for x in p) for p in value
+    ):
+        raise FormatError(f"must be a tile's three corners [[x, y], [x, y], [x, y]], got {json.dumps(value)[:80]}", where)
+    if len({len(p) for p in value}) != 1:
+        raise FormatError("the three corners must have the same number of coordinates", where)
+    pts = np.array(value, float)
+    if pts.shape[1] != coords.shape[1]:
+        raise FormatError(f"the corners must have {coords.shape[1]} coordinates, as the frame's vertices", where)
+    if unfolded or coords.shape[1] == 3:
+        d = np.linalg.norm(coords[None, :, :] - pts[:, None, :], axis=2)  # (3, V)
+        k = d.argmin(1)
+        if (d[np.arange(3), k] > fit.tolerance).any():
+            raise FormatError("the corners are not vertices of the imported frame", where)
+        pts = xy[k]
+    centre = fit.to_lattice(pts).mean(0)
+    f = tile_containing(fit.sheet, centre)
+    if f < 0:
+        shown = ", ".join(_fmt_point(p) for p in value)
+        raise DesignError(f"{shown} is not a tile of the {fit.sheet.nx}×{fit.sheet.ny} sheet", where)
+    return f
+
+
+def _fmt_point(p) -> str:
+    return "(" + ",".join(f"{float(x):g}" for x in p) + ")"
 
 
 def _title(doc: dict, frame: dict, filename: str) -> str:
@@ -591,6 +637,8 @@ def _document(design: Design, classes: list, frames: list) -> dict:
     }
     if design.description:
         doc["file_description"] = design.description
+    if design.root is not None:
+        doc["selffold:root"] = design.root_corners
     doc.update(crease_pattern_frame(design))
     doc["file_frames"] = frames
     return doc
