@@ -23,13 +23,14 @@ from typing import Sequence
 
 import numpy as np
 
+from .design import ACTUATOR_ANGLES
 from .discrete import PhasePlan
 from .errors import DesignError
 from .sheet import Sheet, sheet_for
 
 #: Actuator angles as small codes: angled edge id = edge * 5 + code.
-ANGLE_CODES = {-180.0: 0, -90.0: 1, 0.0: 2, 90.0: 3, 180.0: 4}
-CODE_ANGLES = np.array([-180.0, -90.0, 0.0, 90.0, 180.0])
+ANGLE_CODES = {a: k for k, a in enumerate(ACTUATOR_ANGLES)}
+CODE_ANGLES = np.array(ACTUATOR_ANGLES)
 
 
 def angle_codes(angles: np.ndarray) -> np.ndarray:

@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import re
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,6 +24,7 @@ from . import drawings
 from .design import Design, snap_to_actuator_angle
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
+from .formats.names import file_stem
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
@@ -89,11 +89,6 @@ class Plan:
             out[f"{stem}.stl"] = stl_bytes(state)
             out[f"{stem}.glb"] = glb_bytes(state)
         return out
-
-
-def file_stem(name: str) -> str:
-    """A design name made safe as a file name."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "design"
 
 
 def write_outputs(plan: Plan, directory) -> list[Path]:

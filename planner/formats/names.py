@@ -1,0 +1,16 @@
+"""File names made from design names (docs/design.md §4).
+
+One rule for every file written for a design (``motion-<stem>.fold``, ``<stem>.stl``,
+``crease-<stem>.svg`` …), so whoever lists or links those files builds the same names.
+"""
+
+from __future__ import annotations
+
+import re
+
+
+def file_stem(name: str) -> str:
+    """A design name made safe as a file name: runs of characters other than ASCII letters,
+    digits, ``_``, ``.`` and ``-`` become ``_``; leading and trailing ``.``/``_`` go; empty
+    gives ``"design"``."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "design"
