@@ -1,5 +1,8 @@
 """File formats, one module each (docs/design.md §4): design JSON, FOLD, SVG, meshes.
 
+Beside them, the FOLD and SVG readers share :mod:`.grid_fit` (drawings onto a box-pleat grid),
+FOLD's :mod:`.unfold` lays folded forms flat, and :mod:`.names` makes file names from designs.
+
 ``read_design_bytes`` reads any supported design file (by extension, else by content);
 ``load_design`` takes what a user types: a file path or a sample name.
 """
