@@ -1,13 +1,19 @@
-"""Planning jobs: run ``planner.pipeline.plan`` outside the request, several at once.
+"""Planning jobs: run ``planner.pipeline.plan`` outside the request, several at once (docs/design.md §5).
 
 A plan is submitted by id; a worker (a separate process by default, so planning neither blocks
 the API nor the viewer on the GIL, and a crash cannot take the server down) opens the database
-itself, marks the plan ``running``, reports ``(stage, fraction)`` progress into its row, and
-writes the files, metrics, viewer data and ``done`` in one transaction at the end. A user error
-(:class:`~planner.errors.SelffoldError`) fails the plan with its message; anything else fails it
-with the exception named (a bug, logged with its traceback). A worker process that dies fails
-its plan and the pool is rebuilt. Plans interrupted by a server stop are re-queued at startup
-(:meth:`Store.recover`).
+itself, marks the plan ``running`` under its server's owner token, reports ``(stage, fraction)``
+progress into its row, and writes the files, metrics, viewer data and ``done`` in one
+transaction at the end — only if the plan is still running under that owner.
+
+Failures say what happened in one line (``error``), the rest kept in ``error_detail``: a user
+error (:class:`~planner.errors.SelffoldError`) with its message; a bug with the exception named
+(its traceback in the detail and the log); the time limit, or an output larger than the limit
+(:mod:`planner.limits`). A worker process that dies fails its plan and the pool is rebuilt.
+
+Workers die with their server: each one watches its parent process and exits when it is gone
+(``kill -9`` of the server included). A plan interrupted by a server stop is failed, "interrupted
+— re-run it", never silently re-run (:meth:`Store.recover`).
 """
 
 from __future__ import annotations
@@ -15,6 +21,8 @@ from __future__ import annotations
 import importlib
 import logging
 import multiprocessing
+import os
+import secrets
 import threading
 import time
 import traceback
@@ -22,14 +30,21 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPool
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
+from planner import limits
+from planner.errors import SelffoldError
 from planner.formats import read_design_bytes
 
-from .store import Store
+from .store import INTERRUPTED, Store
+from .view_model import ViewPlan, view_plan_bytes
 
 log = logging.getLogger("selffold.jobs")
 
 #: The pipeline function (``module:function``) the workers call.
 DEFAULT_PLAN_FN = "planner.pipeline:plan"
+#: Share of the progress bar the pipeline's own stages take; the rest is files and storing.
+PIPELINE_SHARE = 0.9
+#: Longest ``error`` line of a failed plan (the full text is in ``error_detail``).
+MAX_ERROR_CHARS = 200
 
 
 def _resolve(plan_fn: str | Callable) -> Callable:
@@ -49,53 +64,122 @@ def load_request_designs(request: dict) -> list:
     return [read_design(d["json"].encode(), f"{d['name']}.json") for d in request["resolved"]]
 
 
-def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_PLAN_FN) -> str:
+def view_bytes(plan, model: str) -> bytes:
+    """The viewer data stored beside a plan: from a pipeline ``Plan``, or from the motions alone
+    for a ``plan_fn`` whose result has no group plan (a stand-in pipeline)."""
+    if hasattr(plan, "group_plan"):
+        return view_plan_bytes(plan)
+    return ViewPlan.from_motions(list(plan.motions), model=model).to_bytes()
+
+
+def short_error(text: str, limit: int = MAX_ERROR_CHARS) -> tuple[str, str | None]:
+    """``(one line of at most limit characters, the full text if that line is not all of it)``."""
+    text = str(text).strip()
+    line = text.splitlines()[0].strip() if text else "unknown error"
+    if len(line) > limit:
+        line = line[: limit - 1].rstrip() + "…"
+    return line, (None if line == text else text)
+
+
+class _Stop(BaseException):
+    """Raised inside a worker's progress callback to end a plan at once.
+
+    A BaseException, so that no ``except Exception`` inside a planner stage swallows it.
+    """
+
+    def __init__(self, reason: str, detail: str | None = None):
+        super().__init__(reason)
+        self.reason, self.detail = reason, detail
+
+
+def _watch_parent(ppid: int, interval: float = 0.5) -> None:
+    """Exit this worker process as soon as its server (``ppid``) is gone, however it died."""
+
+    def loop():
+        while True:
+            if os.getppid() != ppid:
+                os._exit(1)
+            time.sleep(interval)
+
+    threading.Thread(target=loop, name="selffold-parent-watch", daemon=True).start()
+
+
+def _worker_init(ppid: int) -> None:
+    _watch_parent(ppid)
+
+
+def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_PLAN_FN,
+                 owner: str | None = None, time_limit: float | None = None,
+                 output_limit: int | None = None) -> str:
     """Run one queued plan to ``done`` or ``failed``; returns the final status.
 
-    Runs in a worker process (or thread). Progress is written on every new stage and at most ~10 times a second within one.
+    Runs in a worker process (or thread). Progress is written on every new stage and at most ~10
+    times a second within one; the pipeline's stages fill the bar to 90 %, files and storing the
+    rest. Every write is conditional on the plan still running under ``owner``: a plan failed
+    meanwhile (time limit, a restarted server) is left alone and the worker stops at its next
+    progress report.
     """
-    from planner.errors import SelffoldError
-
-    from .viewer import view_plan_bytes
-
+    time_limit = limits.MAX_PLAN_SECONDS if time_limit is None else time_limit
+    output_limit = limits.MAX_PLAN_OUTPUT_BYTES if output_limit is None else output_limit
     store = Store(db_path)
     try:
-        if not store.start_plan(plan_id):
+        if not store.start_plan(plan_id, owner):
             return "skipped"
-        rec = store.get_plan(plan_id)
-        req = rec.request
+        t0 = time.monotonic()
+        req = store.get_plan(plan_id).request
         last = [0.0, None, 0.0]
 
-        def progress(stage: str, fraction: float) -> None:
+        def report(stage: str, fraction: float) -> None:
             # Shown progress never goes back (stages may report their own sub-fractions);
             # a new stage is always written; within a stage at most ~10 updates a second.
             fraction = max(float(fraction), last[2])
             now = time.monotonic()
-            if stage != last[1] or now - last[0] >= 0.1 or fraction >= 1.0:
+            if now - t0 > time_limit:
+                raise _Stop(f"time limit: the plan ran longer than {time_limit:g} s (during {stage})")
+            if stage != last[1] or now - last[0] >= 0.1:
                 last[0], last[1], last[2] = now, stage, fraction
-                store.set_progress(plan_id, stage, fraction)
+                if not store.set_progress(plan_id, stage, fraction, owner):
+                    raise _Stop("")  # no longer ours: failed meanwhile, or another server took over
+
+        def progress(stage: str, fraction: float) -> None:
+            fraction = min(max(float(fraction), 0.0), 1.0)
+            report("planned" if stage == "done" else stage, PIPELINE_SHARE * fraction)
 
         try:
             designs = load_request_designs(req)
-            progress("loading designs", 0.0)
+            report("loading designs", 0.0)
             plan = _resolve(plan_fn)(
                 designs, model=req["model"], objective=req["objective"], epsilon=float(req["epsilon"]),
                 progress=progress,
             )
-            progress("writing files", 0.98)
+            report("writing files", PIPELINE_SHARE)
             files = plan.files()
-            view = view_plan_bytes(plan)
-            report = getattr(plan, "report", None)
-            if report is not None and not isinstance(report, dict):
-                report = {"text": str(report)}
-            store.finish_plan(plan_id, dict(plan.metrics), report, files, view)
+            size = sum(len(b) for b in files.values())
+            if size > output_limit:
+                raise _Stop(f"output limit: the plan's files take {size / 2**20:.1f} MB, more than the limit of "
+                            f"{output_limit / 2**20:.0f} MB per plan")
+            report("viewer data", 0.96)
+            view = view_bytes(plan, req["model"])
+            report("storing", 0.98)
+            result = getattr(plan, "report", None)
+            if result is not None and not isinstance(result, dict):
+                result = {"text": str(result)}
+            if not store.finish_plan(plan_id, dict(plan.metrics), result, files, view, owner=owner):
+                return "abandoned"
             return "done"
-        except SelffoldError as e:
-            store.fail_plan(plan_id, str(e))
+        except _Stop as e:
+            if not e.reason:
+                return "abandoned"
+            store.fail_plan(plan_id, *short_error(e.reason), owner=owner)
             return "failed"
-        except Exception as e:  # a bug in a planner stage: fail the plan, keep the traceback in the log
-            log.error("plan %s failed:\n%s", plan_id, traceback.format_exc())
-            store.fail_plan(plan_id, f"internal error in the planner: {type(e).__name__}: {e}")
+        except SelffoldError as e:
+            store.fail_plan(plan_id, *short_error(str(e)), owner=owner)
+            return "failed"
+        except Exception as e:  # a bug in a planner stage: fail the plan, keep the traceback
+            tb = traceback.format_exc()
+            log.error("plan %s failed:\n%s", plan_id, tb)
+            line, _ = short_error(f"internal error in the planner: {type(e).__name__}: {e}")
+            store.fail_plan(plan_id, line, tb, owner=owner)
             return "failed"
     finally:
         store.close()
@@ -107,53 +191,76 @@ class JobRunner:
     ``mode="process"`` (default) uses spawned processes; ``"thread"`` runs in threads of this
     process (tests, or a callable ``plan_fn`` that cannot be imported by name). ``on_done`` is
     called with the plan id whenever a plan leaves the pool (done, failed or crashed).
+    ``owner`` is this runner's token: plans it started are written only by its workers.
     """
 
     def __init__(self, store: Store, workers: int = 2, mode: str = "process",
-                 plan_fn: str | Callable = DEFAULT_PLAN_FN):
+                 plan_fn: str | Callable = DEFAULT_PLAN_FN, time_limit: float | None = None,
+                 output_limit: int | None = None):
         if mode not in ("process", "thread"):
             raise ValueError(f"unknown job mode {mode!r}")
         if mode == "process" and not isinstance(plan_fn, str):
             raise ValueError("process workers need plan_fn as 'module:function'")
         self.store, self.workers, self.mode, self.plan_fn = store, workers, mode, plan_fn
+        self.time_limit = limits.MAX_PLAN_SECONDS if time_limit is None else float(time_limit)
+        self.output_limit = limits.MAX_PLAN_OUTPUT_BYTES if output_limit is None else int(output_limit)
+        self.owner = f"{os.getpid()}-{secrets.token_hex(6)}"
         self._lock = threading.Lock()
         self._executor: Executor | None = None
         self._futures: dict[str, Future] = {}
         self._closed = False
+        self._watchdog: threading.Thread | None = None
         self.on_done: list[Callable[[str], None]] = []
 
     def _pool(self) -> Executor:
         if self._executor is None:
             if self.mode == "process":
-                self._executor = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"))
+                self._executor = ProcessPoolExecutor(self.workers, mp_context=multiprocessing.get_context("spawn"),
+                                                     initializer=_worker_init, initargs=(os.getpid(),))
             else:
                 self._executor = ThreadPoolExecutor(self.workers, thread_name_prefix="selffold-plan")
+        if self._watchdog is None:
+            self._watchdog = threading.Thread(target=self._watch, name="selffold-plan-watchdog", daemon=True)
+            self._watchdog.start()
         return self._executor
 
     def submit(self, plan_id: str) -> None:
         with self._lock:
             if self._closed:
                 return
-            fut = self._pool().submit(run_plan_job, str(self.store.path), plan_id, self.plan_fn)
+            fut = self._pool().submit(run_plan_job, str(self.store.path), plan_id, self.plan_fn,
+                                      self.owner, self.time_limit, self.output_limit)
             self._futures[plan_id] = fut
         fut.add_done_callback(lambda f, pid=plan_id: self._finished(pid, f))
 
     def resume(self) -> list[str]:
-        """Re-queue plans a previous server left unfinished and run them."""
+        """After a restart: fail the plans a previous server left running ("interrupted — re-run
+        it") and run the ones it left queued. Returns the queued ids."""
         ids = self.store.recover()
         for pid in ids:
             self.submit(pid)
         return ids
 
+    def _watch(self, interval: float = 1.0) -> None:
+        """Fail a plan that overran its time limit even if its stage never reports progress
+        (its worker stops at its next report; its result would be refused)."""
+        while not self._closed:
+            time.sleep(interval)
+            for pid in self.active():
+                rec = self.store.get_plan(pid)
+                if (rec is not None and rec.status == "running" and rec.owner == self.owner and rec.started
+                        and time.time() - rec.started > self.time_limit + 5):
+                    self.store.fail_plan(pid, f"time limit: the plan ran longer than {self.time_limit:g} s "
+                                              f"(during {rec.stage})", owner=self.owner)
+
     def _finished(self, plan_id: str, fut: Future) -> None:
         with self._lock:
             self._futures.pop(plan_id, None)
         if fut.cancelled():
-            return  # shutting down: the plan stays queued/running and is recovered next start
+            return  # shutting down: see shutdown()
         exc = fut.exception()
         if exc is not None:
-            rec = self.store.get_plan(plan_id)
-            if rec is not None and rec.status in ("queued", "running") and not self._closed:
+            if not self._closed:
                 why = "the worker process died" if isinstance(exc, BrokenProcessPool) else f"{type(exc).__name__}: {exc}"
                 self.store.fail_plan(plan_id, f"internal error: {why}")
             if isinstance(exc, BrokenProcessPool):
@@ -176,7 +283,7 @@ class JobRunner:
         for pid in pending:
             rec = self.store.get_plan(pid)
             if rec is not None and rec.status == "running":
-                self.store.fail_plan(pid, "internal error: the worker process died")
+                self.store.fail_plan(pid, "internal error: the worker process died", owner=rec.owner)
             elif rec is not None and rec.status == "queued":
                 self.submit(pid)
 
@@ -195,15 +302,18 @@ class JobRunner:
                 pass
 
     def shutdown(self) -> None:
-        """Stop at once: running plans are abandoned (still ``running``, re-run on next start)."""
+        """Stop at once: running plans are failed as interrupted, queued ones run on next start."""
         with self._lock:
             self._closed = True
             ex, self._executor = self._executor, None
+            running = list(self._futures)
+        for pid in running:
+            self.store.fail_plan(pid, INTERRUPTED, owner=self.owner)  # only those already running
         if ex is None:
             return
         procs = list(getattr(ex, "_processes", {}).values()) if isinstance(ex, ProcessPoolExecutor) else []
         ex.shutdown(wait=False, cancel_futures=True)
-        for p in procs:  # ProcessPoolExecutor has no public kill; a half-done plan is recovered later
+        for p in procs:  # ProcessPoolExecutor has no public kill
             if p.is_alive():
                 p.terminate()
         for p in procs:

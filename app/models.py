@@ -7,14 +7,14 @@ so the OpenAPI document at ``/openapi.json`` describes every answer, errors incl
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-#: ε must stay below half the 90° between actuator angles (planner.pipeline.plan checks the same).
-MAX_EPSILON = 45.0
-#: Most designs one plan may combine (the orientation search is exponential in k).
-MAX_PLAN_DESIGNS = 8
+from planner.limits import MAX_EPSILON, MAX_NAME_CHARS, MAX_PLAN_DESIGNS
+
+__all__ = ["MAX_EPSILON", "MAX_PLAN_DESIGNS"]  # re-exported for older callers
 
 
 class ErrorOut(BaseModel):
@@ -36,7 +36,8 @@ class Validation(BaseModel):
     mountains: int
     valleys: int
     max_closure: float = Field(description="largest vertex closure residual ‖F − I‖ of the folded state")
-    messages: list[str] = []
+    messages: list[str] = Field([], description="warnings: the design is accepted, but read these "
+                                                "(creases off the actuator angles, tiles that cross)")
 
 
 class CreaseDoc(BaseModel):
@@ -84,11 +85,42 @@ class SampleOut(BaseModel):
 class PlanRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
-    designs: list[str] = Field(min_length=1, max_length=MAX_PLAN_DESIGNS,
-                               description="design ids (from POST /api/designs) or sample names")
+    designs: list[str] = Field(description=f"design ids (from POST /api/designs) or sample names, "
+                                           f"1 to {MAX_PLAN_DESIGNS}")
     model: Literal["edge", "thread"] = "edge"
     objective: Literal["actuators", "groups", "biedges", "none"] = "actuators"
-    epsilon: float = Field(5.0, gt=0.0, lt=MAX_EPSILON, description="discrete-plan tolerance in degrees, in (0, 45)")
+    epsilon: float = Field(5.0, description=f"discrete-plan tolerance in degrees, in (0, {MAX_EPSILON:g})")
+
+    @field_validator("designs")
+    @classmethod
+    def _designs(cls, v: list[str]) -> list[str]:
+        if not v:
+            raise ValueError("give at least one design (an uploaded design id or a sample name)")
+        if len(v) > MAX_PLAN_DESIGNS:
+            raise ValueError(f"a plan combines at most {MAX_PLAN_DESIGNS} designs, got {len(v)}")
+        for ref in v:
+            if len(ref) > MAX_NAME_CHARS:
+                raise ValueError(f"a design reference of {len(ref)} characters is longer than the limit of "
+                                 f"{MAX_NAME_CHARS}")
+        return v
+
+    @field_validator("epsilon", mode="before")
+    @classmethod
+    def _epsilon_number(cls, v):
+        if isinstance(v, bool):
+            raise ValueError("epsilon must be a finite number of degrees")
+        if isinstance(v, (int, float)) and not math.isfinite(v):
+            raise ValueError("epsilon must be a finite number of degrees")
+        return v
+
+    @field_validator("epsilon")
+    @classmethod
+    def _epsilon_range(cls, v: float) -> float:
+        if not math.isfinite(v):
+            raise ValueError("epsilon must be a finite number of degrees")
+        if not 0 < v < MAX_EPSILON:
+            raise ValueError(f"epsilon must be above 0 and below {MAX_EPSILON:g} degrees, got {v:g}")
+        return v
 
 
 class PlanCreated(BaseModel):
@@ -103,7 +135,9 @@ class PlanOut(BaseModel):
     stage: str
     metrics: dict | None = None
     report: dict | None = None
-    error: str | None = None
+    error: str | None = Field(None, description="a failed plan's cause in one line")
+    error_detail: str | None = Field(None, description="the full message or traceback, when longer than that line")
+    attempts: int = 0
     request: dict
     created: float
     finished: float | None = None
@@ -154,8 +188,26 @@ class ViewerInfo(BaseModel):
     url: str | None = None
 
 
+class Limits(BaseModel):
+    """The bounds the service enforces (planner.limits); each refusal quotes its number."""
+
+    max_epsilon: float = Field(description="ε must be below this (degrees)")
+    max_upload_bytes: int
+    max_name_chars: int
+    max_filename_chars: int
+    max_sheet_side: int = Field(description="largest sheet side of an uploaded design")
+    max_plan_designs: int
+    max_plan_seconds: float
+    max_plan_output_bytes: int
+    max_upload_seconds: float
+    store_warn_bytes: int
+
+
 class Health(BaseModel):
     status: Literal["ok"]
     version: str
     planner: bool = Field(description="the planning pipeline is importable")
     viewer: str | None = Field(None, description="URL of the 3-D viewer, if one is running")
+    limits: Limits | None = None
+    store_bytes: int | None = Field(None, description="size of the database on disk")
+    warnings: list[str] = []

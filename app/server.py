@@ -28,12 +28,13 @@ from fastapi.staticfiles import StaticFiles
 
 from planner.errors import FormatError, SelffoldError
 
+from planner.limits import MAX_UPLOAD_BYTES, MAX_WEB_SIDE
+
 from .deps import AnimationCache
 from .jobs import DEFAULT_PLAN_FN, JobRunner
 from .routers import ROUTERS
 from .routers.common import version
-from .routers.designs import MAX_UPLOAD_BYTES, MAX_WEB_SIDE
-from .store import Store
+from .store import DataDirInUse, DataDirLock, Store
 
 log = logging.getLogger("selffold.server")
 
@@ -46,11 +47,37 @@ async def _selffold_error(request: Request, exc: SelffoldError):
     return JSONResponse({"detail": str(exc)}, status_code=400 if isinstance(exc, FormatError) else 422)
 
 
+def _line_column(doc, pos: int) -> tuple[int, int]:
+    text = doc.decode("utf-8", "replace") if isinstance(doc, (bytes, bytearray)) else str(doc)
+    pos = max(0, min(int(pos), len(text)))
+    return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
+
+
+def _validation_message(err: dict, body) -> str:
+    """One request-validation error as a sentence naming the field."""
+    loc = [x for x in err.get("loc", ()) if x != "body"]
+    msg = str(err.get("msg", "invalid"))
+    kind = err.get("type", "")
+    if kind == "json_invalid":
+        why = (err.get("ctx") or {}).get("error", "")
+        if loc and isinstance(loc[0], int) and body is not None:
+            line, col = _line_column(body, loc[0])
+            return f"request body: not valid JSON at line {line} column {col}" + (f" ({why})" if why else "")
+        return "request body: not valid JSON" + (f" ({why})" if why else "")
+    if msg.startswith("Value error, "):
+        msg = msg[len("Value error, "):]
+    if loc == ["file"] and "Expected UploadFile" in msg:
+        return ("file: the upload has no file name; send the design as a file named like design.json, "
+                "design.fold or design.svg")
+    where = ".".join(str(x) for x in loc) or "request"
+    if msg.startswith(f"{where} "):
+        return msg  # the message names its field already
+    return f"{where}: {msg}"
+
+
 async def _validation_error(request: Request, exc: RequestValidationError):
-    parts = []
-    for err in exc.errors():
-        loc = ".".join(str(x) for x in err.get("loc", ()) if x != "body") or "request"
-        parts.append(f"{loc}: {err.get('msg', 'invalid')}")
+    body = getattr(exc, "body", None)
+    parts = [_validation_message(err, body) for err in exc.errors()]
     return JSONResponse({"detail": "; ".join(parts) or "invalid request"}, status_code=422)
 
 
@@ -89,22 +116,27 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
     data_dir = Path(data_dir)
     store = Store(data_dir / "selffold.db")
     runner = JobRunner(store, workers=workers, mode=jobs_mode, plan_fn=plan_fn)
+    lock = DataDirLock(data_dir)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        if viewer is not None:
-            viewer.start(store)
-            runner.on_done.append(viewer.plan_finished)
-        resumed = runner.resume()
-        if resumed:
-            log.info("re-running %d unfinished plan(s)", len(resumed))
+        lock.acquire()  # one server per data directory: DataDirInUse if another one runs
         try:
-            yield
-        finally:
-            runner.shutdown()
             if viewer is not None:
-                viewer.stop()
-            store.close()
+                viewer.start(store)
+                runner.on_done.append(viewer.plan_finished)
+            queued = runner.resume()
+            if queued:
+                log.info("running %d queued plan(s)", len(queued))
+            try:
+                yield
+            finally:
+                runner.shutdown()
+                if viewer is not None:
+                    viewer.stop()
+                store.close()
+        finally:
+            lock.release()
 
     app = FastAPI(
         title="selffold",
@@ -129,7 +161,9 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
     """Run the API and page (uvicorn) and the viser viewer in this process until Ctrl-C / SIGTERM.
 
     Binds 127.0.0.1 by default; prints the one URL to open. uvicorn handles both signals and runs
-    the app's shutdown, which stops the planning workers and the viewer.
+    the app's shutdown, which stops the planning workers and the viewer. A data directory another
+    server holds is refused before anything starts: :class:`~planner.errors.SelffoldError`
+    "data directory … is in use by process N" (the command line exits 2 with it).
     """
     import uvicorn
 
@@ -140,6 +174,11 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
 
         data_dir = user_data_dir("selffold")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
+    lock = DataDirLock(data_dir)
+    try:
+        lock.acquire()
+    except DataDirInUse as e:
+        raise SelffoldError(str(e)) from None
     viewer = Viewer(host=host, port=viewer_port)
     app = create_app(data_dir, viewer, workers=workers)
 
@@ -162,6 +201,7 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
+        lock.release()
     print("selffold: stopped", flush=True)
 
 

@@ -6,15 +6,24 @@ worker processes read while one of them writes. Every change is one transaction:
 * an upload is stored (its original bytes and its canonical ``selffold.design/1`` JSON) only
   after the planner accepted it — a refused upload leaves nothing behind;
 * a finished plan's files, metrics, viewer data and its ``done`` status are written together, so
-  a crash mid-plan never leaves a half record: the plan is still ``queued``/``running`` and
-  :meth:`Store.recover` re-queues it (once) or marks it failed.
+  a crash mid-plan never leaves a half record: the plan is still ``running`` and the next start
+  (:meth:`Store.recover`) marks it failed, "interrupted — re-run it"; it is never re-run silently;
+* a running plan belongs to the server that started it (its ``owner`` token): progress, results
+  and failures are written only while the plan is still ``running`` under that owner, so a worker
+  that outlived its server can never overwrite what a later server decided.
+
+One server per data directory: :class:`DataDirLock` holds an exclusive lock file beside the
+database for the server's lifetime.
 
 Blobs are stored as given and returned byte for byte, which is what restart persistence means.
 """
 
 from __future__ import annotations
 
+import errno
+import fcntl
 import json
+import os
 import secrets
 import sqlite3
 import threading
@@ -47,7 +56,10 @@ CREATE TABLE IF NOT EXISTS plans (
     error TEXT,
     attempts INTEGER NOT NULL DEFAULT 0,
     created REAL NOT NULL,
-    finished REAL
+    finished REAL,
+    error_detail TEXT,
+    owner TEXT,
+    started REAL
 );
 CREATE TABLE IF NOT EXISTS plan_files (
     plan_id TEXT NOT NULL REFERENCES plans(id) ON DELETE CASCADE,
@@ -61,8 +73,85 @@ CREATE TABLE IF NOT EXISTS plan_views (
 );
 """
 
-#: A plan interrupted by a server stop is re-run this many times in all before it is failed.
-MAX_ATTEMPTS = 2
+#: Columns added since the first schema: (name, declaration), added to older databases on open.
+_ADDED_COLUMNS = (("plans", "error_detail", "TEXT"), ("plans", "owner", "TEXT"), ("plans", "started", "REAL"))
+
+#: What a plan interrupted by a server stop says (it is failed, not re-run).
+INTERRUPTED = "interrupted: the server stopped while this plan was running — re-run it"
+
+
+class DataDirInUse(RuntimeError):
+    """Another process holds the data directory's lock."""
+
+    def __init__(self, path: Path, pid: int | None):
+        self.path, self.pid = path, pid
+        who = f"process {pid}" if pid else "another process"
+        super().__init__(f"data directory {path.parent} is in use by {who} (lock file {path.name}); "
+                         "stop that server or give this one another --data")
+
+
+class DataDirLock:
+    """An exclusive ``flock`` on ``<data>/selffold.lock``, holding the owner's pid.
+
+    Re-entrant within one process (the CLI's ``serve`` and the app's lifespan both take it);
+    released when the last holder releases it or the process dies, whatever the way.
+    """
+
+    _held: dict[Path, list] = {}  # path -> [fd, count]
+    _guard = threading.Lock()
+
+    def __init__(self, data_dir: str | Path):
+        self.path = Path(data_dir).resolve() / "selffold.lock"
+        self._acquired = False
+
+    def acquire(self) -> "DataDirLock":
+        if self._acquired:
+            return self
+        with self._guard:
+            held = self._held.get(self.path)
+            if held is not None:
+                held[1] += 1
+            else:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError as e:
+                    try:
+                        pid = int(os.pread(fd, 32, 0).decode().strip() or 0) or None
+                    except (OSError, ValueError):
+                        pid = None
+                    os.close(fd)
+                    if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                        raise DataDirInUse(self.path, pid) from None
+                    raise
+                os.ftruncate(fd, 0)
+                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+                self._held[self.path] = [fd, 1]
+        self._acquired = True
+        return self
+
+    def release(self) -> None:
+        if not self._acquired:
+            return
+        self._acquired = False
+        with self._guard:
+            held = self._held.get(self.path)
+            if held is None:
+                return
+            held[1] -= 1
+            if held[1] == 0:
+                del self._held[self.path]
+                try:
+                    os.ftruncate(held[0], 0)
+                finally:
+                    os.close(held[0])  # closing the descriptor drops the flock
+
+    def __enter__(self) -> "DataDirLock":
+        return self.acquire()
+
+    def __exit__(self, *exc) -> None:
+        self.release()
 
 
 @dataclass(frozen=True)
@@ -92,6 +181,9 @@ class PlanRecord:
     created: float
     finished: float | None
     files: list[str] = field(default_factory=list)
+    error_detail: str | None = None
+    owner: str | None = None
+    started: float | None = None
 
 
 def new_id() -> str:
@@ -105,7 +197,16 @@ class Store:
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._local = threading.local()
-        self._conn().executescript(SCHEMA)  # executescript manages its own transaction
+        db = self._conn()
+        db.executescript(SCHEMA)  # executescript manages its own transaction
+        for table, column, decl in _ADDED_COLUMNS:
+            have = {r[1] for r in db.execute(f"PRAGMA table_info({table})")}
+            if column not in have:
+                try:
+                    db.execute(f"ALTER TABLE {table} ADD COLUMN {column} {decl}")
+                except sqlite3.OperationalError as e:  # another process added it first
+                    if "duplicate column" not in str(e):
+                        raise
 
     # ------------------------------------------------------------ connection
     def _conn(self) -> sqlite3.Connection:
@@ -188,27 +289,45 @@ class Store:
         rows = self._conn().execute(q + " ORDER BY created, id", args).fetchall()
         return [_plan(r, []) for r in rows]
 
-    def start_plan(self, plan_id: str) -> bool:
-        """queued → running (counts an attempt); False if the plan is not queued any more."""
+    def start_plan(self, plan_id: str, owner: str | None = None) -> bool:
+        """queued → running under ``owner`` (counts an attempt); False if the plan is not queued any more."""
         with self._tx() as db:
             n = db.execute(
-                "UPDATE plans SET status='running', stage='starting', progress=0, attempts=attempts+1 "
-                "WHERE id=? AND status='queued'",
-                (plan_id,),
+                "UPDATE plans SET status='running', stage='starting', progress=0, attempts=attempts+1, "
+                "owner=?, started=? WHERE id=? AND status='queued'",
+                (owner, time.time(), plan_id),
             ).rowcount
         return n > 0
 
-    def set_progress(self, plan_id: str, stage: str, progress: float) -> None:
+    @staticmethod
+    def _mine(owner: str | None) -> tuple[str, tuple]:
+        """The condition "still running under this owner" (no owner: any running plan)."""
+        return ("status='running' AND owner=?", (owner,)) if owner is not None else ("status='running'", ())
+
+    def set_progress(self, plan_id: str, stage: str, progress: float, owner: str | None = None) -> bool:
+        cond, args = self._mine(owner)
         with self._tx() as db:
-            db.execute(
-                "UPDATE plans SET stage=?, progress=? WHERE id=? AND status='running'",
-                (str(stage), float(min(max(progress, 0.0), 1.0)), plan_id),
-            )
+            return db.execute(
+                f"UPDATE plans SET stage=?, progress=? WHERE id=? AND {cond}",
+                (str(stage), float(min(max(progress, 0.0), 1.0)), plan_id, *args),
+            ).rowcount > 0
+
+    def still_mine(self, plan_id: str, owner: str | None) -> bool:
+        cond, args = self._mine(owner)
+        row = self._conn().execute(f"SELECT 1 FROM plans WHERE id=? AND {cond}", (plan_id, *args)).fetchone()
+        return row is not None
 
     def finish_plan(self, plan_id: str, metrics: dict, report: dict | None, files: dict[str, bytes],
-                    view: bytes | None = None) -> None:
-        """Files, viewer data, metrics and status ``done`` in one transaction."""
+                    view: bytes | None = None, owner: str | None = None) -> bool:
+        """Files, viewer data, metrics and status ``done`` in one transaction.
+
+        Written only while the plan is still ``running`` (under ``owner`` if given); returns
+        whether it was — a plan failed meanwhile (time limit, server restart) stays failed.
+        """
+        cond, args = self._mine(owner)
         with self._tx() as db:
+            if db.execute(f"SELECT 1 FROM plans WHERE id=? AND {cond}", (plan_id, *args)).fetchone() is None:
+                return False
             db.execute("DELETE FROM plan_files WHERE plan_id=?", (plan_id,))
             db.executemany(
                 "INSERT INTO plan_files VALUES (?,?,?)",
@@ -219,36 +338,54 @@ class Store:
                 db.execute("INSERT INTO plan_views VALUES (?,?)", (plan_id, bytes(view)))
             db.execute(
                 "UPDATE plans SET status='done', progress=1, stage='done', metrics=?, report=?, error=NULL, "
-                "finished=? WHERE id=?",
+                "error_detail=NULL, finished=? WHERE id=?",
                 (json.dumps(metrics), json.dumps(report) if report is not None else None, time.time(), plan_id),
             )
+        return True
 
-    def fail_plan(self, plan_id: str, error: str) -> None:
+    def fail_plan(self, plan_id: str, error: str, detail: str | None = None, owner: str | None = None) -> bool:
+        """Mark a queued or running plan failed with a one-line ``error`` (and the long ``detail``).
+
+        With ``owner``, only a plan still running under that owner; a finished plan is never changed.
+        """
+        cond, args = self._mine(owner) if owner is not None else ("status IN ('queued', 'running')", ())
         with self._tx() as db:
-            db.execute(
-                "UPDATE plans SET status='failed', stage='failed', error=?, finished=? WHERE id=?",
-                (str(error), time.time(), plan_id),
-            )
+            return db.execute(
+                f"UPDATE plans SET status='failed', stage='failed', error=?, error_detail=?, finished=? "
+                f"WHERE id=? AND {cond}",
+                (str(error), detail, time.time(), plan_id, *args),
+            ).rowcount > 0
 
     def requeue_plan(self, plan_id: str) -> None:
         with self._tx() as db:
-            db.execute("UPDATE plans SET status='queued', stage='queued', progress=0 WHERE id=?", (plan_id,))
+            db.execute("UPDATE plans SET status='queued', stage='queued', progress=0, owner=NULL WHERE id=?",
+                       (plan_id,))
 
     def recover(self) -> list[str]:
-        """After a restart: plans left ``running`` are re-queued, or failed after MAX_ATTEMPTS.
+        """After a restart: plans left ``running`` are failed as interrupted (never silently re-run).
 
-        Returns the ids of every plan that is queued afterwards, oldest first, for the worker pool.
+        Returns the ids of the plans still ``queued`` (never started), oldest first, for the pool.
         """
         with self._tx() as db:
             db.execute(
-                "UPDATE plans SET status='failed', stage='failed', finished=?, "
-                "error='interrupted: the server stopped while this plan was running' "
-                "WHERE status='running' AND attempts >= ?",
-                (time.time(), MAX_ATTEMPTS),
+                "UPDATE plans SET status='failed', stage='failed', finished=?, error=?, error_detail=? "
+                "WHERE status='running'",
+                (time.time(), INTERRUPTED,
+                 "The server stopped (or crashed) while this plan was running, so no result was kept. "
+                 "Submit the same plan again to re-run it."),
             )
-            db.execute("UPDATE plans SET status='queued', stage='queued', progress=0 WHERE status='running'")
             ids = [r[0] for r in db.execute("SELECT id FROM plans WHERE status='queued' ORDER BY created, id")]
         return ids
+
+    def size_bytes(self) -> int:
+        """The database and its write-ahead log on disk."""
+        total = 0
+        for suffix in ("", "-wal"):
+            try:
+                total += os.path.getsize(f"{self.path}{suffix}")
+            except OSError:
+                pass
+        return total
 
     def plan_file(self, plan_id: str, name: str) -> bytes | None:
         row = self._conn().execute(
@@ -287,4 +424,5 @@ def _plan(row: sqlite3.Row, files: list[str]) -> PlanRecord:
         json.loads(row["metrics"]) if row["metrics"] else None,
         json.loads(row["report"]) if row["report"] else None,
         row["error"], row["attempts"], row["created"], row["finished"], files,
+        row["error_detail"], row["owner"], row["started"],
     )

@@ -346,8 +346,9 @@ def test_restart_persists_byte_for_byte(tmp_path):
         assert c2.get(f"/api/plans/{pid}/view").json() == before["view"]
 
 
-def test_plan_interrupted_by_a_crash_is_rerun(tmp_path):
-    """A server that died mid-plan left it 'running' with no files; the next start re-runs it."""
+def test_plan_interrupted_by_a_crash_is_failed_not_rerun(tmp_path):
+    """A server that died mid-plan left it 'running' with no files; the next start marks it failed,
+    "interrupted — re-run it", and does not run it again behind the user's back."""
     from app.store import Store
 
     with make_client(tmp_path) as c1:
@@ -356,12 +357,15 @@ def test_plan_interrupted_by_a_crash_is_rerun(tmp_path):
     s = Store(tmp_path / "selffold.db")
     rec = s.add_plan({"designs": [did], "model": "edge", "objective": "none", "epsilon": 5.0,
                       "resolved": [{"ref": did, "name": "fold", "json": design_doc(name="fold").decode()}]})
-    assert s.start_plan(rec.id)
+    assert s.start_plan(rec.id, owner="a-dead-server")
     s.close()
     with make_client(tmp_path) as c2:
-        final, _ = wait_plan(c2, rec.id)
-        assert final["status"] == "done"
-        assert "plan.json" in final["files"]
+        final = c2.get(f"/api/plans/{rec.id}").json()
+        assert final["status"] == "failed" and final["files"] == []
+        assert final["error"].startswith("interrupted") and "re-run it" in final["error"]
+        assert "\n" not in final["error"] and final["error_detail"]
+        time.sleep(0.3)
+        assert c2.get(f"/api/plans/{rec.id}").json()["status"] == "failed"  # not re-queued
 
 
 def test_sample_names_accepted_in_plans(client):

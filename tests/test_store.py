@@ -1,12 +1,13 @@
-"""app/store.py: atomic records, byte-for-byte blobs, recovery of interrupted plans."""
+"""app/store.py: atomic records, byte-for-byte blobs, interrupted plans, owners, the data-directory lock."""
 
 import os
 import sqlite3
 import threading
+from pathlib import Path
 
 import pytest
 
-from app.store import MAX_ATTEMPTS, Store
+from app.store import INTERRUPTED, DataDirInUse, DataDirLock, Store
 
 
 @pytest.fixture
@@ -62,21 +63,68 @@ def test_finish_is_atomic(store):
     assert r.status == "running" and r.files == [] and store.plan_view(rec.id) is None
 
 
-def test_recover_requeues_then_fails(tmp_path):
+def test_recover_fails_interrupted_plans_and_keeps_queued_ones(tmp_path):
+    """A plan left running by a dead server is failed with "re-run it", never re-queued; a plan
+    that never started stays queued."""
     path = tmp_path / "db.sqlite"
     s = Store(path)
     rec = s.add_plan({})
     queued = s.add_plan({})
-    for attempt in range(1, MAX_ATTEMPTS + 1):
-        assert s.start_plan(rec.id)
-        s.close()
-        s = Store(path)  # "restart" while running
-        ids = s.recover()
-        if attempt < MAX_ATTEMPTS:
-            assert ids == [rec.id, queued.id] and s.get_plan(rec.id).status == "queued"
-        else:
-            r = s.get_plan(rec.id)
-            assert r.status == "failed" and "interrupted" in r.error and ids == [queued.id]
+    assert s.start_plan(rec.id, owner="old")
+    s.close()
+    s = Store(path)  # "restart" while running
+    ids = s.recover()
+    r = s.get_plan(rec.id)
+    assert ids == [queued.id]
+    assert (r.status, r.error) == ("failed", INTERRUPTED) and "re-run it" in r.error and r.error_detail
+    assert s.recover() == [queued.id] and s.get_plan(rec.id).status == "failed"  # and stays so
+
+
+def test_only_the_owner_writes_a_running_plan(store):
+    """A worker that outlived its server cannot overwrite what a later one decided."""
+    rec = store.add_plan({})
+    assert store.start_plan(rec.id, owner="A")
+    assert not store.set_progress(rec.id, "x", 0.5, owner="B")
+    assert not store.finish_plan(rec.id, {}, None, {"f": b"1"}, owner="B")
+    assert store.set_progress(rec.id, "x", 0.5, owner="A") and store.still_mine(rec.id, "A")
+    store.recover()  # the next server: interrupted
+    assert not store.finish_plan(rec.id, {"late": 1}, None, {"f": b"1"}, owner="A")
+    assert not store.fail_plan(rec.id, "late", owner="A")
+    r = store.get_plan(rec.id)
+    assert r.status == "failed" and r.metrics is None and r.files == [] and r.error == INTERRUPTED
+
+
+def test_old_database_gains_new_columns(tmp_path):
+    path = tmp_path / "db.sqlite"
+    db = sqlite3.connect(path)
+    db.executescript("CREATE TABLE plans (id TEXT PRIMARY KEY, request TEXT NOT NULL, status TEXT NOT NULL, "
+                     "progress REAL NOT NULL DEFAULT 0, stage TEXT NOT NULL DEFAULT '', metrics TEXT, report TEXT, "
+                     "error TEXT, attempts INTEGER NOT NULL DEFAULT 0, created REAL NOT NULL, finished REAL);"
+                     "INSERT INTO plans (id, request, status, created) VALUES ('p', '{}', 'queued', 0);")
+    db.close()
+    s = Store(path)
+    assert s.start_plan("p", owner="me") and s.get_plan("p").owner == "me"
+    s.close()
+
+
+def test_data_dir_lock_is_exclusive_between_processes(tmp_path):
+    import subprocess
+    import sys
+
+    with DataDirLock(tmp_path):
+        with DataDirLock(tmp_path):  # re-entrant in one process
+            pass
+        code = ("import sys; from app.store import DataDirLock, DataDirInUse\n"
+                f"try:\n    DataDirLock({str(tmp_path)!r}).acquire()\n"
+                "except DataDirInUse as e:\n    print(e); sys.exit(2)\n")
+        r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                           cwd=str(Path(__file__).resolve().parent.parent))
+        assert r.returncode == 2, r.stderr
+        assert f"in use by process {os.getpid()}" in r.stdout
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
+                       cwd=str(Path(__file__).resolve().parent.parent))
+    assert r.returncode == 0, r.stdout + r.stderr  # released
+    assert DataDirInUse  # the error type is public
 
 
 def test_concurrent_writers(tmp_path):

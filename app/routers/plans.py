@@ -10,13 +10,13 @@ import mimetypes
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, HTTPException, Response
+from fastapi import APIRouter, Depends, HTTPException, Query, Response
 
 from .. import models
 from ..deps import AnimationCache, PlanDep, RunnerDep, StoreDep, get_animations
 from ..store import Store
 from ..viewer import ViewPlan, animation_html
-from .common import ERRORS, design_json_bytes, load_sample, safe_name, sample_names
+from .common import ERRORS, content_disposition, design_json_bytes, load_sample, safe_name, sample_names
 
 router = APIRouter(prefix="/api/plans", tags=["plans"], responses={422: ERRORS[422]})
 
@@ -40,7 +40,8 @@ def plan_out(rec) -> models.PlanOut:
     request = {k: v for k, v in rec.request.items() if k != "resolved"}
     request["names"] = [d["name"] for d in rec.request.get("resolved", [])]
     return models.PlanOut(id=rec.id, status=rec.status, progress=rec.progress, stage=rec.stage,
-                          metrics=rec.metrics, report=rec.report, error=rec.error, request=request,
+                          metrics=rec.metrics, report=rec.report, error=rec.error, error_detail=rec.error_detail,
+                          attempts=rec.attempts, request=request,
                           created=rec.created, finished=rec.finished, files=rec.files)
 
 
@@ -79,17 +80,18 @@ def get_plan_file(rec: PlanDep, name: str, store: StoreDep):
         why = "" if rec.status == "done" else f" (the plan is {rec.status})"
         raise HTTPException(404, f"plan {rec.id}: no file {name!r}{why}")
     media = MEDIA_TYPES.get(Path(name).suffix.lower(), mimetypes.guess_type(name)[0] or "application/octet-stream")
-    return Response(data, media_type=media, headers={"Content-Disposition": f'inline; filename="{name}"'})
+    return Response(data, media_type=media, headers={"Content-Disposition": content_disposition("inline", name)})
 
 
 @router.get("/{plan_id}/view", response_model=models.PlanView, responses={404: ERRORS[404]})
-def get_plan_view(rec: PlanDep, store: StoreDep, samples: int = 200):
+def get_plan_view(rec: PlanDep, store: StoreDep,
+                  samples: Annotated[int, Query(description="time samples per design, 2 to 2000")] = 200):
     """The plan as the viewer shows it: per design, each crease's fold angle over time and the
     phase boundaries (the paper's Fig. 8), decimated to about ``samples`` time samples."""
     blob = store.plan_view(rec.id)
     if blob is None:
         raise HTTPException(404, f"plan {rec.id}: no viewer data (the plan is {rec.status})")
-    return ViewPlan.from_bytes(blob).summary(max(2, min(int(samples), 2000)))
+    return ViewPlan.from_bytes(blob).summary(max(2, min(samples, 2000)))
 
 
 @router.get("/{plan_id}/animation/{design}", response_class=Response, response_model=None,
@@ -106,7 +108,7 @@ def get_plan_animation(rec: PlanDep, design: str, store: StoreDep,
     names = [d.name for d in view.designs]
     if design in names:
         k = names.index(design)
-    elif design.isdigit() and int(design) < len(names):
+    elif design.isascii() and design.isdecimal() and int(design) < len(names):
         k = int(design)
     else:
         raise HTTPException(404, f"plan {rec.id}: no design {design!r} (it has {', '.join(names)})")
@@ -117,4 +119,4 @@ def get_plan_animation(rec: PlanDep, design: str, store: StoreDep,
         animations.put((rec.id, k), hit)
     filename, data = hit
     return Response(data, media_type="text/html",
-                    headers={"Content-Disposition": f'attachment; filename="{filename}"'})
+                    headers={"Content-Disposition": content_disposition("attachment", filename)})
