@@ -253,7 +253,7 @@ class FacetWalk:
         return faces_coords(self, rad)
 
 
-@lru_cache(maxsize=16)
+@lru_cache(maxsize=8)  # a fully creased 256 × 256 walk holds ~17 MB
 def _facet_walk(sheet: Sheet, moving: bytes, root: int) -> FacetWalk:
     m = np.unpackbits(np.frombuffer(moving, np.uint8), count=sheet.num_edges).astype(bool)
     return FacetWalk(sheet, m, root)
