@@ -24,9 +24,11 @@ from . import drawings
 from .design import Design, snap_to_actuator_angle
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
+from .execution import Execution
 from .formats.names import file_stem
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
+from .refinement import Refinement, executable_phase_plan
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
 from .sheet import Sheet
 from .threads import NoThreadingError, threading_plan
@@ -68,6 +70,13 @@ class Plan:
     report: dict
     plan_json: dict
     timings: dict = field(default_factory=dict)
+    executions: tuple[Execution | None, ...] = ()
+    refinements: tuple[tuple[str, ...], ...] = ()
+
+    @property
+    def executable(self) -> bool:
+        """Every design's simulated execution reaches it (True when execution was not simulated)."""
+        return all(ex is None or ex.reached for ex in self.executions)
 
     def files(self) -> dict[str, bytes]:
         """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
@@ -85,10 +94,22 @@ class Plan:
         for d, m in zip(self.designs, self.motions):
             stem = file_stem(d.name)
             out[f"motion-{stem}.fold"] = write_motion_fold(m).encode()
+        for d, ex in zip(self.designs, self.executions):
+            if ex is not None:
+                out[execution_file(d.name)] = write_motion_fold(
+                    ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()}
+                ).encode()
+        for d in self.designs:
+            stem = file_stem(d.name)
             state = folded_state(d)
             out[f"{stem}.stl"] = stl_bytes(state)
             out[f"{stem}.glb"] = glb_bytes(state)
         return out
+
+
+def execution_file(name: str) -> str:
+    """File name of a design's simulated execution (docs/design.md §4)."""
+    return f"execution-{file_stem(name)}.fold"
 
 
 def write_outputs(plan: Plan, directory) -> list[Path]:
@@ -148,6 +169,8 @@ def plan(
     epsilon: float = DEFAULT_EPSILON,
     motions: Sequence[Motion | None] | None = None,
     progress: Progress | None = None,
+    simulate: bool = True,
+    refine_time_limit: float = 15.0,
 ) -> Plan:
     """Plan one self-folding sheet for ``designs`` (paper Figs. 2, 7 and 12).
 
@@ -160,6 +183,13 @@ def plan(
     worst value of every objective in ``report`` (paper Table V), 5. the minimum groups, edge
     actuators and bidirectional hinges of the oriented designs, 6. for ``model="thread"`` the
     threading and thread actuators of the ±180° folds (paper §5).
+
+    With ``simulate`` (default) every design's phases are driven as the actuators would run
+    them (:func:`planner.execution.simulate_execution`, docs/design.md §3.9) and refined until
+    the simulation reaches the design (:func:`planner.refinement.executable_phase_plan`, within
+    ``refine_time_limit`` seconds per design); groups and actuators are computed from the
+    refined phases. A design whose execution still fails is kept, marked not executable in
+    ``plan_json`` with its phase and reason.
 
     ``progress(stage, fraction)`` is called as stages complete (fraction in [0, 1]).
     Raises :class:`SelffoldError` subclasses for bad input (incompatible sheets, a motion that
@@ -214,6 +244,16 @@ def plan(
     own = [phase_plan(m, epsilon) for m in planned]
     timings["discrete"] = time.perf_counter() - t0
 
+    # 2b. Executable plans: simulate each design's phases as the actuators run them, refine.
+    refined: list[Refinement | None] = [None] * k
+    if simulate:
+        t0 = time.perf_counter()
+        for i, (pp, m) in enumerate(zip(own, planned)):
+            report_progress(f"simulating execution {pp.design.name}", 0.72 + 0.05 * i / k)
+            refined[i] = executable_phase_plan(pp, m, time_limit=refine_time_limit)
+            own[i] = refined[i].phase_plan
+        timings["execution"] = time.perf_counter() - t0
+
     # 3. Common sheet.
     sheet, scales, scaled = scaled_phase_plans(own)
 
@@ -241,6 +281,9 @@ def plan(
     timings["groups"] = time.perf_counter() - t0
     oriented_designs = tuple(pp.design for pp in phases)
     oriented_motions = tuple(m.refined(s).oriented(o) for m, s, o in zip(planned, scales, chosen))
+    executions = tuple(
+        None if r is None else r.execution.refined(s).oriented(o) for r, s, o in zip(refined, scales, chosen)
+    )
 
     # 6. Threading.
     th = None
@@ -255,6 +298,9 @@ def plan(
     metrics["threads"] = int(th.num_threads) if th is not None else 0
     if th is not None:
         metrics["actuators"] = metrics["threads"]
+    if simulate:
+        reached = sum(ex.reached for ex in executions)
+        metrics["executable"] = f"{reached}/{k}"
     report = _report(searches, thread_search)
     out = Plan(
         sheet=sheet,
@@ -274,6 +320,8 @@ def plan(
         report=report,
         plan_json={},
         timings=timings,
+        executions=executions,
+        refinements=tuple(() if r is None else r.changes for r in refined),
     )
     object.__setattr__(out, "plan_json", plan_json(out, [d.sheet for d in designs]))
     report_progress("done", 1.0)
@@ -383,6 +431,11 @@ def plan_json(p: Plan, source_sheets: Sequence[Sheet]) -> dict:
                 "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
             }
         )
+        ex = p.executions[k] if k < len(p.executions) else None
+        if ex is not None:
+            entry = ex.to_json(execution_file(pp.design.name))
+            entry["refinements"] = list(p.refinements[k])
+            designs[-1]["execution"] = entry
     bi = set(gp.bidirectional_edges.tolist())
     commanded: dict[int, set] = {}
     for g in gp.groups:

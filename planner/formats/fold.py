@@ -676,9 +676,12 @@ def write_fold(design: Design, state=None) -> str:
     return _dumps(_document(design, ["singleModel"], [frame]))
 
 
-def write_motion_fold(motion) -> str:
+def write_motion_fold(motion, frame_keys: dict | None = None) -> str:
     """FOLD animation of a :class:`~planner.motion.Motion`: the crease pattern, then one
-    ``foldedForm`` frame per sample (``selffold:time`` holds its time in [0, 1])."""
+    ``foldedForm`` frame per sample (``selffold:time`` holds its time in [0, 1]).
+
+    ``frame_keys`` maps extra per-frame keys to one value per sample (e.g. the execution
+    animation's integer ``selffold:phase``, docs/design.md §4)."""
     from ..folded_state import folded_state
 
     design = motion.design
@@ -687,5 +690,8 @@ def write_motion_fold(motion) -> str:
         state = folded_state(design, motion.fold_angles[k])
         f = folded_frame(design, motion.fold_angles[k], state.vertices_coords, f"{design.name} t={motion.times[k]:.4f}")
         f["selffold:time"] = float(motion.times[k])
+        for key, values in (frame_keys or {}).items():
+            v = values[k]
+            f[key] = int(v) if isinstance(v, (int, np.integer)) else v
         frames.append(f)
     return _dumps(_document(design, ["animation"], frames))

@@ -1,0 +1,494 @@
+"""Execution simulation: the phased plan driven the way the sheet's actuators run it (docs/design.md §3.9).
+
+The paper's discrete plan (§3.3) is an approximation of the continuous motion that "needs
+testing either in simulation or in a real system". This module is that test. The sheet is rigid
+tiles on hinges; in phase p every hinge the phase commands is a torsional spring pulling toward
+its target angle, and every other hinge is *held* at its angle (or, in the ``compliant`` model,
+is a stiff spring at the last target it was commanded to). The sheet moves quasi-statically
+(overdamped, no inertia, no gravity, no torque limits): from where phase p − 1 ended it follows
+the projected gradient flow of the actuation energy
+
+    E_p(θ) = ½ Σ_h w_h (θ_h − τ_h)²
+
+over the rigid-origami constraint manifold (every interior vertex closes, ‖Π Rot − I‖_F ≤ 1e-9),
+with Tachi's predictor–corrector (docs/design.md §3.2): predictor ``Δθ = −h (I − C⁺C) ∇E``
+capped per hinge, Newton corrector ``Δθ = −C⁺ log Π``, and a step accepted only if E does not
+rise and no hinge moves more than :data:`MAX_FRAME_DEG`. A phase *reaches* when every commanded
+hinge is within :data:`REACH_TOL_DEG` of where its actuator stops; it is *stuck* when the
+projected gradient vanishes or the corrector cannot follow (the reason names the hinges left and
+the vertices whose closure blocks, from the constraint's Lagrange multipliers, and says when a
+hinge went the other way — another branch of the folding); it *crosses* when tiles pass through
+each other at a sample (docs/design.md §3.10), which is a failure of that phase, not something
+to skip. Flat and ±180° singular starts need no special case: the energy picks the branch.
+
+Entry point: :func:`simulate_execution`. The refinement of plans that do not execute lives in
+:mod:`planner.plan_refinement`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Sequence
+
+import numpy as np
+from threadpoolctl import threadpool_limits
+
+from .collision import describe_penetration, motion_penetration
+from .continuous import _System, closure_error_batch, log_vee, sheet_linkage
+from .design import Design
+from .errors import DesignError
+from .motion import Motion
+
+#: A commanded hinge within this of where its actuator stops has reached (degrees).
+REACH_TOL_DEG = 0.5
+#: Largest per-hinge change of a predictor step (degrees).
+MAX_STEP_DEG = 1.5
+#: Largest per-hinge change between consecutive frames (degrees).
+MAX_FRAME_DEG = 5.0
+#: Models of the hinges a phase does not command.
+HOLDING = ("held", "compliant")
+#: Weight of a compliant hinge's spring relative to an actuator's.
+COMPLIANT_WEIGHT = 100.0
+#: Name of the model, as written to plan.json.
+MODEL = "quasi-static actuation"
+
+_PI = math.pi
+
+
+@dataclass(frozen=True)
+class PhaseCommand:
+    """What one phase commands: hinges (edge indices) and their target angles (degrees)."""
+
+    edges: np.ndarray
+    angles: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PhaseExecution:
+    """The simulated run of one phase (``phase`` counts from 1; frame 0 is the flat start)."""
+
+    phase: int
+    commanded: np.ndarray  # edge indices
+    targets: np.ndarray  # nominal target angles (degrees)
+    reached: bool
+    max_error: float  # degrees, largest |θ − actuator stop| over commanded hinges at the end
+    frames: int  # frames this phase added
+    reason: str | None = None
+    status: str = "reached"  # reached | stuck | crossing | not run
+    blocking_vertices: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, eq=False)
+class Execution:
+    """A simulated execution of one design's phased plan.
+
+    ``fold_angles`` (T, E) degrees, frame 0 flat; ``phase_of_frame`` (T,) 0 for the first frame,
+    p for frames of phase p; ``energy`` (T,) the actuation energy of the frame's phase (radians², ½ Σ w (θ − τ)²);
+    ``closure`` (T,) the largest vertex residual of each frame.
+    """
+
+    design: Design
+    fold_angles: np.ndarray
+    phase_of_frame: np.ndarray
+    energy: np.ndarray
+    closure: np.ndarray
+    phases: tuple[PhaseExecution, ...]
+    holding: str = "held"
+    shortfall: float = 0.0
+    info: dict = field(default_factory=dict)
+
+    @property
+    def reached(self) -> bool:
+        return all(p.reached for p in self.phases)
+
+    @property
+    def first_failure(self) -> PhaseExecution | None:
+        return next((p for p in self.phases if not p.reached), None)
+
+    def as_motion(self) -> Motion:
+        """The executed frames as a :class:`Motion` (times evenly spaced in [0, 1])."""
+        T = len(self.fold_angles)
+        return Motion(self.design, np.linspace(0.0, 1.0, max(T, 1)), self.fold_angles, self.closure, {"method": "execution"})
+
+    def _mapped(self, design: Design, angles: np.ndarray, edge_map) -> "Execution":
+        phases = tuple(
+            PhaseExecution(r.phase, *edge_map(r.commanded, r.targets), r.reached, r.max_error, r.frames, r.reason,
+                           r.status, r.blocking_vertices)
+            for r in self.phases
+        )
+        return Execution(design, angles, self.phase_of_frame, self.energy, self.closure, phases, self.holding,
+                         self.shortfall, dict(self.info))
+
+    def refined(self, s: int) -> "Execution":
+        """The same execution on the s-times finer sheet (each hinge's angle on its s sub-hinges)."""
+        if s == 1:
+            return self
+        m = self.as_motion().refined(s)
+        fine = self.design.sheet.refinement_edges(s)
+        return self._mapped(m.design, m.fold_angles, lambda e, a: (fine[e].ravel(), np.repeat(a, s)))
+
+    def oriented(self, orientation: str) -> "Execution":
+        """The same execution on the sheet turned by a D4 element (a permutation of hinges)."""
+        if orientation == "id":
+            return self
+        m = self.as_motion().oriented(orientation)
+        o = self.design.sheet.orientation(orientation)
+        return self._mapped(m.design, m.fold_angles, lambda e, a: (o.edges[e], a))
+
+    def to_json(self, file: str | None = None) -> dict:
+        """The ``designs[i].execution`` entry of plan.json (docs/design.md §4)."""
+        out = {
+            "file": file,
+            "reached": self.reached,
+            "model": MODEL,
+            "holding": self.holding,
+            "phases": [
+                {
+                    "phase": p.phase,
+                    "reached": p.reached,
+                    "status": p.status,
+                    "max_error": round(float(p.max_error), 4),
+                    "frames": int(p.frames),
+                    "reason": p.reason,
+                }
+                for p in self.phases
+            ],
+        }
+        return out
+
+
+def commands_of(phase_plan) -> list[PhaseCommand]:
+    """The commands of a :class:`planner.discrete.PhasePlan` (one per phase)."""
+    return [PhaseCommand(np.asarray(ph.edges, np.int64), np.asarray(ph.angles, float)) for ph in phase_plan.phases]
+
+
+def commands_from_json(design: Design, phases_json: Sequence[dict], where: str = "plan") -> list[PhaseCommand]:
+    """Phase commands from plan.json's ``designs[i].phases`` (hinges by name, angles in degrees).
+
+    Raises :class:`DesignError` naming the phase and fold for a hinge off the sheet, a boundary
+    edge, or an angle out of [−180, 180].
+    """
+    sheet = design.sheet
+    out = []
+    for p, ph in enumerate(phases_json):
+        folds = ph.get("folds") if isinstance(ph, dict) else None
+        if not isinstance(folds, list):
+            raise DesignError("a phase must have a list of folds", f"{where}: phase {p}")
+        edges, angles = [], []
+        for k, f in enumerate(folds):
+            loc = f"{where}: phase {p} fold {k}"
+            try:
+                (a, b), (c, d) = f["hinge"]
+                p_, q_ = (int(a), int(b)), (int(c), int(d))
+            except (KeyError, TypeError, ValueError):
+                raise DesignError(f"fold {f!r} has no hinge [[i0, j0], [i1, j1]]", loc) from None
+            e = sheet.edge_at(p_, q_)
+            if e < 0 or not sheet.edges_is_hinge[e]:
+                raise DesignError(f"hinge {f['hinge']} is not a hinge of the {sheet.nx}×{sheet.ny} sheet", loc)
+            try:
+                ang = float(f["angle"])
+            except (KeyError, TypeError, ValueError):
+                raise DesignError(f"angle {f.get('angle')!r} is not a number", loc) from None
+            if not (math.isfinite(ang) and -180.0 <= ang <= 180.0):
+                raise DesignError(f"angle {ang:g} is outside [-180, 180]", loc)
+            edges.append(e)
+            angles.append(ang)
+        e = np.asarray(edges, np.int64)
+        order = np.argsort(e, kind="stable")
+        out.append(PhaseCommand(e[order], np.asarray(angles, float)[order]))
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+class _Kinematics:
+    """Closure rows of the plan's hinges and the Newton corrector on a chosen free set."""
+
+    def __init__(self, design: Design, hinges: np.ndarray, tol: float):
+        self.linkage = sheet_linkage(design.sheet)
+        self.system = _System(self.linkage, hinges)
+        self.tol = tol
+
+    def residual(self, rho: np.ndarray) -> float:
+        F, _ = self.system.terms(rho)
+        return float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
+
+    def col_of(self, free: np.ndarray) -> np.ndarray:
+        c = np.full(self.linkage.num_edges, -1)
+        c[free] = np.arange(len(free))
+        return c
+
+    def correct(self, rho: np.ndarray, free: np.ndarray, max_newton: int = 12):
+        rho = rho.copy()
+        col = self.col_of(free)
+        last = np.inf
+        for _ in range(max_newton):
+            F, W = self.system.terms(rho)
+            err = float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
+            if err <= self.tol:
+                return rho
+            if len(free) == 0 or err > 0.5 or (err > 0.9 * last and err > 1e3 * self.tol):
+                return None
+            last = err
+            C = self.system.matrix(W, col, len(free))
+            rho[free] -= _System.min_norm(C, log_vee(F).ravel())
+        return rho if self.residual(rho) <= self.tol else None
+
+    def projected(self, rho: np.ndarray, free: np.ndarray, g: np.ndarray):
+        """``−(I − C⁺C) g`` over ``free`` and the per-vertex multiplier sizes of ``g``'s blocked part."""
+        _, W = self.system.terms(rho)
+        C = self.system.matrix(W, self.col_of(free), len(free))
+        blocked = _System.min_norm(C, C @ g)
+        return -(g - blocked), C
+
+    def blocking(self, rho: np.ndarray, free: np.ndarray, g: np.ndarray, top: int = 3) -> tuple[str, ...]:
+        """Vertices whose closure holds the gradient back most (largest Lagrange multipliers)."""
+        if len(free) == 0:
+            return ()
+        _, W = self.system.terms(rho)
+        C = self.system.matrix(W, self.col_of(free), len(free))
+        Cg = C @ g
+        A = C @ C.T
+        A = A.toarray() if hasattr(A, "toarray") else A
+        lam = np.linalg.lstsq(A + 1e-12 * np.eye(len(A)), Cg, rcond=None)[0]
+        size = np.linalg.norm(lam.reshape(-1, 3), axis=1)
+        order = np.argsort(-size)[:top]
+        names = self.system.compact.vertex_names
+        return tuple(names[i] for i in order if size[i] > 1e-6 * max(size.max(), 1e-30))
+
+
+def _hinge_list(sheet, edges, values=None, limit: int = 3) -> str:
+    items = []
+    for k, e in enumerate(edges[:limit]):
+        s = sheet.edge_label(int(e))
+        if values is not None:
+            s += f" at {values[k]:.3g}°"
+        items.append(s)
+    more = len(edges) - limit
+    return ", ".join(items) + (f" and {more} more" if more > 0 else "")
+
+
+def _actuator_stops(targets: np.ndarray, start: np.ndarray, shortfall: float, rng) -> np.ndarray:
+    """Where each actuator stops: ``shortfall`` degrees short of its target (toward where the
+    hinge starts), or, with ``rng``, a uniform error in [−shortfall, shortfall]; within ±180°."""
+    if shortfall <= 0:
+        return targets.copy()
+    if rng is not None:
+        stop = targets + rng.uniform(-shortfall, shortfall, size=len(targets))
+    else:
+        direction = np.sign(targets - start)
+        direction[direction == 0] = -np.sign(targets[direction == 0])  # at its target: relax back
+        stop = targets - shortfall * direction
+    return np.clip(stop, -180.0, 180.0)
+
+
+def simulate_execution(design: Design, commands: Sequence[PhaseCommand], **options) -> Execution:
+    """Simulate ``commands`` (one per phase, in order) on ``design``'s sheet from flat.
+
+    Options (keywords): ``holding`` is ``"held"`` (hinges a phase does not command are fixed at
+    their angle) or ``"compliant"`` (hinges commanded in an earlier phase are springs of weight
+    ``compliant_weight`` at their last nominal target, so a later phase can re-seat them).
+    ``shortfall`` δ ≥ 0 makes every actuator stop δ degrees short of its target, or, with
+    ``seed``, at a uniform random error in [−δ, δ]. A phase reaches when every commanded hinge
+    is within ``reach_tol`` (0.5°) of where its actuator stops. The run stops at the first phase
+    that does not reach (later phases are reported "not run"). Every frame closes to 1e-9;
+    consecutive frames differ by at most :data:`MAX_FRAME_DEG` per hinge; the phase's energy
+    never rises. Cost: O(frames × (closure terms + one constraint solve)) plus one penetration
+    sweep per phase.
+    """
+    # multithreaded BLAS on these small dense systems is many times slower on a busy machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _simulate(design, commands, **options)
+
+
+def _simulate(
+    design: Design,
+    commands: Sequence[PhaseCommand],
+    *,
+    holding: str = "held",
+    shortfall: float = 0.0,
+    seed: int | None = None,
+    reach_tol: float = REACH_TOL_DEG,
+    max_step_deg: float = MAX_STEP_DEG,
+    max_steps_per_phase: int = 4000,
+    compliant_weight: float = COMPLIANT_WEIGHT,
+    check_penetration: bool = True,
+    start: np.ndarray | None = None,
+    progress: Callable[[float], None] | None = None,
+) -> Execution:
+    if holding not in HOLDING:
+        raise ValueError(f"holding must be one of {HOLDING}, got {holding!r}")
+    if not (math.isfinite(shortfall) and shortfall >= 0):
+        raise ValueError("shortfall must be a finite number of degrees ≥ 0")
+    sheet = design.sheet
+    E = sheet.num_edges
+    commands = list(commands)
+    hinges = np.unique(np.concatenate([design.creases] + [c.edges for c in commands] + [np.zeros(0, np.int64)]))
+    kin = _Kinematics(design, hinges.astype(np.int64), 1e-10)
+    rng = np.random.default_rng(seed) if seed is not None else None
+    rho = np.zeros(E) if start is None else np.deg2rad(np.asarray(start, float))
+    frames = [rho.copy()]
+    phase_of = [0]
+    energy = [0.0]
+    results: list[PhaseExecution] = []
+    last_target = np.full(E, np.nan)  # nominal target each hinge was last commanded to (degrees)
+    max_step = math.radians(max_step_deg)
+    frame_cap = math.radians(MAX_FRAME_DEG)
+    tol = math.radians(reach_tol)
+    failed = False
+    for p, cmd in enumerate(commands, start=1):
+        if failed:
+            results.append(PhaseExecution(p, np.asarray(cmd.edges, np.int64), np.asarray(cmd.angles, float), False,
+                                          float("nan"), 0, "not run: an earlier phase failed", "not run"))
+            continue
+        cmd_e = np.asarray(cmd.edges, np.int64)
+        stop_deg = _actuator_stops(np.asarray(cmd.angles, float), np.rad2deg(rho[cmd_e]), shortfall, rng)
+        tau = np.zeros(E)
+        w = np.zeros(E)
+        tau[cmd_e] = np.deg2rad(stop_deg)
+        w[cmd_e] = 1.0
+        if holding == "compliant":
+            springs = np.flatnonzero(~np.isnan(last_target))
+            springs = springs[~np.isin(springs, cmd_e)]
+            tau[springs] = np.deg2rad(last_target[springs])
+            w[springs] = compliant_weight
+            free_all = np.union1d(cmd_e, springs)
+        else:
+            free_all = cmd_e
+        n0 = len(frames)
+        status, reason, blocking = "reached", None, ()
+
+        def E_of(r):
+            d = r[free_all] - tau[free_all]
+            return 0.5 * float((w[free_all] * d * d).sum())
+
+        def err_of(r):
+            return float(np.abs(r[cmd_e] - tau[cmd_e]).max(initial=0.0))
+
+        clamped = np.zeros(E, bool)
+        e_now = E_of(rho)
+        steps = 0
+        stall = 0
+        while err_of(rho) > tol:
+            if steps >= max_steps_per_phase:
+                status, reason = "stuck", f"no convergence after {max_steps_per_phase} steps"
+                break
+            free = free_all[~clamped[free_all]]
+            g = w[free] * (rho[free] - tau[free])
+            d, _ = kin.projected(rho, free, g) if len(free) else (np.zeros(0), None)
+            size = float(np.abs(d).max(initial=0.0))
+            if size < 1e-9:
+                status = "stuck"
+                blocking = kin.blocking(rho, free, g)
+                reason = "the projected gradient vanishes"
+                break
+            h = min(1.0, max_step / size)
+            accepted = None
+            while h * size >= 1e-7:
+                trial = rho.copy()
+                trial[free] += h * d
+                f = free
+                newly = np.zeros(E, bool)
+                c = None
+                for _ in range(4):
+                    over = np.abs(trial[f]) > _PI
+                    if over.any():
+                        trial[f[over]] = np.sign(trial[f[over]]) * _PI
+                        newly[f[over]] = True
+                        f = f[~over]
+                    c = kin.correct(trial, f)
+                    if c is None or (np.abs(c[f]) <= _PI).all():
+                        break
+                    trial = c
+                if c is not None and (np.abs(c[f]) <= _PI + 1e-12).all():
+                    e_new = E_of(c)
+                    if e_new <= e_now + 1e-12 * max(1.0, e_now) and np.abs(c - rho).max() <= frame_cap:
+                        accepted = (c, newly, e_new)
+                        break
+                h *= 0.5
+            if accepted is None:
+                status = "stuck"
+                blocking = kin.blocking(rho, free, g)
+                reason = "the sheet cannot move further along the energy (the closure constraints lock it)"
+                break
+            c, newly, e_new = accepted
+            stall = stall + 1 if e_now - e_new < 1e-12 * max(1.0, e_now) else 0
+            rho, e_now = c, e_new
+            clamped |= newly
+            frames.append(rho.copy())
+            phase_of.append(p)
+            energy.append(e_now)
+            steps += 1
+            if stall > 50:
+                status = "stuck"
+                blocking = kin.blocking(rho, free_all[~clamped[free_all]], w[free_all[~clamped[free_all]]] * (rho - tau)[free_all[~clamped[free_all]]])
+                reason = "the energy no longer decreases"
+                break
+        err = math.degrees(err_of(rho))
+        if status == "stuck":
+            off = cmd_e[np.abs(rho[cmd_e] - tau[cmd_e]) > tol]
+            cur = np.rad2deg(rho[off])
+            tgt = np.rad2deg(tau[off])
+            wrong = off[(np.sign(cur) != np.sign(tgt)) & (np.abs(cur) > reach_tol) & (tgt != 0)]
+            msg = f"stuck: {_hinge_list(sheet, off, cur)} short of target"
+            if len(wrong):
+                k = int(np.flatnonzero(off == wrong[0])[0])
+                msg += (f"; {sheet.edge_label(int(wrong[0]))} went to {cur[k]:.3g}° against a target of "
+                        f"{tgt[k]:+.3g}° (another branch of the folding)")
+            if blocking:
+                msg += f"; blocked at vertex {', '.join(blocking)}"
+            reason = f"{msg} ({reason})"
+            failed = True
+        results.append(PhaseExecution(p, cmd_e, np.asarray(cmd.angles, float), status == "reached", err,
+                                      len(frames) - n0, reason, status, tuple(blocking)))
+        last_target[cmd_e] = cmd.angles
+        if check_penetration and len(frames) > n0:
+            # a crossing fails the phase where it happens; later phases do not run
+            ex = _execution(design, kin, frames, phase_of, energy, results, holding, shortfall)
+            cut = _with_penetration(ex)
+            if cut is not ex:
+                frames, phase_of, energy = list(np.deg2rad(cut.fold_angles)), list(cut.phase_of_frame), list(cut.energy)
+                results = list(cut.phases)
+                failed = True
+        if progress is not None:
+            progress(p / max(len(commands), 1))
+    return _execution(design, kin, frames, phase_of, energy, results, holding, shortfall)
+
+
+def _execution(design, kin, frames, phase_of, energy, results, holding, shortfall) -> Execution:
+    rho = np.array(frames)
+    return Execution(design, np.rad2deg(rho), np.array(phase_of, np.int64), np.array(energy, float),
+                     _closure(kin, rho), tuple(results), holding, float(shortfall))
+
+
+def _closure(kin: _Kinematics, rho: np.ndarray, chunk: int = 256) -> np.ndarray:
+    out = np.empty(len(rho))
+    for i in range(0, len(rho), chunk):
+        part = rho[i : i + chunk]
+        out[i : i + chunk] = closure_error_batch(kin.system.compact, part)
+    return out
+
+
+def _with_penetration(ex: Execution) -> Execution:
+    """The execution cut at its first frame where tiles cross; that phase fails as "crossing"."""
+    pen = motion_penetration(ex.as_motion())
+    if pen is None:
+        return ex
+    k = int(pen.sample)
+    p = int(ex.phase_of_frame[k])
+    what = describe_penetration(ex.design.sheet, pen)
+    phases = []
+    for r in ex.phases:
+        if r.phase < p:
+            phases.append(r)
+        elif r.phase == p:
+            first = int(np.flatnonzero(ex.phase_of_frame == p)[0])
+            at = float(np.abs(ex.fold_angles[k, r.commanded] - r.targets).max(initial=0.0))
+            phases.append(PhaseExecution(r.phase, r.commanded, r.targets, False, at, k - first + 1,
+                                         f"tiles cross in frame {k - first + 1} of the phase: {what}", "crossing"))
+        else:
+            phases.append(PhaseExecution(r.phase, r.commanded, r.targets, False, float("nan"), 0,
+                                         "not run: an earlier phase failed", "not run"))
+    keep = slice(0, k + 1)
+    return Execution(ex.design, ex.fold_angles[keep], ex.phase_of_frame[keep], ex.energy[keep], ex.closure[keep],
+                     tuple(phases), ex.holding, ex.shortfall, dict(ex.info, crossing_frame=k))
