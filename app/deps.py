@@ -48,6 +48,11 @@ class AnimationCache:
             self._items[key] = value
 
 
+def get_uploads(request: Request):
+    """The :class:`app.uploads.UploadChecker` that reads uploads off the event loop."""
+    return request.app.state.uploads
+
+
 def get_animations(request: Request) -> AnimationCache:
     return request.app.state.animations
 

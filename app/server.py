@@ -35,6 +35,7 @@ from .jobs import DEFAULT_PLAN_FN, JobRunner
 from .routers import ROUTERS
 from .routers.common import version
 from .store import DataDirInUse, DataDirLock, Store
+from .uploads import UploadChecker
 
 log = logging.getLogger("selffold.server")
 
@@ -116,6 +117,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
     data_dir = Path(data_dir)
     store = Store(data_dir / "selffold.db")
     runner = JobRunner(store, workers=workers, mode=jobs_mode, plan_fn=plan_fn)
+    uploads = UploadChecker(mode=jobs_mode)
     lock = DataDirLock(data_dir)
 
     @asynccontextmanager
@@ -125,6 +127,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
             if viewer is not None:
                 viewer.start(store)
                 runner.on_done.append(viewer.plan_finished)
+            uploads.start()
             queued = runner.resume()
             if queued:
                 log.info("running %d queued plan(s)", len(queued))
@@ -132,6 +135,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
                 yield
             finally:
                 runner.shutdown()
+                uploads.shutdown()
                 if viewer is not None:
                     viewer.stop()
                 store.close()
@@ -146,7 +150,7 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         lifespan=lifespan,
     )
     app.state.store, app.state.jobs, app.state.viewer = store, runner, viewer
-    app.state.animations = AnimationCache()
+    app.state.uploads, app.state.animations = uploads, AnimationCache()
     app.add_exception_handler(SelffoldError, _selffold_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.middleware("http")(_limit_upload)
@@ -174,9 +178,8 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
 
         data_dir = user_data_dir("selffold")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
-    lock = DataDirLock(data_dir)
-    try:
-        lock.acquire()
+    try:  # refuse a directory another server holds before anything starts (the app takes it for good)
+        DataDirLock(data_dir).acquire().release()
     except DataDirInUse as e:
         raise SelffoldError(str(e)) from None
     viewer = Viewer(host=host, port=viewer_port)
@@ -201,7 +204,6 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
     finally:
         for sig, h in previous.items():
             signal.signal(sig, h)
-        lock.release()
     print("selffold: stopped", flush=True)
 
 

@@ -93,59 +93,52 @@ class DataDirInUse(RuntimeError):
 class DataDirLock:
     """An exclusive ``flock`` on ``<data>/selffold.lock``, holding the owner's pid.
 
-    Re-entrant within one process (the CLI's ``serve`` and the app's lifespan both take it);
-    released when the last holder releases it or the process dies, whatever the way.
+    Exclusive between processes and within one (a second app on the same directory in the same
+    process is refused too); released on :meth:`release` or when the process dies, however.
     """
 
-    _held: dict[Path, list] = {}  # path -> [fd, count]
+    _held: set[Path] = set()  # paths locked by this process
     _guard = threading.Lock()
 
     def __init__(self, data_dir: str | Path):
         self.path = Path(data_dir).resolve() / "selffold.lock"
-        self._acquired = False
+        self._fd: int | None = None
 
     def acquire(self) -> "DataDirLock":
-        if self._acquired:
+        if self._fd is not None:
             return self
         with self._guard:
-            held = self._held.get(self.path)
-            if held is not None:
-                held[1] += 1
-            else:
-                self.path.parent.mkdir(parents=True, exist_ok=True)
-                fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            if self.path in self._held:
+                raise DataDirInUse(self.path, os.getpid())
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as e:
                 try:
-                    fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                except OSError as e:
-                    try:
-                        pid = int(os.pread(fd, 32, 0).decode().strip() or 0) or None
-                    except (OSError, ValueError):
-                        pid = None
-                    os.close(fd)
-                    if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                        raise DataDirInUse(self.path, pid) from None
-                    raise
-                os.ftruncate(fd, 0)
-                os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
-                self._held[self.path] = [fd, 1]
-        self._acquired = True
+                    pid = int(os.pread(fd, 32, 0).decode().strip() or 0) or None
+                except (OSError, ValueError):
+                    pid = None
+                os.close(fd)
+                if e.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise DataDirInUse(self.path, pid) from None
+                raise
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+            self._held.add(self.path)
+            self._fd = fd
         return self
 
     def release(self) -> None:
-        if not self._acquired:
-            return
-        self._acquired = False
         with self._guard:
-            held = self._held.get(self.path)
-            if held is None:
+            fd, self._fd = self._fd, None
+            if fd is None:
                 return
-            held[1] -= 1
-            if held[1] == 0:
-                del self._held[self.path]
-                try:
-                    os.ftruncate(held[0], 0)
-                finally:
-                    os.close(held[0])  # closing the descriptor drops the flock
+            self._held.discard(self.path)
+            try:
+                os.ftruncate(fd, 0)
+            finally:
+                os.close(fd)  # closing the descriptor drops the flock
 
     def __enter__(self) -> "DataDirLock":
         return self.acquire()

@@ -112,8 +112,8 @@ def test_data_dir_lock_is_exclusive_between_processes(tmp_path):
     import sys
 
     with DataDirLock(tmp_path):
-        with DataDirLock(tmp_path):  # re-entrant in one process
-            pass
+        with pytest.raises(DataDirInUse):  # exclusive within one process too
+            DataDirLock(tmp_path).acquire()
         code = ("import sys; from app.store import DataDirLock, DataDirInUse\n"
                 f"try:\n    DataDirLock({str(tmp_path)!r}).acquire()\n"
                 "except DataDirInUse as e:\n    print(e); sys.exit(2)\n")

@@ -1,9 +1,9 @@
 """``/api/designs``: upload a design (JSON, FOLD or SVG), list, read, download and delete it.
 
-An upload is read by ``planner.formats`` and folded by ``planner.folded_state`` in a worker
-thread, never on the event loop, and within a time limit; a design the planner refuses is a 4xx
-and nothing is stored. Warnings (creases off the actuator angles, tiles that cross) come back
-with the accepted design. Every bound is in :mod:`planner.limits` (docs/design.md §5).
+An upload is read and folded by :mod:`app.uploads` in a worker process, never on the event loop,
+and within a time limit; a design the planner refuses is a 4xx and nothing is stored. Warnings
+(creases off the actuator angles, tiles that cross) come back with the accepted design. Every
+bound is in :mod:`planner.limits` (docs/design.md §5).
 """
 
 from __future__ import annotations
@@ -11,86 +11,21 @@ from __future__ import annotations
 import json
 import mimetypes
 import unicodedata
+from concurrent.futures.process import BrokenProcessPool
 from pathlib import PurePosixPath, PureWindowsPath
+from typing import Annotated
 
 import anyio
-import numpy as np
-from fastapi import APIRouter, File, HTTPException, Response, UploadFile
+from fastapi import APIRouter, Depends, File, HTTPException, Response, UploadFile
 
 from planner import limits
-from planner.collision import penetrating_pairs
-from planner.design import ACTUATOR_ANGLES
-from planner.errors import SelffoldError
-from planner.folded_state import validate_closure
 
 from .. import models
-from ..deps import DesignDep, StoreDep
-from ..jobs import read_design
-from .common import ERRORS, content_disposition, design_json_bytes
+from ..deps import DesignDep, StoreDep, get_uploads
+from ..uploads import UploadChecker
+from .common import ERRORS, content_disposition
 
 router = APIRouter(prefix="/api/designs", tags=["designs"], responses={422: ERRORS[422]})
-
-#: Uploads parsed at once; the others wait (each one holds a thread and a share of the GIL).
-UPLOAD_PARALLELISM = 2
-_limiter: anyio.CapacityLimiter | None = None
-
-
-def _upload_limiter() -> anyio.CapacityLimiter:
-    global _limiter
-    if _limiter is None:
-        _limiter = anyio.CapacityLimiter(UPLOAD_PARALLELISM)
-    return _limiter
-
-
-def warnings_of(design, state) -> list[str]:
-    """What ``selffold validate`` warns about an accepted design, one line each."""
-    out = []
-    creases = np.asarray(design.creases)
-    angles = design.fold_angles[creases]
-    off = [int(e) for e, a in zip(creases, angles) if not np.isclose(a, ACTUATOR_ANGLES).any()]
-    if off:
-        e = off[0]
-        out.append(f"{len(off)} crease{'s' if len(off) > 1 else ''} not at 0/±90/±180°, e.g. "
-                   f"{design.sheet.edge_label(e)} at {design.fold_angles[e]:g}°: the discrete plan rounds "
-                   f"{'them' if len(off) > 1 else 'it'} to the nearest actuator angle")
-    if getattr(state, "is_valid", True):
-        pairs = penetrating_pairs(design.sheet, state.faces_coords)
-        if len(pairs):
-            f, g = (int(x) for x in pairs[0])
-            out.append(f"the folded state is not physical: {len(pairs)} pair{'s' if len(pairs) > 1 else ''} of "
-                       f"tiles cross, e.g. tiles {f} and {g}")
-    return out
-
-
-def validate(design) -> models.Validation:
-    """Fold the design; a design whose vertices do not close is refused (DesignError)."""
-    state = validate_closure(design)
-    a = design.fold_angles
-    return models.Validation(
-        valid=True, creases=int((a != 0).sum()), mountains=int((a < 0).sum()), valleys=int((a > 0).sum()),
-        max_closure=state.max_closure, messages=warnings_of(design, state),
-    )
-
-
-def read_upload(data: bytes, filename: str):
-    """The design in an upload, within the web app's limits (sheet side, name length)."""
-    design = read_design(data, filename)
-    s = design.sheet
-    side = limits.MAX_WEB_SIDE
-    if max(s.nx, s.ny) > side:
-        raise SelffoldError(f"sheet {s.nx}×{s.ny} is larger than the web app's limit of {side}×{side}", filename)
-    if len(design.name) > limits.MAX_NAME_CHARS:
-        raise SelffoldError(f"the design's name is {len(design.name)} characters long, longer than the limit of "
-                            f"{limits.MAX_NAME_CHARS}", filename)
-    return design
-
-
-def check_upload(data: bytes, filename: str):
-    """Parse, bound and fold an upload: ``(design, validation, canonical JSON)``. CPU-bound."""
-    design = read_upload(data, filename)
-    validation = validate(design)
-    return design, validation, design_json_bytes(design)
-
 
 def upload_name(raw: str | None) -> str:
     """The base name of an uploaded file (no directories, no control characters), checked."""
@@ -118,7 +53,7 @@ def design_out(rec, include_design: bool = False) -> dict:
 
 @router.post("", status_code=201, response_model=models.DesignDetail,
              responses={400: ERRORS[400], 413: ERRORS[413]})
-async def upload_design(store: StoreDep,
+async def upload_design(store: StoreDep, uploads: Annotated[UploadChecker, Depends(get_uploads)],
                         file: UploadFile = File(..., description="a design: JSON, FOLD or SVG")):
     name = upload_name(file.filename)
     cap = limits.MAX_UPLOAD_BYTES
@@ -129,15 +64,15 @@ async def upload_design(store: StoreDep,
         raise HTTPException(400, f"{name}: the file is empty")
     seconds = limits.MAX_UPLOAD_SECONDS
     try:
-        with anyio.fail_after(seconds):
-            design, validation, canonical = await anyio.to_thread.run_sync(
-                check_upload, data, name, limiter=_upload_limiter(), abandon_on_cancel=True)
+        checked = await uploads.check(data, name, seconds)
     except TimeoutError:
         raise HTTPException(422, f"{name}: reading and checking the design took longer than the limit of "
                                  f"{seconds:g} s") from None
-    rec = await anyio.to_thread.run_sync(
-        store.add_design, design.name, name, design.sheet.nx, design.sheet.ny, data, canonical,
-        validation.model_dump())
+    except BrokenProcessPool:
+        raise HTTPException(422, f"{name}: reading the design stopped its worker process (too large to "
+                                 "read?); nothing was stored") from None
+    rec = await anyio.to_thread.run_sync(store.add_design, checked.name, name, checked.nx, checked.ny, data,
+                                         checked.canonical, checked.validation)
     return design_out(rec, include_design=True)
 
 

@@ -17,7 +17,7 @@ router = APIRouter(prefix="/api", tags=["meta"])
 
 
 @router.get("/health", response_model=models.Health)
-def health(viewer: Annotated[object, Depends(get_viewer)], store: StoreDep):
+async def health(viewer: Annotated[object, Depends(get_viewer)], store: StoreDep):
     """Is the service up; its limits (planner.limits) and how large its database has grown."""
     ok = importlib.util.find_spec("planner.pipeline") is not None
     size = store.size_bytes()
