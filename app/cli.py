@@ -184,9 +184,79 @@ def cmd_plan(args) -> int:
     paths = write_outputs(result, Path(args.output))
     m = result.metrics
     print(f"{args.output}: {len(paths)} files; " + ", ".join(f"{k} {v}" for k, v in m.items()))
+    for d, changes in zip(result.designs, result.refinements):
+        for c in changes:
+            print(f"{d.name}: refined {c}")
     if args.report:
         print(_report_table(result))
-    return 0
+    failed = [(d, ex.first_failure) for d, ex in zip(result.designs, result.executions) if ex is not None and not ex.reached]
+    for d, bad in failed:
+        print(f"selffold: warning: {d.name} is not executable: phase {bad.phase} {bad.status}: {bad.reason}", file=sys.stderr)
+    return 2 if failed and args.strict else 0
+
+
+def _execution_table(name: str, ex) -> list[str]:
+    lines = []
+    for r in ex.phases:
+        err = "—" if r.max_error != r.max_error else f"{r.max_error:.3f}"
+        lines.append(f"{name:<14.14s} {r.phase:>5d} {r.status:<9s} {err:>9s} {r.frames:>6d}  {r.reason or ''}")
+    return lines
+
+
+def cmd_simulate(args) -> int:
+    import json
+
+    import numpy as np
+
+    from planner.execution import designs_from_plan_json, simulate_execution
+    from planner.formats.fold import write_motion_fold
+    from planner.pipeline import execution_file
+
+    path = Path(args.plan)
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as e:
+        raise CliError(f"{path}: cannot read: {e.strerror or e}") from None
+    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise CliError(f"{path}: not a JSON plan ({e})") from None
+    if not (np.isfinite(args.shortfall) and 0 <= args.shortfall <= 45):
+        raise CliError(f"--shortfall {args.shortfall:g} must be a number of degrees in [0, 45]")
+    designs = designs_from_plan_json(doc, str(path))
+    margin = None
+    if args.margin:
+        from planner.margin import execution_margin
+
+        margin = execution_margin
+    print(f"{'design':<14s} {'phase':>5s} {'status':<9s} {'max error':>9s} {'frames':>6s}  reason")
+    bad = 0
+    outputs = {}
+    for k, (design, commands) in enumerate(designs):
+        ex = simulate_execution(design, commands, holding=args.holding, shortfall=args.shortfall, seed=args.seed)
+        print("\n".join(_execution_table(design.name, ex)))
+        verdict = "reached" if ex.reached else "NOT reached"
+        line = f"{design.name}: {verdict} ({len(ex.fold_angles)} frames, holding {args.holding}"
+        if args.shortfall:
+            line += f", actuators {args.shortfall:g}° short" + (f", random (seed {args.seed})" if args.seed is not None else "")
+        line += ")"
+        if margin is not None:
+            mg = margin(design, commands)
+            line += "; margin " + ", ".join(f"{h} {v:.2f}°" for h, v in mg.items())
+            doc["designs"][k].setdefault("execution", {})["margin"] = mg
+        print(line)
+        bad += not ex.reached
+        name = execution_file(design.name)
+        entry = ex.to_json(name)
+        if "margin" in doc["designs"][k].get("execution", {}):
+            entry["margin"] = doc["designs"][k]["execution"]["margin"]
+        doc["designs"][k]["execution"] = entry
+        outputs[name] = write_motion_fold(ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()})
+    if args.output:
+        out = Path(args.output)
+        for name, text in outputs.items():
+            _write(out / name, text)
+        doc.setdefault("metrics", {})["executable"] = f"{len(designs) - bad}/{len(designs)}"
+        _write(out / "plan.json", json.dumps(doc, indent=1) + "\n")
+    return 2 if bad else 0
 
 
 def _report_table(result) -> str:
@@ -249,7 +319,21 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-o", "--output", required=True, metavar="DIR")
     s.add_argument("--report", action="store_true", help="print the best/worst orientation table (paper Table V)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--strict", action="store_true", help="exit 2 when a design's plan is not executable")
     s.set_defaults(func=cmd_plan)
+
+    s = sub.add_parser("simulate", help="simulate a plan's phases as the actuators would run them")
+    s.add_argument("plan", metavar="PLAN.json", help="a plan.json written by selffold plan (or edited by hand)")
+    s.add_argument("-o", "--output", default=None, metavar="DIR",
+                   help="write execution-<design>.fold files and the plan with its execution entries")
+    s.add_argument("--holding", choices=["held", "compliant"], default="held",
+                   help="hinges a phase does not command: fixed (held) or stiff springs (compliant)")
+    s.add_argument("--shortfall", type=float, default=0.0, metavar="DEG",
+                   help="every actuator stops this many degrees short of its target")
+    s.add_argument("--seed", type=int, default=None, help="with --shortfall: random errors in [-DEG, DEG]")
+    s.add_argument("--margin", action="store_true",
+                   help="also find each design's execution margin (largest shortfall that still folds)")
+    s.set_defaults(func=cmd_simulate)
 
     s = sub.add_parser("serve", help="run the web app (REST API + 3-D viewer)")
     s.add_argument("--host", default="127.0.0.1")

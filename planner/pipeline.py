@@ -431,6 +431,8 @@ def plan_json(p: Plan, source_sheets: Sequence[Sheet]) -> dict:
                 "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
             }
         )
+        if pp.design.root is not None:
+            designs[-1]["root"] = pp.design.root_corners
         ex = p.executions[k] if k < len(p.executions) else None
         if ex is not None:
             entry = ex.to_json(execution_file(pp.design.name))
