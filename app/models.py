@@ -12,9 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from planner.limits import MAX_EPSILON, MAX_NAME_CHARS, MAX_PLAN_DESIGNS
-
-__all__ = ["MAX_EPSILON", "MAX_PLAN_DESIGNS"]  # re-exported for older callers
+from planner.limits import MAX_EPSILON, MAX_NAME_CHARS, MAX_PLAN_DESIGNS  # noqa: F401  (MAX_* re-exported)
 
 
 class ErrorOut(BaseModel):

@@ -361,11 +361,11 @@ class Store:
         """
         with self._tx() as db:
             db.execute(
-                "UPDATE plans SET status='failed', stage='failed', finished=?, error=?, error_detail=? "
-                "WHERE status='running'",
+                "UPDATE plans SET status='failed', stage='failed', finished=?, error=?, "
+                "error_detail=? || id || ?  WHERE status='running'",
                 (time.time(), INTERRUPTED,
                  "The server stopped (or crashed) while this plan was running, so no result was kept. "
-                 "Submit the same plan again to re-run it."),
+                 "Re-run it: POST /api/plans/", "/rerun, or submit the same designs again."),
             )
             ids = [r[0] for r in db.execute("SELECT id FROM plans WHERE status='queued' ORDER BY created, id")]
         return ids

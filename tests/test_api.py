@@ -363,9 +363,15 @@ def test_plan_interrupted_by_a_crash_is_failed_not_rerun(tmp_path):
         final = c2.get(f"/api/plans/{rec.id}").json()
         assert final["status"] == "failed" and final["files"] == []
         assert final["error"].startswith("interrupted") and "re-run it" in final["error"]
-        assert "\n" not in final["error"] and final["error_detail"]
+        assert "\n" not in final["error"] and f"POST /api/plans/{rec.id}/rerun" in final["error_detail"]
         time.sleep(0.3)
         assert c2.get(f"/api/plans/{rec.id}").json()["status"] == "failed"  # not re-queued
+        again = c2.post(f"/api/plans/{rec.id}/rerun")  # what the user does about it
+        assert again.status_code == 202 and again.json()["id"] != rec.id
+        final, _ = wait_plan(c2, again.json()["id"])
+        assert final["status"] == "done" and "plan.json" in final["files"]
+        assert final["request"]["names"] == ["fold"]
+        assert c2.post("/api/plans/zzz/rerun").status_code == 404
 
 
 def test_sample_names_accepted_in_plans(client):

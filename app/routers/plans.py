@@ -55,6 +55,16 @@ def create_plan(req: models.PlanRequest, store: StoreDep, runner: RunnerDep):
     return models.PlanCreated(id=rec.id, status=rec.status)
 
 
+@router.post("/{plan_id}/rerun", status_code=202, response_model=models.PlanCreated,
+             responses={404: ERRORS[404]})
+def rerun_plan(rec: PlanDep, store: StoreDep, runner: RunnerDep):
+    """Queue the same request again (the same designs as resolved then) as a new plan: what to do
+    with a plan that failed, e.g. "interrupted — re-run it"."""
+    new = store.add_plan(dict(rec.request))
+    runner.submit(new.id)
+    return models.PlanCreated(id=new.id, status=new.status)
+
+
 @router.get("", response_model=list[models.PlanOut])
 def list_plans(store: StoreDep):
     return [plan_out(r) for r in store.list_plans()]
