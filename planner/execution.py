@@ -50,6 +50,8 @@ MAX_FRAME_DEG = 5.0
 HOLDING = ("held", "compliant")
 #: Weight of a compliant hinge's spring relative to an actuator's.
 COMPLIANT_WEIGHT = 100.0
+#: Steps after which a long phase is checked for crossing tiles before it runs on (then every 4×).
+_EARLY_CHECK = 150
 #: Name of the model, as written to plan.json.
 MODEL = "quasi-static actuation"
 
@@ -279,6 +281,28 @@ class _Kinematics:
         blocked = _System.min_norm(C, C @ g)
         return -(g - blocked), C
 
+    def straight_line(self, rho, free, d, to_target, max_step):
+        """Samples of the straight path to the targets, when the flow is one.
+
+        If the projected gradient is the whole gradient (``d`` = ``to_target``: nothing blocks)
+        and the closure stays exact along ``θ + s (τ − θ)``, ``s ∈ [0, 1]`` — a rigid rotation
+        about fixed lines, the usual straight fold — the gradient flow of the quadratic energy
+        follows that line, with the energy falling as (1 − s)². The line is sampled at
+        ``max_step`` and accepted when every sample closes (one batched evaluation).
+        """
+        size = float(np.abs(to_target).max(initial=0.0))
+        if size < 2 * max_step or np.abs(d - to_target).max() > 1e-9 * max(1.0, size):
+            return None
+        n = int(np.ceil(size / max_step))
+        s = np.arange(1, n + 1) / n
+        states = np.repeat(rho[None], n, axis=0)
+        states[:, free] += s[:, None] * to_target[None]
+        if np.abs(states[:, free]).max() > _PI + 1e-12:
+            return None
+        if closure_error_batch(self.system.compact, states).max(initial=0.0) > self.tol:
+            return None
+        return list(states)
+
     def blocking(self, rho: np.ndarray, free: np.ndarray, g: np.ndarray, top: int = 3) -> tuple[str, ...]:
         """Vertices whose closure holds the gradient back most (largest Lagrange multipliers)."""
         if len(free) == 0:
@@ -351,6 +375,7 @@ def _simulate(
     max_steps_per_phase: int = 4000,
     compliant_weight: float = COMPLIANT_WEIGHT,
     check_penetration: bool = True,
+    segments: bool = True,
     start: np.ndarray | None = None,
     progress: Callable[[float], None] | None = None,
 ) -> Execution:
@@ -404,6 +429,7 @@ def _simulate(
             return float(np.abs(r[cmd_e] - tau[cmd_e]).max(initial=0.0))
 
         clamped = np.zeros(E, bool)
+        try_lines = segments
         e_now = E_of(rho)
         steps = 0
         stall = 0
@@ -420,6 +446,17 @@ def _simulate(
                 blocking = kin.blocking(rho, free, g)
                 reason = "the projected gradient vanishes"
                 break
+            line = kin.straight_line(rho, free, d, -(g / w[free]), max_step) if try_lines else None
+            if line is not None:
+                # the flow is a straight line to the targets (a rigid rotation): one batch
+                for r in line:
+                    frames.append(r)
+                    phase_of.append(p)
+                    energy.append(E_of(r))
+                rho, e_now = line[-1], energy[-1]
+                steps += len(line)
+                continue
+            try_lines = False
             h = min(1.0, max_step / size)
             accepted = None
             while h * size >= 1e-7:
@@ -457,6 +494,11 @@ def _simulate(
             phase_of.append(p)
             energy.append(e_now)
             steps += 1
+            if check_penetration and (steps == _EARLY_CHECK or steps % (4 * _EARLY_CHECK) == 0):
+                # a long phase: stop early if tiles already crossed (the check after the phase cuts there)
+                if motion_penetration(_execution(design, kin, frames, phase_of, energy, results, holding,
+                                                 shortfall).as_motion()) is not None:
+                    break
             if stall > 50:
                 status = "stuck"
                 blocking = kin.blocking(rho, free_all[~clamped[free_all]], w[free_all[~clamped[free_all]]] * (rho - tau)[free_all[~clamped[free_all]]])
