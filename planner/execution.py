@@ -353,7 +353,10 @@ def simulate_execution(design: Design, commands: Sequence[PhaseCommand], **optio
     ``shortfall`` δ ≥ 0 makes every actuator stop δ degrees short of its target, or, with
     ``seed``, at a uniform random error in [−δ, δ]. A phase reaches when every commanded hinge
     is within ``reach_tol`` (0.5°) of where its actuator stops. The run stops at the first phase
-    that does not reach (later phases are reported "not run"). Every frame closes to 1e-9;
+    that does not reach (later phases are reported "not run"). ``prefix`` (an :class:`Execution`
+    that reached, run with the same holding and shortfall) continues that execution: the result
+    is its frames and phases followed by those of ``commands`` (numbered on), as one run of all
+    the commands would give (with ``seed``, other random draws). Every frame closes to 1e-9;
     consecutive frames differ by at most :data:`MAX_FRAME_DEG` per hinge; the phase's energy
     never rises. Cost: O(frames × (closure terms + one constraint solve)) plus one penetration
     sweep per phase.
@@ -377,6 +380,7 @@ def _simulate(
     check_penetration: bool = True,
     segments: bool = True,
     start: np.ndarray | None = None,
+    prefix: "Execution | None" = None,
     progress: Callable[[float], None] | None = None,
 ) -> Execution:
     if holding not in HOLDING:
@@ -386,7 +390,8 @@ def _simulate(
     sheet = design.sheet
     E = sheet.num_edges
     commands = list(commands)
-    hinges = np.unique(np.concatenate([design.creases] + [c.edges for c in commands] + [np.zeros(0, np.int64)]))
+    before = [] if prefix is None else [r.commanded for r in prefix.phases]
+    hinges = np.unique(np.concatenate([design.creases] + [c.edges for c in commands] + before + [np.zeros(0, np.int64)]))
     kin = _Kinematics(design, hinges.astype(np.int64), 1e-10)
     rng = np.random.default_rng(seed) if seed is not None else None
     rho = np.zeros(E) if start is None else np.deg2rad(np.asarray(start, float))
@@ -395,11 +400,21 @@ def _simulate(
     energy = [0.0]
     results: list[PhaseExecution] = []
     last_target = np.full(E, np.nan)  # nominal target each hinge was last commanded to (degrees)
+    if prefix is not None:
+        # continue an execution that reached: its frames, phases and last targets come first
+        if not prefix.reached or start is not None:
+            raise ValueError("prefix must be an execution that reached, and excludes start")
+        frames = list(np.deg2rad(prefix.fold_angles))
+        phase_of, energy, results = list(prefix.phase_of_frame), list(prefix.energy), list(prefix.phases)
+        rho = frames[-1].copy()
+        for r in prefix.phases:
+            last_target[r.commanded] = r.targets
     max_step = math.radians(max_step_deg)
     frame_cap = math.radians(MAX_FRAME_DEG)
     tol = math.radians(reach_tol)
     failed = False
-    for p, cmd in enumerate(commands, start=1):
+    p0 = len(results)
+    for p, cmd in enumerate(commands, start=p0 + 1):
         if failed:
             results.append(PhaseExecution(p, np.asarray(cmd.edges, np.int64), np.asarray(cmd.angles, float), False,
                                           float("nan"), 0, "not run: an earlier phase failed", "not run"))
@@ -433,6 +448,7 @@ def _simulate(
         e_now = E_of(rho)
         steps = 0
         stall = 0
+        next_check = _EARLY_CHECK
         while err_of(rho) > tol:
             if steps >= max_steps_per_phase:
                 status, reason = "stuck", f"no convergence after {max_steps_per_phase} steps"
@@ -494,7 +510,8 @@ def _simulate(
             phase_of.append(p)
             energy.append(e_now)
             steps += 1
-            if check_penetration and (steps == _EARLY_CHECK or steps % (4 * _EARLY_CHECK) == 0):
+            if check_penetration and steps >= next_check:
+                next_check *= 4
                 # a long phase: stop early if tiles already crossed (the check after the phase cuts there)
                 if motion_penetration(_execution(design, kin, frames, phase_of, energy, results, holding,
                                                  shortfall).as_motion()) is not None:
@@ -531,7 +548,7 @@ def _simulate(
                 results = list(cut.phases)
                 failed = True
         if progress is not None:
-            progress(p / max(len(commands), 1))
+            progress((p - p0) / max(len(commands), 1))
     return _execution(design, kin, frames, phase_of, energy, results, holding, shortfall)
 
 
