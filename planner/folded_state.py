@@ -80,6 +80,33 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     rad = np.deg2rad(angles)
     root = design.root_tile if root is None else root
     walk = facet_walk(sheet, rad != 0, root)
+    Rf, tf = walk.place(rad[None])
+    Rf, tf = Rf[0], tf[0]
+    R, t = Rf[walk.label], tf[walk.label]
+    faces_coords = walk.corners(Rf, tf)
+    corners = faces_coords.reshape(-1, 3)
+    verts = corners[sheet.vertices_corners[:, 0]]
+    # Only corners on another facet than their vertex's first corner can disagree with it.
+    corner, vertex, starts = walk.spread_plan
+    spread = np.zeros(sheet.num_vertices)
+    if len(corner):
+        D = corners[corner] - verts[vertex]
+        spread[vertex[starts]] = np.sqrt(np.maximum.reduceat(np.einsum("ij,ij->i", D, D), starts))
+    closure = vertex_closure(sheet, rad)
+    return FoldedState(design, R, t, faces_coords, verts, closure, spread)
+
+
+def folded_state_reference(design: Design, fold_angles: np.ndarray | None = None, root: int | None = None) -> FoldedState:
+    """:func:`folded_state` as first written — per-tile transforms through :func:`flat_to_world`,
+    the spread over every corner, the closure by matrix products — kept as the reference the
+    fast path is tested against."""
+    from .kinematics import vertex_closure_matrix
+
+    sheet = design.sheet
+    angles = design.fold_angles if fold_angles is None else np.asarray(fold_angles, float)
+    rad = np.deg2rad(angles)
+    root = design.root_tile if root is None else root
+    walk = facet_walk(sheet, rad != 0, root)
     R, t = walk.tile_transforms(rad)
     fv = sheet.faces_vertices
     faces_coords = flat_to_world(walk.tile_flat, R, t)
@@ -87,7 +114,7 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     verts = corners[sheet.vertices_corners[:, 0]]
     dist = np.append(np.linalg.norm(corners - verts[fv.ravel()], axis=1), 0.0)
     spread = dist[sheet.vertices_corners].max(axis=1)
-    closure = vertex_closure(sheet, rad)
+    closure = vertex_closure_matrix(sheet, rad)
     return FoldedState(design, R, t, faces_coords, verts, closure, spread)
 
 

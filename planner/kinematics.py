@@ -36,6 +36,7 @@ __all__ = [
     "closure_product",
     "closure_residual",
     "vertex_closure",
+    "vertex_closure_matrix",
     "SpanningTree",
     "spanning_tree",
     "FacetWalk",
@@ -92,6 +93,12 @@ def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
 
     ``fold_angles_rad`` is (E,) radians; the product runs over each vertex's hinges in
     counter-clockwise order from +x, d_k the flat outgoing directions (docs/design.md §2).
+
+    Computed with unit quaternions: the flat axis ``(dx, dy, 0)`` turned by ρ is
+    ``(cos ρ/2, sin ρ/2 · dx, sin ρ/2 · dy, 0)``, the product of a vertex's D quaternions is
+    16 multiplications per step on (Vi,) columns, and a rotation by θ has
+    ``‖R − I‖_F = 2√2 |sin θ/2| = 2√2 ‖(x, y, z)‖`` — the same full residual as the matrix
+    product (:func:`vertex_closure_matrix`, kept as the reference), a rotation by π included.
     """
     edges, d2, _ = sheet.interior_star
     if len(edges) == 0:
@@ -99,6 +106,37 @@ def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
     rad = np.asarray(fold_angles_rad, float)
     rho = np.where(edges >= 0, rad[np.maximum(edges, 0)], 0.0)
     # A vertex with no folded hinge closes exactly; only the others need the product.
+    active = np.flatnonzero((rho != 0).any(axis=1))
+    out = np.zeros(len(edges))
+    if len(active) == 0:
+        return out
+    rho, d2 = rho[active], d2[active]
+    used = np.flatnonzero((rho != 0).any(axis=0))  # slots that fold somewhere (others are I)
+    half = 0.5 * rho[:, used]
+    c, s = np.cos(half), np.sin(half)
+    qx, qy = (s * d2[:, used, 0]).T, (s * d2[:, used, 1]).T
+    c = c.T
+    w, x, y, z = c[0], qx[0], qy[0], np.zeros(len(active))
+    for k in range(1, len(used)):
+        # (w, x, y, z) ⊗ (b0, b1, b2, 0)
+        b0, b1, b2 = c[k], qx[k], qy[k]
+        w, x, y, z = (
+            w * b0 - x * b1 - y * b2,
+            w * b1 + x * b0 - z * b2,
+            w * b2 + y * b0 + z * b1,
+            x * b2 - y * b1 + z * b0,
+        )
+    out[active] = 2.0 * np.sqrt(2.0) * np.sqrt(x * x + y * y + z * z)
+    return out
+
+
+def vertex_closure_matrix(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
+    """:func:`vertex_closure` by 3 × 3 matrix products (the reference it is tested against)."""
+    edges, d2, _ = sheet.interior_star
+    if len(edges) == 0:
+        return np.zeros(0)
+    rad = np.asarray(fold_angles_rad, float)
+    rho = np.where(edges >= 0, rad[np.maximum(edges, 0)], 0.0)
     active = np.flatnonzero((rho != 0).any(axis=1))
     out = np.zeros(len(edges))
     if len(active) == 0:
@@ -251,6 +289,36 @@ class FacetWalk:
     def faces_coords(self, rad: np.ndarray) -> np.ndarray:
         """Tile corners (F, 3, 3) — or (T, F, 3, 3) — for fold angles (E,) or (T, E) radians."""
         return faces_coords(self, rad)
+
+    def corners(self, R: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Tile corners (F, 3, 3) from one state's *facet* placements ``R`` (n, 3, 3), ``t``
+        (n, 3): the same numbers as :func:`flat_to_world` of the per-tile transforms, computed
+        from one (F, 9) gather (columns 0 and 1 of R, and t) instead of (F, 3, 3) strided ones."""
+        G = np.concatenate([R[:, :, 0], R[:, :, 1], t], axis=1)[self.label]
+        x, y = self.tile_flat[..., 0], self.tile_flat[..., 1]
+        out = np.empty((len(self.label), 3, 3))
+        for k in range(3):
+            out[:, :, k] = x * G[:, None, k] + y * G[:, None, 3 + k] + G[:, None, 6 + k]
+        return out
+
+    @property
+    def spread_plan(self):
+        """``(corner, vertex, starts)``: the tile corners (flat indices ``3 f + k``) lying on a
+        facet other than the facet of their vertex's first corner, sorted by vertex, and where
+        each vertex's run starts. Corners of one facet are placed by the same transform from
+        the same flat point, so only these can disagree with the vertex's position."""
+        plan = getattr(self, "_spread_plan", None)
+        if plan is None:
+            vc = self.sheet.vertices_corners  # (V, 8), padding 3F
+            F3 = 3 * self.sheet.num_faces
+            facet = np.append(np.repeat(self.label, 3), -1)
+            other = (facet[vc] != facet[vc[:, :1]]) & (vc < F3)
+            vertex, slot = np.nonzero(other)
+            corner = vc[vertex, slot]
+            starts = np.flatnonzero(np.r_[True, vertex[1:] != vertex[:-1]]) if len(vertex) else np.zeros(0, np.int64)
+            plan = (corner, vertex, starts)
+            self._spread_plan = plan
+        return plan
 
 
 @lru_cache(maxsize=8)  # a fully creased 256 × 256 walk holds ~17 MB

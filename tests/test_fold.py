@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -428,3 +429,39 @@ def test_frame_vertices_inside_file_faces_are_placed_by_the_face():
     assert np.allclose(X[s.vertex_index(1, 1)], [0.5, 0.5, 0])
     assert np.allclose(X[s.vertex_index(2, 1)], [0.5, 0.0, 0])  # reflected across x + y = 1
     assert np.allclose(frame.fold_angles, ff.design.fold_angles)  # +180 from the "V" assignment
+
+
+# ------------------------------------------------------------- fast paths = references
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.tuples(st.sampled_from("BMVFUJbmvfu"), st.sampled_from([None, 0, 90, -90, 180, -180, 45.5, 200, True])), max_size=30),
+    st.booleans(),
+)
+def test_vectorised_edge_angles_equal_the_loop(rows, with_angles):
+    from planner.errors import FormatError
+    from planner.formats import fold as F
+
+    assign = [a for a, _ in rows]
+    fa = [v for _, v in rows] if with_angles else None
+
+    def loop():
+        saved = F._edge_angles_fast
+        F._edge_angles_fast = lambda *a: None
+        try:
+            return F._edge_angles({"edges_assignment": assign, **({"edges_foldAngle": fa} if fa is not None else {})}, len(assign), "t")
+        finally:
+            F._edge_angles_fast = saved
+
+    frame = {"edges_assignment": assign, **({"edges_foldAngle": fa} if fa is not None else {})}
+    try:
+        want = loop()
+    except FormatError as e:
+        with pytest.raises(FormatError, match=re.escape(e.message)):
+            F._edge_angles(frame, len(assign), "t")
+        return
+    got = F._edge_angles(frame, len(assign), "t")
+    assert np.array_equal(got[0], want[0], equal_nan=True) and np.array_equal(got[1], want[1])

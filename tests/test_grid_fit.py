@@ -104,3 +104,69 @@ def test_segments_that_disagree_on_a_hinge_are_refused():
 def test_a_fitted_design_is_a_design():
     _, d = fit([((0, 1), (2, 1))], [120.0])
     assert isinstance(d, Design) and d.name == "t" and d.root is None
+
+
+# ------------------------------------------------------------------- the probe fast path
+def _random_segments(rng, n, scale, offset, noise, diag_bad=False):
+    """A random box-pleat crease set on an n × n grid, in file units (scale, offset, noise)."""
+    from planner.sheet import sheet_for
+
+    s = sheet_for(n, n)
+    h = rng.choice(s.hinges, max(1, len(s.hinges) // 4), replace=False)
+    c = s.vertices_coords[s.edges_vertices[h]].astype(float)
+    bp, bq = border(np.array([[0, 0], [n, 0], [n, n], [0, n]], float))
+    P = np.concatenate([bp, c[:, 0]]) * scale + offset
+    Q = np.concatenate([bq, c[:, 1]]) * scale + offset
+    P[4:] += rng.uniform(-noise, noise, P[4:].shape)  # noisy crease ends, a clean border
+    Q[4:] += rng.uniform(-noise, noise, Q[4:].shape)
+    a = np.r_[np.zeros(4), rng.choice([-180.0, -90.0, 90.0, 180.0], len(h))]
+    b = np.r_[np.ones(4, bool), np.zeros(len(h), bool)]
+    return P, Q, a, b
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(4, 40), st.floats(0.05, 30.0), st.floats(-50, 50), st.sampled_from([0.0, 2e-4]), st.integers(0, 2**32 - 1))
+def test_probe_fast_path_fits_exactly_as_the_full_loop(n, scale, offset, noise, seed):
+    import planner.formats.grid_fit as gf
+
+    rng = np.random.default_rng(seed)
+    P, Q, a, b = _random_segments(rng, n, scale, offset, noise * scale)
+    labels = lambda k: f"segment {k}"  # noqa: E731
+
+    def outcome():
+        try:
+            return fit_box_pleat_grid(P, Q, a, b, labels, "t")
+        except FormatError as e:
+            return str(e)
+
+    fast = outcome()
+    old = gf.PROBE_POINTS
+    try:
+        gf.PROBE_POINTS = 10**9  # the fast path is off: every candidate unit runs the block loop
+        slow = outcome()
+    finally:
+        gf.PROBE_POINTS = old
+    if isinstance(fast, str) or isinstance(slow, str):
+        assert fast == slow
+        return
+    assert fast.sheet == slow.sheet and np.array_equal(fast.unit, slow.unit) and fast.tolerance == slow.tolerance
+    assert all(np.array_equal(x, y) for x, y in zip(fast.segment_hinges, slow.segment_hinges))
+
+
+def test_probe_fast_path_keeps_the_failure_message():
+    import planner.formats.grid_fit as gf
+
+    rng = np.random.default_rng(3)
+    P, Q, a, b = _random_segments(rng, 30, 1.0, 0.0, 0.0)
+    P[-1] += 0.37  # one crease end off every grid
+    labels = lambda k: f"segment {k}"  # noqa: E731
+    msgs = []
+    for probe in (gf.PROBE_POINTS, 10**9):
+        old, gf.PROBE_POINTS = gf.PROBE_POINTS, probe
+        try:
+            with pytest.raises(FormatError) as e:
+                fit_box_pleat_grid(P, Q, a, b, labels, "t")
+            msgs.append(str(e.value))
+        finally:
+            gf.PROBE_POINTS = old
+    assert msgs[0] == msgs[1]

@@ -129,3 +129,48 @@ def test_orient_angles_is_the_one_d4_action(name):
     st, so = folded_state(d), folded_state(d.oriented(name))
     dist = lambda v: np.linalg.norm(v[:, None] - v[None], axis=-1)
     assert np.allclose(dist(st.vertices_coords), dist(so.vertices_coords[o.vertices]), atol=1e-9)
+
+
+# ------------------------------------------------------------- fast paths = references
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(1, 12), st.integers(1, 12), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+def test_quaternion_closure_equals_the_matrix_product(nx, ny, density, seed):
+    from planner.kinematics import vertex_closure_matrix
+
+    rng = np.random.default_rng(seed)
+    s = sheet_for(nx, ny)
+    rad = np.zeros(s.num_edges)
+    h = s.hinges[rng.random(len(s.hinges)) < density]
+    rad[h] = rng.choice([-np.pi, -np.pi / 2, np.pi / 2, np.pi, 0.3, -2.0], len(h))
+    assert np.allclose(vertex_closure(s, rad), vertex_closure_matrix(s, rad), rtol=1e-12, atol=1e-13)
+
+
+def test_quaternion_closure_sees_a_rotation_by_pi():
+    from planner.kinematics import vertex_closure_matrix
+
+    s = sheet_for(2, 2)
+    rad = np.zeros(s.num_edges)
+    rad[s.edge_indices(s.vertex_index(1, 1), s.vertex_index(2, 1))] = np.pi  # one crease alone at ±180°
+    assert vertex_closure(s, rad).max() == pytest.approx(2 * np.sqrt(2))
+    assert np.allclose(vertex_closure(s, rad), vertex_closure_matrix(s, rad))
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(2, 14), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+def test_folded_state_equals_the_reference(n, density, seed):
+    from planner.folded_state import folded_state_reference
+
+    rng = np.random.default_rng(seed)
+    s = sheet_for(n, n)
+    a = np.zeros(s.num_edges)
+    h = s.hinges[rng.random(len(s.hinges)) < density]
+    a[h] = rng.choice([-180.0, -90.0, 90.0, 180.0, 33.0], len(h))  # need not close
+    d = Design("r", s, a)
+    fast, ref = folded_state(d), folded_state_reference(d)
+    for key in ("tile_rotations", "tile_translations", "faces_coords", "vertices_coords", "vertex_spread"):
+        assert np.allclose(getattr(fast, key), getattr(ref, key), rtol=0, atol=1e-12), key
+    assert np.allclose(fast.closure, ref.closure, rtol=1e-12, atol=1e-13)

@@ -221,6 +221,9 @@ def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarr
     fa = frame.get("edges_foldAngle", frame.get("edges_foldAngles"))
     if fa is not None and (not isinstance(fa, list) or len(fa) != ne):
         raise FormatError(f"edges_foldAngle must list one angle per edge ({ne})", where)
+    fast = _edge_angles_fast(assign, fa, ne)
+    if fast is not None:
+        return fast
     angles = np.zeros(ne)
     boundary = np.zeros(ne, dtype=bool)
     for k, a in enumerate(assign):
@@ -250,6 +253,34 @@ def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarr
                 f"edge {k} is assigned {a} but edges_foldAngle is {value:g} (valley > 0, mountain < 0)", where
             )
         angles[k] = value
+    return angles, boundary
+
+
+def _edge_angles_fast(assign: list, fa, ne: int):
+    """:func:`_edge_angles` vectorised for well-formed input (one-letter assignments of B M V F
+    U J, finite angles in [-180, 180] agreeing with M/V), else None: the loop then finds and
+    names the first bad entry."""
+    if not all(type(a) is str for a in assign):
+        return None
+    letters = np.array(assign, dtype="<U1") if ne else np.zeros(0, "<U1")
+    if ne and len(max(assign, key=len)) != 1:
+        return None
+    letters = np.char.upper(letters)
+    if ne and not np.isin(letters, list("BMVFUJ")).all():
+        return None
+    if fa is None:
+        value = np.where(letters == "M", -180.0, np.where(letters == "V", 180.0, 0.0))
+    else:
+        if not all(type(x) in (int, float) for x in fa):
+            return None
+        value = np.array(fa, dtype=float).reshape(ne)
+        if not np.isfinite(value).all() or (np.abs(value) > 180.0).any():
+            return None
+        if ((letters == "M") & (value > 0)).any() or ((letters == "V") & (value < 0)).any():
+            return None
+    boundary = letters == "B"
+    angles = np.where(boundary, 0.0, value)
+    angles[letters == "J"] = np.nan
     return angles, boundary
 
 

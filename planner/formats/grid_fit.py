@@ -220,10 +220,13 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
     # The unit is fitted from a noisy width: a coordinate x inherits (x / W) of its error.
     ok = (np.abs(H / u - m) * u <= tol_n * (1 + H / W)) & (m >= 1) & (m <= MAX_SIDE)
     grow = 1 + pts / W  # (K, 2)
-    # Candidate grids are eliminated block by block of points: few survive the first block.
     cand = np.flatnonzero(ok)
     best, killer = None, None
-    for start in range(0, max(len(pts), 1), 2048):
+    fast = _surviving_units(pts, diag, u, tol_n, grow, cand)
+    if fast is not None:
+        cand = fast  # the candidates that fit every point: the loop below has nothing to do
+    # Candidate grids are eliminated block by block of points: few survive the first block.
+    for start in range(0, max(len(pts), 1) if fast is None else 0, 2048):
         if not len(cand):
             break
         blk = slice(start, start + 2048)
@@ -265,6 +268,52 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
         f"{pts[k][0] / W:.4g} of the width and {pts[k][1] / H:.4g} of the height from the corner)",
         None,
     )
+
+
+#: Points tried on every candidate unit before the full check (docs/design.md §4: the grid fit).
+PROBE_POINTS = 192
+
+
+def _unit_fits(pts, diag, u, tol_n, grow, cand):
+    """(len(cand),) bool: candidate units ``u[cand]`` on which every point of ``pts`` lies on a
+    lattice point within tolerance, diagonals on even lattice points — the test of the block
+    loop in :func:`_fit`, in blocks of points."""
+    alive = np.ones(len(cand), bool)
+    for start in range(0, len(pts), 2048):
+        c = cand[alive]
+        if not len(c):
+            break
+        blk = slice(start, start + 2048)
+        r = pts[None, blk, :] / u[c, None, None]
+        ri = np.round(r)
+        fits = (np.abs(r - ri) * u[c, None, None] <= tol_n[c, None, None] * grow[None, blk]).all(-1)
+        parity = ~diag[None, blk] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+        alive[np.flatnonzero(alive)[~(fits & parity).all(1)]] = False
+    return alive
+
+
+def _surviving_units(pts, diag, u, tol_n, grow, cand):
+    """The candidate units that fit every point, found cheaply, or None when none does.
+
+    Distinct points only (endpoints repeat), and a probe of :data:`PROBE_POINTS` of them first:
+    a unit that misses a probe point misses the full set, so only the few units that fit the
+    probe are checked on every point. The answer is exactly the block loop's; when no unit fits
+    the caller runs that loop, which also names the point that rules the grids out.
+    """
+    if not len(cand) or len(pts) <= PROBE_POINTS:
+        return None
+    key = np.c_[pts, diag]
+    _, first = np.unique(key, axis=0, return_index=True)
+    first = np.sort(first)
+    P, D, G = pts[first], diag[first], grow[first]
+    # probe: spread over the points in file order (a stride), plus the extreme coordinates
+    probe = np.unique(np.r_[np.linspace(0, len(P) - 1, min(PROBE_POINTS, len(P))).astype(np.int64),
+                            P.argmin(0), P.argmax(0)])
+    c = cand[_unit_fits(P[probe], D[probe], u, tol_n, G[probe], cand)]
+    if not len(c):
+        return None
+    c = c[_unit_fits(P, D, u, tol_n, G, c)]
+    return c if len(c) else None
 
 
 def _axis_fit(values: np.ndarray, L: float, tol: float):
@@ -369,9 +418,11 @@ def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarra
     e[on] = sheet.edge_indices(
         sheet.vertex_index(a_pts[on, 0], a_pts[on, 1]), sheet.vertex_index(b_pts[on, 0], b_pts[on, 1])
     )
-    out = [np.zeros(0, dtype=np.int64) for _ in range(N)]
-    for k, part in zip(sel, np.split(e, np.cumsum(count)[:-1])):
-        out[k] = part
+    empty = np.zeros(0, dtype=np.int64)
+    out = [empty] * N
+    bounds = np.r_[0, np.cumsum(count)].tolist()
+    for k, a, b in zip(sel.tolist(), bounds[:-1], bounds[1:]):
+        out[k] = e[a:b]
     return out
 
 
