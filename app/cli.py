@@ -208,8 +208,9 @@ def cmd_simulate(args) -> int:
 
     import numpy as np
 
-    from planner.execution import designs_from_plan_json, simulate_execution
+    from planner.execution import simulate_execution
     from planner.formats.fold import write_motion_fold
+    from planner.formats.plan import read_plan
     from planner.pipeline import execution_file
 
     path = Path(args.plan)
@@ -221,7 +222,7 @@ def cmd_simulate(args) -> int:
         raise CliError(f"{path}: not a JSON plan ({e})") from None
     if not (np.isfinite(args.shortfall) and 0 <= args.shortfall <= 45):
         raise CliError(f"--shortfall {args.shortfall:g} must be a number of degrees in [0, 45]")
-    designs = designs_from_plan_json(doc, str(path))
+    designs = read_plan(doc, str(path))
     margin = None
     if args.margin:
         from planner.margin import execution_margin

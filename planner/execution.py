@@ -202,44 +202,6 @@ def commands_from_json(design: Design, phases_json: Sequence[dict], where: str =
     return out
 
 
-def designs_from_plan_json(doc, where: str = "plan.json") -> list[tuple[Design, list[PhaseCommand]]]:
-    """Each design of a ``selffold.plan/1`` document with its phase commands, on the plan's sheet.
-
-    The design is what its phases fold (every hinge's last commanded angle); its root tile is
-    the entry's ``root`` when present. A plan edited by hand is read the same way. Raises
-    :class:`DesignError` with the place for anything that is not a plan.
-    """
-    from .design import tile_at
-    from .sheet import sheet_for
-
-    if not isinstance(doc, dict) or doc.get("schema") != "selffold.plan/1":
-        raise DesignError("not a selffold plan (expected \"schema\": \"selffold.plan/1\")", where)
-    try:
-        nx, ny = int(doc["sheet"]["nx"]), int(doc["sheet"]["ny"])
-    except (KeyError, TypeError, ValueError):
-        raise DesignError("the plan has no sheet {\"nx\", \"ny\"}", where) from None
-    if not (1 <= nx <= 1024 and 1 <= ny <= 1024):
-        raise DesignError(f"sheet {nx}×{ny} is outside 1–1024 per side", where)
-    entries = doc.get("designs")
-    if not isinstance(entries, list) or not entries:
-        raise DesignError("the plan lists no designs", where)
-    sheet = sheet_for(nx, ny)
-    out = []
-    for i, entry in enumerate(entries):
-        loc = f"{where}: design {i}"
-        if not isinstance(entry, dict) or not isinstance(entry.get("phases"), list):
-            raise DesignError("a design entry needs a list of phases", loc)
-        name = str(entry.get("name", f"design {i}"))[:200]
-        flat = Design(name, sheet, np.zeros(sheet.num_edges))
-        commands = commands_from_json(flat, entry["phases"], f"{where}: design {i} ({name})")
-        angles = np.zeros(sheet.num_edges)
-        for c in commands:
-            angles[c.edges] = c.angles
-        root = tile_at(sheet, entry["root"], f"{loc} root") if entry.get("root") is not None else None
-        out.append((Design(name, sheet, angles, "", root), commands))
-    return out
-
-
 # ----------------------------------------------------------------------------------------------
 class _Kinematics:
     """Closure rows of the plan's hinges and the Newton corrector on a chosen free set."""

@@ -10,8 +10,6 @@ frame; scaling and orienting only permute hinges of the resulting phase plans.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
 from dataclasses import dataclass, field
@@ -21,11 +19,12 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import drawings
-from .design import Design, snap_to_actuator_angle
+from .design import Design
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
 from .execution import Execution
-from .formats.names import file_stem
+from .formats.names import design_files, file_stem
+from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
 from .refinement import Refinement, executable_phase_plan
@@ -36,7 +35,6 @@ from .threads import NoThreadingError, threading_plan
 __all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
 
 MODELS = ("edge", "thread")
-PLAN_SCHEMA = "selffold.plan/1"
 
 Progress = Callable[[str, float], None]
 
@@ -92,24 +90,23 @@ class Plan:
         for name, svg in drawings.plan_drawings(self, file_stem).items():
             out[name] = svg.encode()
         for d, m in zip(self.designs, self.motions):
-            stem = file_stem(d.name)
-            out[f"motion-{stem}.fold"] = write_motion_fold(m).encode()
+            out[design_files(d.name)["motion"]] = write_motion_fold(m).encode()
         for d, ex in zip(self.designs, self.executions):
             if ex is not None:
-                out[execution_file(d.name)] = write_motion_fold(
+                out[design_files(d.name)["execution"]] = write_motion_fold(
                     ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()}
                 ).encode()
         for d in self.designs:
-            stem = file_stem(d.name)
+            names = design_files(d.name)
             state = folded_state(d)
-            out[f"{stem}.stl"] = stl_bytes(state)
-            out[f"{stem}.glb"] = glb_bytes(state)
+            out[names["stl"]] = stl_bytes(state)
+            out[names["glb"]] = glb_bytes(state)
         return out
 
 
 def execution_file(name: str) -> str:
     """File name of a design's simulated execution (docs/design.md §4)."""
-    return f"execution-{file_stem(name)}.fold"
+    return design_files(name)["execution"]
 
 
 def write_outputs(plan: Plan, directory) -> list[Path]:
@@ -397,104 +394,3 @@ def _report(searches: dict, thread_search: dict | None) -> dict:
 
 
 # -------------------------------------------------------------------------- plan.json
-def _folds_json(sheet: Sheet, edges, angles) -> list[dict]:
-    return [{"hinge": sheet.edge_name(int(e)), "angle": _num(a)} for e, a in zip(edges, angles)]
-
-
-def _num(a) -> float | int:
-    a = float(a)
-    return int(a) if a.is_integer() else a
-
-
-def plan_json(p: Plan, source_sheets: Sequence[Sheet]) -> dict:
-    """The ``selffold.plan/1`` document (docs/design.md §4). Design and phase indices are 0-based."""
-    s = p.sheet
-    gp = p.group_plan
-    designs = []
-    for k, (pp, o, sc, src) in enumerate(zip(p.phases, p.orientations, p.scales, source_sheets)):
-        target = snap_to_actuator_angle(pp.design.fold_angles)
-        designs.append(
-            {
-                "name": pp.design.name,
-                "orientation": o,
-                "scale": sc,
-                "source_sheet": {"nx": src.nx, "ny": src.ny},
-                "phases": [
-                    {
-                        "folds": _folds_json(s, ph.edges, ph.angles),
-                        "groups": list(gp.phase_groups[k][i]),
-                        "start": round(ph.start, 6),
-                        "end": round(ph.end, 6),
-                    }
-                    for i, ph in enumerate(pp.phases)
-                ],
-                "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
-            }
-        )
-        if pp.design.root is not None:
-            designs[-1]["root"] = pp.design.root_corners
-        ex = p.executions[k] if k < len(p.executions) else None
-        if ex is not None:
-            entry = ex.to_json(execution_file(pp.design.name))
-            entry["refinements"] = list(p.refinements[k])
-            designs[-1]["execution"] = entry
-    bi = set(gp.bidirectional_edges.tolist())
-    commanded: dict[int, set] = {}
-    for g in gp.groups:
-        for e, a in g.folds:
-            commanded.setdefault(e, set()).add(a)
-    if p.threading is not None:
-        tj = p.threading.to_json()
-        actuators, threads = tj["actuators"], tj["threads"]
-        dropped = tj.get("dropped", [])
-    else:
-        actuators = [
-            {
-                "kind": "edge",
-                "hinge": s.edge_name(int(e)),
-                "angles": sorted(_num(a) for a in commanded.get(int(e), ())),
-                "bidirectional": int(e) in bi,
-            }
-            for e in gp.edge_actuators
-        ]
-        threads, dropped = [], []
-    doc = {
-        "schema": PLAN_SCHEMA,
-        "sheet": {"nx": s.nx, "ny": s.ny},
-        "model": p.model,
-        "objective": p.objective,
-        "epsilon": p.epsilon,
-        "designs": designs,
-        "groups": [
-            {
-                "id": g.id,
-                "folds": [{"hinge": s.edge_name(e), "angle": _num(a)} for e, a in g.folds],
-                "signature": [[d, ph] for d, ph in g.signature],
-            }
-            for g in gp.groups
-        ],
-        "actuators": actuators,
-        "threads": threads,
-        "bidirectional_edges": [s.edge_name(int(e)) for e in gp.bidirectional_edges],
-        "metrics": dict(p.metrics),
-        "report": p.report,
-    }
-    if dropped:
-        doc["dropped_folds"] = dropped
-    return doc
-
-
-def phases_csv(p: Plan) -> str:
-    """``design,phase,group,hinge,angle``: one row per fold of every group of every phase."""
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["design", "phase", "group", "hinge", "angle"])
-    s = p.sheet
-    by_id = {g.id: g for g in p.groups}
-    for k, pp in enumerate(p.phases):
-        for i in range(pp.num_phases):
-            for gid in p.group_plan.phase_groups[k][i]:
-                for e, a in by_id[gid].folds:
-                    (a0, b0), (a1, b1) = s.edge_name(e)
-                    w.writerow([pp.design.name, i, gid, f"({a0},{b0})-({a1},{b1})", _num(a)])
-    return buf.getvalue()

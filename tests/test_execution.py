@@ -23,11 +23,11 @@ from planner.execution import (
     REACH_TOL_DEG,
     PhaseCommand,
     commands_of,
-    designs_from_plan_json,
     simulate_execution,
 )
 from planner.errors import DesignError
 from planner.formats import load_design
+from planner.formats.plan import read_plan
 from planner.kinematics import vertex_closure
 from planner.pipeline import plan, write_outputs
 from planner.samples import sample_names
@@ -187,7 +187,7 @@ def test_execution_file_and_plan_json(tmp_path):
 def test_plan_json_round_trip_reads_the_same_commands(tmp_path):
     result = plan([load_design("airplane")], objective="none")
     doc = result.plan_json
-    ((design, commands),) = designs_from_plan_json(json.loads(json.dumps(doc)))
+    ((design, commands),) = read_plan(json.loads(json.dumps(doc)))
     assert len(commands) == len(result.phases[0].phases)
     for c, ph in zip(commands, result.phases[0].phases):
         assert np.array_equal(c.edges, ph.edges) and np.array_equal(c.angles, ph.angles)
@@ -245,4 +245,4 @@ def test_commands_from_json_names_the_place():
     doc = json.loads(json.dumps(doc))
     doc["designs"][0]["phases"][0]["folds"][3]["angle"] = "ninety"
     with pytest.raises(DesignError, match=r"phase 0 fold 3"):
-        designs_from_plan_json(doc)
+        read_plan(doc)

@@ -103,8 +103,9 @@ def test_plans_end_at_oriented_designs_with_minimal_groups_true_metrics_optimal_
         for f in g["folds"]:
             assert sorted(map(tuple, g["signature"])) == sorted(sig[(tuple(map(tuple, f["hinge"])), f["angle"])])
     # The orientation is optimal, and the report's best/worst are the brute-force extremes.
-    _, _, scaled = scaled_phase_plans([phase_plan(m, DEFAULT_EPSILON) for m in motions])
-    brute = brute_force_orientations(scaled)
+    # (over the phases the plan uses — execution refinement may have split some; re-orienting
+    # the chosen orientations runs over the same D4^k combinations)
+    brute = brute_force_orientations(list(p.phases))
     assert p.metrics[METRIC[objective]] == brute[objective][0]
     for o in OBJECTIVES:
         assert (doc["report"][o]["best"], doc["report"][o]["worst"]) == brute[o]
@@ -172,7 +173,7 @@ def test_files_and_write_outputs(tmp_path):
     assert names == ["d0", "d0-2"]
     expected = {"plan.json", "phases.csv", "groups.svg", "actuators.svg"}
     for n in names:
-        expected |= {f"crease-{n}.svg", f"motion-{n}.fold", f"{n}.stl", f"{n}.glb"}
+        expected |= {f"crease-{n}.svg", f"motion-{n}.fold", f"execution-{n}.fold", f"{n}.stl", f"{n}.glb"}
     assert set(files) == expected
     doc = json.loads(files["plan.json"])
     assert doc == json.loads(json.dumps(p.plan_json))

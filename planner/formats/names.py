@@ -14,3 +14,17 @@ def file_stem(name: str) -> str:
     digits, ``_``, ``.`` and ``-`` become ``_``; leading and trailing ``.``/``_`` go; empty
     gives ``"design"``."""
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "design"
+
+
+def design_files(name: str) -> dict[str, str]:
+    """The files a plan writes for the design called ``name``, by kind: its rigid folding
+    ``motion`` and simulated ``execution`` (FOLD animations), its folded shape as ``stl`` and
+    ``glb``, and its ``crease`` pattern drawing."""
+    stem = file_stem(name)
+    return {
+        "motion": f"motion-{stem}.fold",
+        "execution": f"execution-{stem}.fold",
+        "stl": f"{stem}.stl",
+        "glb": f"{stem}.glb",
+        "crease": f"crease-{stem}.svg",
+    }

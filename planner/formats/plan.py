@@ -1,0 +1,166 @@
+"""The plan files: ``plan.json`` (schema ``selffold.plan/1``) and ``phases.csv`` (docs/design.md §4).
+
+One module writes them from a :class:`planner.pipeline.Plan` and reads ``plan.json`` back
+(:func:`read_plan`: each design on the plan's sheet with its phase commands, for
+``selffold simulate`` and plans edited by hand). Inside, hinges are edge indices and angles
+degrees; in the files a hinge is its sorted lattice endpoints ``[[i0, j0], [i1, j1]]``
+(:meth:`planner.sheet.Sheet.edge_name`), design and phase indices in ``groups`` are 0-based,
+and the execution's phases count from 1 (frame 0 is the flat start). Each design entry lists
+the files written for it (``files``, from :func:`planner.formats.names.design_files`), so
+readers never rebuild names.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from typing import Sequence
+
+import numpy as np
+
+from ..design import Design, snap_to_actuator_angle, tile_at
+from ..errors import DesignError
+from ..execution import PhaseCommand, commands_from_json
+from ..sheet import Sheet, sheet_for
+from .names import design_files
+
+PLAN_SCHEMA = "selffold.plan/1"
+
+
+def _folds_json(sheet: Sheet, edges, angles) -> list[dict]:
+    return [{"hinge": sheet.edge_name(int(e)), "angle": _num(a)} for e, a in zip(edges, angles)]
+
+
+def _num(a) -> float | int:
+    a = float(a)
+    return int(a) if a.is_integer() else a
+
+
+def plan_json(p, source_sheets: Sequence[Sheet]) -> dict:
+    """The ``selffold.plan/1`` document (docs/design.md §4). Design and phase indices are 0-based."""
+    s = p.sheet
+    gp = p.group_plan
+    designs = []
+    for k, (pp, o, sc, src) in enumerate(zip(p.phases, p.orientations, p.scales, source_sheets)):
+        target = snap_to_actuator_angle(pp.design.fold_angles)
+        designs.append(
+            {
+                "name": pp.design.name,
+                "orientation": o,
+                "scale": sc,
+                "source_sheet": {"nx": src.nx, "ny": src.ny},
+                "phases": [
+                    {
+                        "folds": _folds_json(s, ph.edges, ph.angles),
+                        "groups": list(gp.phase_groups[k][i]),
+                        "start": round(ph.start, 6),
+                        "end": round(ph.end, 6),
+                    }
+                    for i, ph in enumerate(pp.phases)
+                ],
+                "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
+            }
+        )
+        if pp.design.root is not None:
+            designs[-1]["root"] = pp.design.root_corners
+        designs[-1]["files"] = design_files(pp.design.name)
+        ex = p.executions[k] if k < len(p.executions) else None
+        if ex is not None:
+            entry = ex.to_json(design_files(pp.design.name)["execution"])
+            entry["refinements"] = list(p.refinements[k])
+            designs[-1]["execution"] = entry
+    bi = set(gp.bidirectional_edges.tolist())
+    commanded: dict[int, set] = {}
+    for g in gp.groups:
+        for e, a in g.folds:
+            commanded.setdefault(e, set()).add(a)
+    if p.threading is not None:
+        tj = p.threading.to_json()
+        actuators, threads = tj["actuators"], tj["threads"]
+        dropped = tj.get("dropped", [])
+    else:
+        actuators = [
+            {
+                "kind": "edge",
+                "hinge": s.edge_name(int(e)),
+                "angles": sorted(_num(a) for a in commanded.get(int(e), ())),
+                "bidirectional": int(e) in bi,
+            }
+            for e in gp.edge_actuators
+        ]
+        threads, dropped = [], []
+    doc = {
+        "schema": PLAN_SCHEMA,
+        "sheet": {"nx": s.nx, "ny": s.ny},
+        "model": p.model,
+        "objective": p.objective,
+        "epsilon": p.epsilon,
+        "designs": designs,
+        "groups": [
+            {
+                "id": g.id,
+                "folds": [{"hinge": s.edge_name(e), "angle": _num(a)} for e, a in g.folds],
+                "signature": [[d, ph] for d, ph in g.signature],
+            }
+            for g in gp.groups
+        ],
+        "actuators": actuators,
+        "threads": threads,
+        "bidirectional_edges": [s.edge_name(int(e)) for e in gp.bidirectional_edges],
+        "metrics": dict(p.metrics),
+        "report": p.report,
+    }
+    if dropped:
+        doc["dropped_folds"] = dropped
+    return doc
+
+
+def phases_csv(p) -> str:
+    """``design,phase,group,hinge,angle``: one row per fold of every group of every phase."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["design", "phase", "group", "hinge", "angle"])
+    s = p.sheet
+    by_id = {g.id: g for g in p.groups}
+    for k, pp in enumerate(p.phases):
+        for i in range(pp.num_phases):
+            for gid in p.group_plan.phase_groups[k][i]:
+                for e, a in by_id[gid].folds:
+                    (a0, b0), (a1, b1) = s.edge_name(e)
+                    w.writerow([pp.design.name, i, gid, f"({a0},{b0})-({a1},{b1})", _num(a)])
+    return buf.getvalue()
+
+
+def read_plan(doc, where: str = "plan.json") -> list[tuple[Design, list[PhaseCommand]]]:
+    """Each design of a ``selffold.plan/1`` document with its phase commands, on the plan's sheet.
+
+    The design is what its phases fold (every hinge's last commanded angle); its root tile is
+    the entry's ``root`` when present. A plan edited by hand is read the same way. Raises
+    :class:`DesignError` with the place for anything that is not a plan.
+    """
+    if not isinstance(doc, dict) or doc.get("schema") != PLAN_SCHEMA:
+        raise DesignError("not a selffold plan (expected \"schema\": \"selffold.plan/1\")", where)
+    try:
+        nx, ny = int(doc["sheet"]["nx"]), int(doc["sheet"]["ny"])
+    except (KeyError, TypeError, ValueError):
+        raise DesignError("the plan has no sheet {\"nx\", \"ny\"}", where) from None
+    if not (1 <= nx <= 1024 and 1 <= ny <= 1024):
+        raise DesignError(f"sheet {nx}×{ny} is outside 1–1024 per side", where)
+    entries = doc.get("designs")
+    if not isinstance(entries, list) or not entries:
+        raise DesignError("the plan lists no designs", where)
+    sheet = sheet_for(nx, ny)
+    out = []
+    for i, entry in enumerate(entries):
+        loc = f"{where}: design {i}"
+        if not isinstance(entry, dict) or not isinstance(entry.get("phases"), list):
+            raise DesignError("a design entry needs a list of phases", loc)
+        name = str(entry.get("name", f"design {i}"))[:200]
+        flat = Design(name, sheet, np.zeros(sheet.num_edges))
+        commands = commands_from_json(flat, entry["phases"], f"{where}: design {i} ({name})")
+        angles = np.zeros(sheet.num_edges)
+        for c in commands:
+            angles[c.edges] = c.angles
+        root = tile_at(sheet, entry["root"], f"{loc} root") if entry.get("root") is not None else None
+        out.append((Design(name, sheet, angles, "", root), commands))
+    return out
