@@ -128,19 +128,28 @@ def motion_bounds(design, tracks, samples: int = 24) -> tuple[np.ndarray, np.nda
 
 
 def camera_pose(lo, hi, fov: float = DEFAULT_FOV, aspect: float = 1.0, offset=(0.0, 0.0, 0.0),
-                direction=(0.45, -1.0, 0.85), margin: float = 1.08) -> tuple[tuple, tuple]:
+                direction=(0.45, -1.0, 0.85), margin: float = 1.06) -> tuple[tuple, tuple]:
     """Camera ``(position, look_at)`` that shows the whole box ``lo``–``hi`` (shifted by ``offset``,
-    the scene position of the sheet's origin) seen from ``direction`` (front-right, above), for a
-    perspective camera of vertical field of view ``fov`` (radians) and width/height ``aspect``:
-    the box's bounding sphere fits the narrower of the two view angles."""
+    the scene position of the sheet's origin) seen from ``direction`` (front-right, above; +z up),
+    for a perspective camera of vertical field of view ``fov`` (radians) and width/height
+    ``aspect``: the camera looks at the box's centre from the nearest distance at which all eight
+    corners lie inside the view (times ``margin``)."""
     lo, hi = np.asarray(lo, float) + offset, np.asarray(hi, float) + offset
     centre = (lo + hi) / 2
-    radius = max(float(np.linalg.norm(hi - lo)) / 2, 1e-6)
-    half_v = fov / 2
-    half_h = np.arctan(np.tan(half_v) * max(float(aspect), 1e-3))
-    dist = margin * radius / np.sin(min(half_v, half_h))
     d = np.asarray(direction, float)
-    position = centre + dist * d / np.linalg.norm(d)
+    d /= np.linalg.norm(d)
+    ahead = -d  # view axis
+    right = np.cross(ahead, (0.0, 0.0, 1.0))
+    right /= max(np.linalg.norm(right), 1e-12)
+    up = np.cross(right, ahead)
+    tan_v = np.tan(fov / 2)
+    tan_h = tan_v * max(float(aspect), 1e-3)
+    corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - centre
+    # corner c seen from centre + s·d: depth s + c·ahead, offsets c·right, c·up
+    depth = corners @ ahead
+    need = np.maximum(np.abs(corners @ right) / tan_h, np.abs(corners @ up) / tan_v) - depth
+    dist = margin * max(float(need.max()), float(np.linalg.norm(hi - lo)) * 0.1, 1e-3)
+    position = centre + dist * d
     return tuple(float(x) for x in position), tuple(float(x) for x in centre)
 
 

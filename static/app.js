@@ -7,7 +7,8 @@ const PALETTE = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b
 const SVGNS = "http://www.w3.org/2000/svg";
 const $ = (id) => document.getElementById(id);
 
-const state = { samples: [], designs: [], selected: new Set(), plan: null, planJson: null, view: null, poll: null };
+const state = { samples: [], designs: [], selected: new Set(), plan: null, planJson: null, view: null, poll: null,
+                listPoll: null };
 
 // ------------------------------------------------------------------------------ helpers
 async function api(path, opts = {}) {
@@ -89,16 +90,19 @@ async function loadSamples() {
   box.replaceChildren();
   if (!state.samples.length) box.append(el("span", { class: "muted", text: "no samples installed" }));
   for (const s of state.samples) {
-    const cb = el("input", { type: "checkbox", value: s.name, "data-sample": s.name,
+    const cb = el("input", { type: "checkbox", value: s.name, "data-sample": s.name, "data-name": s.name,
                              onchange: (ev) => toggle(s.name, ev.target.checked) });
-    const label = el("label", { title: s.description || s.name }, cb, el("b", { text: s.name }),
-                     el("span", { class: "muted", text: `${s.sheet.nx}×${s.sheet.ny}` }),
+    cb.checked = state.selected.has(s.name);
+    const label = el("label", { title: s.description ? `${s.name}: ${s.description}` : s.name }, cb,
+                     el("b", { class: "name", text: s.name, title: s.name }),
+                     el("span", { class: "muted size", text: `${s.sheet.nx}×${s.sheet.ny}` }),
                      el("span", { class: "desc", text: s.description || "" }));
     box.append(label);
     api(`/api/samples/${encodeURIComponent(s.name)}`).then((doc) => {
       label.insertBefore(creaseSVG(doc.sheet.nx, doc.sheet.ny, designCreases(doc), mvColor, 34), label.children[1]);
     }).catch(() => {});
   }
+  updatePlanButton();
 }
 
 async function loadDesigns() {
@@ -107,33 +111,65 @@ async function loadDesigns() {
   box.replaceChildren();
   if (!state.designs.length) box.append(el("span", { class: "muted", text: "none uploaded yet" }));
   for (const d of state.designs.slice().reverse()) {  // newest first: what was just uploaded is on top
-    const cb = el("input", { type: "checkbox", value: d.id, "data-design": d.id,
+    const cb = el("input", { type: "checkbox", value: d.id, "data-design": d.id, "data-name": d.name,
                              onchange: (ev) => toggle(d.id, ev.target.checked) });
     cb.checked = state.selected.has(d.id);
-    const del = el("button", { title: "delete", text: "✕", onclick: async (ev) => {
+    const del = el("button", { title: `delete ${d.name}`, "aria-label": `delete ${d.name}`, class: "delete", text: "✕",
+                               onclick: async (ev) => {
       ev.preventDefault();
       await api(`/api/designs/${d.id}`, { method: "DELETE" });
       state.selected.delete(d.id);
       loadDesigns();
     } });
-    const label = el("label", { title: d.filename }, cb, el("b", { text: d.name }),
-                     el("span", { class: "muted", text: `${d.sheet.nx}×${d.sheet.ny} · ${d.validation.creases} creases` }),
-                     el("span", { class: "desc", text: d.filename }), del);
+    const label = el("label", { title: `${d.name} — ${d.filename}` }, cb, el("b", { class: "name", text: d.name, title: d.name }),
+                     el("span", { class: "muted size", text: `${d.sheet.nx}×${d.sheet.ny} · ${d.validation.creases} creases` }),
+                     el("span", { class: "desc", text: d.filename, title: d.filename }), del);
     box.append(label);
     api(`/api/designs/${d.id}`).then((full) => {
       label.insertBefore(creaseSVG(full.sheet.nx, full.sheet.ny, designCreases(full.design), mvColor, 34), label.children[1]);
     }).catch(() => {});
   }
+  updatePlanButton();
 }
 
 function toggle(ref, on) {
   if (on) state.selected.add(ref);
   else state.selected.delete(ref);
+  updatePlanButton();
+}
+
+// What the plan button will plan: the ticked samples and uploads, in the order shown.
+function selection() {
+  return [...document.querySelectorAll("#samples input:checked, #designs input:checked")].map((x) => ({
+    ref: x.value, name: x.dataset.name || x.value, kind: x.dataset.sample ? "sample" : "upload" }));
+}
+
+// Names ticked more than once (a sample and an upload of the same design, two uploads of one file).
+function duplicates(sel) {
+  const seen = new Map();
+  for (const s of sel) seen.set(s.name, (seen.get(s.name) || 0) + 1);
+  return [...seen].filter(([, n]) => n > 1).map(([name]) => name);
+}
+
+function updatePlanButton() {
+  const sel = selection(), btn = $("run"), note = $("plan-note");
+  const names = sel.map((s) => s.name);
+  const text = !sel.length ? "Plan (tick designs first)"
+    : `Plan ${sel.length} design${sel.length === 1 ? "" : "s"}: ${names.join(", ")}`;
+  btn.textContent = text;
+  btn.title = sel.length ? text : "tick one or more samples or uploaded designs above";
+  const dup = duplicates(sel);
+  note.classList.toggle("warn", dup.length > 0);
+  if (dup.length) note.textContent = `${dup.join(", ")} ${dup.length === 1 ? "is" : "are"} ticked twice: untick one copy to plan.`;
+  else if (!sel.length) note.textContent = "Tick one or more samples or uploaded designs.";
+  else note.textContent = `One sheet that folds into ${sel.length === 1 ? "this design" : `each of these ${sel.length} designs`}.`;
 }
 
 async function uploadFiles(files) {
   const list = $("upload-messages");
   list.replaceChildren();  // the messages of this drop only
+  // An upload is ticked only when nothing else is: it never silently joins a selection.
+  const autoSelect = selection().length === 0 && state.selected.size === 0;
   for (const f of files) {
     const li = el("li", { text: `${f.name}: uploading…` });
     list.append(li);
@@ -144,7 +180,8 @@ async function uploadFiles(files) {
       li.className = "ok";
       li.textContent = `${f.name}: ✓ ${d.name} — ${d.sheet.nx}×${d.sheet.ny} sheet, ${d.validation.creases} creases ` +
         `(${d.validation.mountains} mountain, ${d.validation.valleys} valley), closes to ${d.validation.max_closure.toExponential(1)}`;
-      state.selected.add(d.id);
+      if (autoSelect) { state.selected.add(d.id); li.textContent += " — added to Your designs and ticked"; }
+      else li.textContent += " — added to Your designs (not ticked: your selection is unchanged)";
     } catch (e) {
       li.className = "err";
       const msg = e.message.startsWith(`${f.name}: `) ? e.message.slice(f.name.length + 2) : e.message;
@@ -169,9 +206,17 @@ async function runPlan(ev) {
   ev.preventDefault();
   const err = $("plan-error");
   err.hidden = true;
-  const refs = [...document.querySelectorAll("#samples input:checked, #designs input:checked")].map((x) => x.value);
+  const sel = selection();
+  const refs = sel.map((s) => s.ref);
   if (!refs.length) {
     err.textContent = "Pick at least one sample or uploaded design.";
+    err.hidden = false;
+    return;
+  }
+  const dup = duplicates(sel);
+  if (dup.length) {
+    err.textContent = `Not planned: ${dup.join(", ")} ${dup.length === 1 ? "is" : "are"} ticked twice ` +
+      "(a sample and an upload, or two uploads, of the same name). Untick one copy.";
     err.hidden = false;
     return;
   }
@@ -187,6 +232,7 @@ async function runPlan(ev) {
     const r = await api("/api/plans", { method: "POST", headers: { "content-type": "application/json" },
                                         body: JSON.stringify(body) });
     watchPlan(r.id);
+    loadPlans();  // the new plan is listed at once, with its progress
   } catch (e) {
     err.textContent = e.message;
     err.hidden = false;
@@ -247,21 +293,47 @@ function planLabel(p) {
   return `${p.request.model} model · ${obj} · ε ${p.request.epsilon}°`;
 }
 
+const fmtPct = (x) => `${Math.round(100 * (x || 0))}%`;
+
+// One line of facts for a finished plan: its metrics and, when simulated, whether it executes.
+function planFacts(p) {
+  const m = p.metrics || {};
+  const parts = [];
+  if (m.actuators != null) parts.push(`${m.actuators} actuator${m.actuators === 1 ? "" : "s"}`);
+  if (m.groups != null) parts.push(`${m.groups} group${m.groups === 1 ? "" : "s"}`);
+  if (m.bidirectional_edges != null) parts.push(`${m.bidirectional_edges} bidirectional`);
+  if (m.executable != null) parts.push(`executes: ${m.executable}`);
+  return parts.join(" · ");
+}
+
 async function loadPlans() {
-  const plans = await api("/api/plans");
+  let plans;
+  try {
+    plans = await api("/api/plans");
+  } catch (e) {
+    return;  // the list stays as it was; the next poll tries again
+  }
   const ul = $("plans");
   ul.replaceChildren();
   if (!plans.length) ul.append(el("li", { class: "muted", text: "none yet" }));
   for (const p of plans.slice().reverse()) {
     const names = (p.request.names || []).join(" + ");
-    const li = el("li", {}, el("code", { text: p.id.slice(0, 8) }), " ");
-    if (p.status === "done") li.append(el("a", { text: names, onclick: () => showPlan(p.id).catch(showError) }));
-    else li.append(el("span", { text: names }));
+    const li = el("li", { "data-plan": p.id, "data-status": p.status }, el("code", { text: p.id.slice(0, 8) }), " ");
+    if (p.status === "done") li.append(el("a", { class: "names", text: names, title: names, onclick: () => showPlan(p.id).catch(showError) }));
+    else li.append(el("span", { class: "names", text: names, title: names }));
     li.append(el("span", { class: "muted", text: ` · ${planLabel(p)}` }));
     if (p.status === "failed") li.append(el("div", { class: "plan-failed", text: `failed: ${p.error || "unknown error"}` }));
-    else if (p.status !== "done") li.append(el("span", { class: "muted", text: ` · ${p.status}` }));
+    else if (p.status === "done") { const f = planFacts(p); if (f) li.append(el("span", { class: "facts", text: f })); }
+    else {
+      li.append(el("span", { class: "mini" }, el("div", { style: `width:${fmtPct(p.progress)}` })));
+      li.append(el("span", { class: "live", text: p.status === "queued" ? "queued — waiting for a free worker"
+        : `running: ${p.stage || "starting"} — ${fmtPct(p.progress)}` }));
+    }
     ul.append(li);
   }
+  // Keep the list live while any plan is queued or running.
+  clearTimeout(state.listPoll);
+  if (plans.some((p) => p.status === "queued" || p.status === "running")) state.listPoll = setTimeout(loadPlans, 700);
 }
 
 async function showPlan(id) {
@@ -282,19 +354,40 @@ async function showPlan(id) {
   renderCreaseOptions();
   renderPlot();
   renderSvgFiles(files);
-  const frame = $("viewer");
-  if (viewer.running) {
-    const host = location.hostname;
-    const ws = `ws://${host}:${viewer.port}/?plan=${id}`;
-    frame.src = `http://${host}:${viewer.port}/?hideViserLogo&websocket=${encodeURIComponent(ws)}`;
-    const note = $("viewer-note");
-    note.replaceChildren(`Plan ${id}: scrub the time slider, play, step through phases (the groups that fire are listed), ` +
-      "switch designs and crease colours (mountain/valley, group, bidirectional). ",
-      el("a", { href: frame.src, target: "_blank", text: "open in a new tab" }), ".");
-  } else {
+  showViewer(id, viewer);
+}
+
+// The embedded viser viewer: "connecting…" until its page has loaded and had a moment to draw;
+// a narrow frame starts with the viewer's controls minimised.
+function showViewer(id, viewer) {
+  const frame = $("viewer"), status = $("viewer-status"), statusText = $("viewer-status-text");
+  clearTimeout(state.viewerTimer);
+  if (!viewer.running) {
     frame.removeAttribute("src");
+    status.hidden = true;
     $("viewer-note").textContent = "The 3-D viewer is not running (start the app with `selffold serve`).";
+    return;
   }
+  const host = location.hostname;
+  const narrow = frame.clientWidth > 0 && frame.clientWidth < 640;
+  const ws = `ws://${host}:${viewer.port}/?plan=${encodeURIComponent(id)}${narrow ? "&panel=min" : ""}`;
+  const src = `http://${host}:${viewer.port}/?hideViserLogo&websocket=${encodeURIComponent(ws)}`;
+  statusText.textContent = "connecting to the viewer…";
+  status.hidden = false;
+  frame.onload = () => {
+    statusText.textContent = "drawing the sheet…";
+    clearTimeout(state.viewerTimer);
+    state.viewerTimer = setTimeout(() => { status.hidden = true; }, 1200);
+  };
+  state.viewerTimer = setTimeout(() => {
+    statusText.textContent = "the viewer does not answer yet — it may still be starting; try “open in a new tab”";
+  }, 20000);
+  frame.src = src;
+  const exec = (state.view.designs || []).some((d) => d.execution);
+  $("viewer-note").replaceChildren(`Plan ${id}: scrub the time slider, play, step through phases (the groups that fire are ` +
+    "highlighted and listed), switch designs and crease colours" +
+    (exec ? ", and switch between the planned motion and the simulated execution. " : ". "),
+    el("a", { href: src, target: "_blank", text: "open in a new tab" }), ".");
 }
 
 // ---------------------------------------------------------------------------- results
@@ -313,10 +406,13 @@ function renderMetrics(plan, pj) {
   const head = (...cols) => t.append(el("tr", { class: "colhead" }, ...cols.map((c, i) => el("th", { class: i ? "num" : null, text: c }))));
   section("per design");
   head("design", "orientation", "phases");
-  for (const d of pj.designs || []) {
+  (pj.designs || []).forEach((d, k) => {
     const o = (d.orientation || "id") + (d.scale && d.scale !== 1 ? ` · scaled ×${d.scale}` : "");
-    row(d.name, o, plural((d.phases || []).length, "phase"));
-  }
+    t.append(el("tr", {}, el("th", { class: "name", text: d.name, title: d.name }), el("td", { class: "num", text: o }),
+                el("td", { class: "num", text: plural((d.phases || []).length, "phase") })));
+    const ex = execution(k);
+    if (ex) t.append(el("tr", { class: "exec" }, el("td", { colspan: 3 }, executesCell(ex))));
+  });
   section("totals");
   const thread = (pj.model || plan.request.model) === "thread";
   const order = ["actuators", "groups", "bidirectional_edges", "threads", "phases"];
@@ -362,6 +458,42 @@ function renderMetrics(plan, pj) {
   }
 }
 
+// The simulated execution of design k (plan.json's designs[k].execution, else the viewer's), or null.
+function execution(k) {
+  const pj = ((state.planJson || {}).designs || [])[k];
+  if (pj && pj.execution && typeof pj.execution === "object") return pj.execution;
+  const v = ((state.view || {}).designs || [])[k];
+  return v && v.execution ? v.execution : null;
+}
+
+function executesCell(ex) {
+  const phases = ex.phases || [];
+  const bad = phases.find((p) => p && p.reached === false);
+  const margin = ex.margin && typeof ex.margin === "object"
+    ? ` · margin ${fmt(ex.margin.held)}° held, ${fmt(ex.margin.compliant)}° compliant` : "";
+  const why = bad ? `stops in phase ${bad.phase}${bad.reason ? `: ${bad.reason}` : ""}` : "";
+  return el("span", { title: `${ex.model || "simulated"}${margin}` },
+            el("span", { class: ex.reached ? "yes" : "no", text: ex.reached ? "executes: yes" : "executes: no" }),
+            el("span", { class: "muted", text: ex.reached ? margin : ` — ${why}` }));
+}
+
+// A design's files by kind, as the server names them: the plan's own list when it gives one
+// (plan.json's design entry, the viewer data's "files"), else the planner's naming rule.
+function fileStem(name) {
+  return String(name).replace(/[^A-Za-z0-9_.-]+/g, "_").replace(/^[._]+|[._]+$/g, "") || "design";
+}
+
+function designFiles(k, name) {
+  const pj = ((state.planJson || {}).designs || [])[k] || {};
+  const v = ((state.view || {}).designs || [])[k] || {};
+  const fromServer = (state.plan && state.plan.design_files && state.plan.design_files[k]) || pj.files || v.files || null;
+  const stem = fileStem(name);
+  const out = Object.assign({ motion: `motion-${stem}.fold`, stl: `${stem}.stl`, glb: `${stem}.glb` }, fromServer || {});
+  const ex = execution(k);
+  if (ex && ex.file) out.execution = ex.file;
+  return out;
+}
+
 function sizeText(n) {
   if (n < 1024) return `${n} B`;
   if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} kB`;
@@ -375,12 +507,22 @@ function renderDownloads(id, files, view) {
                                el("span", { class: "muted", text: ` ${sizeText(f.size)}` }));
   const byName = new Map(files.map((f) => [f.name, f]));
   const perDesign = new Set();
+  const anyExec = view.designs.some((d, k) => execution(k));
   const rows = view.designs.map((d, k) => {
-    const cells = [el("th", { text: d.name })];
-    for (const [label, name] of [["motion (FOLD)", `motion-${d.name}.fold`], ["STL", `${d.name}.stl`], ["GLB", `${d.name}.glb`]]) {
-      const f = byName.get(name);
+    const cells = [el("th", { class: "name", text: d.name, title: d.name })];
+    const df = designFiles(k, d.name);
+    const kinds = [["motion (FOLD)", df.motion], ["STL", df.stl], ["GLB", df.glb]];
+    if (anyExec) kinds.push(["simulated (FOLD)", df.execution]);
+    for (const [label, name] of kinds) {
+      const f = name ? byName.get(name) : null;
       if (f) perDesign.add(name);
       cells.push(el("td", {}, f ? link(f, label) : el("span", { class: "muted", text: "—" })));
+    }
+    if (anyExec) {
+      const ex = execution(k);
+      cells.push(el("td", { class: "executes" }, ex ? el("span", { class: ex.reached ? "yes" : "no", text: ex.reached ? "yes" : "no",
+        title: ex.reached ? "the simulated execution reaches the design" : "the simulated execution does not reach the design" })
+        : el("span", { class: "muted", text: "—" })));
     }
     const anim = `animation-${d.name.replace(/[^A-Za-z0-9_-]+/g, "-").replace(/^-+|-+$/g, "") || "design"}.html`;
     cells.push(el("td", {}, el("a", { href: `/api/plans/${id}/animation/${k}`, download: anim, class: "animation",
@@ -393,7 +535,9 @@ function renderDownloads(id, files, view) {
   rest.sort((a, b) => (first.includes(b.name) - first.includes(a.name)) || a.name.localeCompare(b.name));
   box.replaceChildren(
     el("ul", { class: "downloads" }, ...rest.map((f) => el("li", {}, link(f)))),
-    el("table", { class: "per-design" }, ...rows));
+    el("table", { class: "per-design" },
+       el("tr", { class: "colhead" }, ...["design", "motion", "STL", "GLB", ...(anyExec ? ["execution", "executes"] : []), "animation"]
+         .map((c) => el("th", { class: "muted", text: c }))), ...rows));
 }
 
 function crossColor(mode, groupIndex) {
@@ -512,7 +656,7 @@ function main() {
   setupDrop();
   $("options").addEventListener("submit", runPlan);
   $("options").addEventListener("input", () => { $("plan-error").hidden = true; });
-  $("inputs").addEventListener("change", (ev) => { if (ev.target.type === "checkbox") $("plan-error").hidden = true; });
+  $("inputs").addEventListener("change", (ev) => { if (ev.target.type === "checkbox") { $("plan-error").hidden = true; updatePlanButton(); } });
   $("draw-design").addEventListener("change", renderDrawing);
   $("draw-mode").addEventListener("change", renderDrawing);
   $("plot-crease").addEventListener("change", renderPlot);

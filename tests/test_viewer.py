@@ -259,13 +259,18 @@ def test_camera_frames_the_whole_motion_flat_and_folded():
         pos, look = camera_pose(lo, hi, fov, aspect, offset=(-2, -2, 0))
         assert np.allclose(look, (lo + hi) / 2 + [-2, -2, 0])
         assert pos[2] > look[2] and pos[1] < look[1]  # above, in front
-        # every corner of the box lies inside the view cone of the narrower angle
-        axis = np.subtract(look, pos) / np.linalg.norm(np.subtract(look, pos))
-        half = min(fov / 2, np.arctan(np.tan(fov / 2) * aspect))
+        # every corner of the box lies inside the view frustum, and the box fills it on one side
+        ahead = np.subtract(look, pos) / np.linalg.norm(np.subtract(look, pos))
+        right = np.cross(ahead, [0, 0, 1.0])
+        right /= np.linalg.norm(right)
+        up = np.cross(right, ahead)
         corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])]) - [2, 2, 0]
         v = corners - pos
-        ang = np.arccos(np.clip(v @ axis / np.linalg.norm(v, axis=1), -1, 1))
-        assert np.all(ang < half)
+        depth = v @ ahead
+        fx = np.abs(v @ right) / depth / (np.tan(fov / 2) * aspect)
+        fy = np.abs(v @ up) / depth / np.tan(fov / 2)
+        assert np.all(depth > 0) and np.all(fx < 1) and np.all(fy < 1)
+        assert max(fx.max(), fy.max()) > 0.9
     # a narrow (portrait) frame puts the camera further away than a wide one
     assert np.linalg.norm(np.subtract(*camera_pose(lo, hi, fov, 0.5))) > np.linalg.norm(np.subtract(*camera_pose(lo, hi, fov, 2.0)))
 
@@ -433,3 +438,34 @@ def test_callback_errors_are_logged_and_shown(caplog):
     cv.show_error("testing", RuntimeError("<b>boom</b>"))
     assert "boom" in caplog.text and cv.error_md.visible is True
     assert "&#60;b&#62;boom" in cv.error_md.content and "<b>" not in cv.error_md.content
+
+
+@browser
+@pytest.mark.browser
+def test_live_viewer_shows_nasty_names_as_text():
+    from playwright.sync_api import sync_playwright
+
+    from planner.design import Design
+
+    d = tray4()
+    v = Viewer(port=0).start()
+    v.add_plan("p1", ViewPlan.from_motions([linear_motion(Design(NASTY[0], d.sheet, d.fold_angles, NASTY[1]))]))
+    try:
+        with sync_playwright() as p:
+            b = p.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS)
+            try:
+                page = b.new_page(viewport={"width": 900, "height": 600})
+                alerts = []
+                page.on("dialog", lambda dl: (alerts.append(dl.message), dl.dismiss()))
+                page.goto(f"http://127.0.0.1:{v.port}/?websocket=ws://127.0.0.1:{v.port}/%3Fplan%3Dp1")
+                assert _wait(lambda: len(v.clients) == 1)
+                page.wait_for_function("t => document.body.innerText.includes(t)", arg=NASTY[0], timeout=20_000)
+                body = page.inner_text("body")
+                assert NASTY[0] in body and NASTY[1] in body
+                assert page.evaluate("() => document.querySelectorAll('iframe').length") == 0
+                assert page.evaluate("() => [...document.images].filter(i => i.getAttribute('src') === 'x').length") == 0
+                assert alerts == []
+            finally:
+                b.close()
+    finally:
+        v.stop()
