@@ -96,11 +96,9 @@ def cmd_validate(args) -> int:
               f"at {d.fold_angles[off[0]]:g}° (the discrete planner rounds them)")
     else:
         print("  actuator angles: ok (every crease at ±90 or ±180)")
-    try:
-        from planner.collision import penetrating_pairs
-    except ImportError:  # pragma: no cover - the collision module ships with the planner
-        penetrating_pairs = None
-    if penetrating_pairs is not None and state.is_valid:
+    from planner.collision import penetrating_pairs
+
+    if state.is_valid:
         pairs = penetrating_pairs(d.sheet, state.faces_coords)
         if len(pairs):
             f, g = pairs[0]
@@ -110,7 +108,52 @@ def cmd_validate(args) -> int:
             print("  penetration: ok (no two tiles cross in the folded state)")
     if not ok:
         raise SelffoldError("design is not a valid folded state", d.name)
+    if args.motion:
+        from planner.user_motion import load_motion
+
+        m = load_motion(d, args.motion)  # refused with the frame, vertex or tiles: exit 2
+        print(f"  motion: ok ({_motion_summary(m)})")
     return 0
+
+
+def _motion_summary(m) -> str:
+    i = m.info
+    return (f"{i.get('source', 'motion')}: {i.get('frames', m.num_samples)} frames, {m.num_samples} samples, "
+            f"starts flat, ends at the design, max closure {m.closure.max():.1e}, "
+            f"steps ≤ {i.get('max_step_deg', 0.0):.2g}°, no crossing tiles")
+
+
+def _user_motions(specs: list[str] | None, refs: list[str], designs: list) -> list | None:
+    """``--motion DESIGN=FILE`` flags as one motion (or None) per design (docs/design.md §5).
+
+    DESIGN is the design as given on the command line or its name; a motion given for a name
+    that several designs share is used for each of them."""
+    if not specs:
+        return None
+    from planner.user_motion import load_motion
+
+    motions: list = [None] * len(designs)
+    for spec in specs:
+        hit = None
+        for pos in [i for i, c in enumerate(spec) if c == "="]:
+            key = spec[:pos]
+            ks = [k for k, r in enumerate(refs) if r == key] or [k for k, d in enumerate(designs) if d.name == key]
+            if ks:
+                hit = (key, spec[pos + 1:], ks)
+                break
+        if hit is None:
+            if "=" not in spec:
+                raise CliError(f"--motion {spec}: expected DESIGN=FILE (a design given on the command line, or its name)")
+            names = ", ".join(dict.fromkeys(list(refs) + [d.name for d in designs]))
+            raise CliError(f"--motion {spec}: {spec.split('=')[0]!r} is none of the designs given ({names})")
+        key, path, ks = hit
+        if not path:
+            raise CliError(f"--motion {spec}: no motion file after '='")
+        for k in ks:
+            if motions[k] is not None:
+                raise CliError(f"--motion {spec}: {key} already has a motion")
+            motions[k] = load_motion(designs[k], path)
+    return motions
 
 
 def _tile(d, f) -> str:
@@ -176,11 +219,16 @@ def cmd_plan(args) -> int:
     from planner.pipeline import plan, write_outputs
 
     designs = [_load(ref) for ref in args.designs]
+    motions = _user_motions(args.motion, args.designs, designs)
     bar = _Progress("planning", enabled=not args.quiet)
     try:
-        result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, progress=bar)
+        result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, motions=motions,
+                      progress=bar)
     finally:
         bar.close()
+    for d, mo in zip(result.designs, result.motions):
+        if mo.info.get("user_motion"):
+            print(f"{d.name}: user-supplied motion ({_motion_summary(mo)})")
     paths = write_outputs(result, Path(args.output))
     m = result.metrics
     print(f"{args.output}: {len(paths)} files; " + ", ".join(f"{k} {v}" for k, v in m.items()))
@@ -293,6 +341,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     s = sub.add_parser("validate", help="check a design: closure, actuator angles, penetration")
     s.add_argument("design", help="design file (.json, .fold, .svg) or sample name")
+    s.add_argument("--motion", default=None, metavar="FILE",
+                   help="also check a folding motion of the design (FOLD animation or CSV of time and angles)")
     s.set_defaults(func=cmd_validate)
 
     s = sub.add_parser("fold", help="write the folded state of a design as FOLD")
@@ -321,6 +371,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--report", action="store_true", help="print the best/worst orientation table (paper Table V)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("--strict", action="store_true", help="exit 2 when a design's plan is not executable")
+    s.add_argument("--motion", action="append", default=None, metavar="DESIGN=FILE",
+                   help="use this folding motion for DESIGN instead of planning one (FOLD animation as "
+                        "'selffold motion' writes it, or CSV of time and angles); repeatable")
     s.set_defaults(func=cmd_plan)
 
     s = sub.add_parser("simulate", help="simulate a plan's phases as the actuators would run them")

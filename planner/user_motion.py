@@ -34,18 +34,32 @@ frame (file frame index, or CSV line) and the vertex, hinge or tiles:
    angle within 0.01°); both end frames are then set exactly;
 4. consecutive frames further apart than ``max_gap`` degrees on some hinge are joined by
    interpolated frames, each projected back onto the manifold (refused when that fails);
-5. no tiles pass through each other anywhere
+5. the accepted motion itself, closure recomputed from its angles (never taken from the input):
+   every sample within ±180°, closing to at most :data:`MOTION_CLOSURE_TOL` = 1e-9 at every
+   vertex, and consecutive samples at most :data:`MAX_STEP` degrees apart on every hinge (the
+   step limit of a computed motion, ``planner.continuous.MAX_FRAME_DEG``);
+6. no tiles pass through each other anywhere
    (:func:`planner.collision.motion_penetration`, including the layer order of flat stacks).
+
+The same :func:`validate_motion` checks a motion file (:func:`read_motion`, :func:`load_motion`:
+the command line and the web app) and a :class:`Motion` handed to
+:func:`planner.pipeline.plan` (docs/design.md §3.2, §5). A motion file is bounded like a design
+file (``planner.limits.MAX_UPLOAD_BYTES``). :func:`motion_bytes` / :func:`motion_arrays` store an
+accepted motion's samples compactly (the web app keeps them with the design).
 """
 
 from __future__ import annotations
 
+import io
 import math
+import os
 import re
+from pathlib import Path
 
 import numpy as np
 
-from .continuous import CORRECTOR_TOL, _Flow, closure_error, sheet_linkage
+from . import limits
+from .continuous import CORRECTOR_TOL, MAX_FRAME_DEG, _Flow, closure_error, sheet_linkage
 from .design import Design, unit_hinges
 from .errors import DesignError, FormatError, PlanningError
 from .motion import Motion
@@ -56,6 +70,10 @@ USER_CLOSURE_TOL = 1e-6
 END_TOL = 0.01
 #: Largest per-hinge change (degrees) between consecutive frames before frames are inserted.
 MAX_GAP = 2.0
+#: Largest vertex closure residual of the accepted motion, recomputed (docs/design.md §2).
+MOTION_CLOSURE_TOL = 1e-9
+#: Step limit: largest per-hinge change (degrees) between consecutive samples of the accepted motion.
+MAX_STEP = MAX_FRAME_DEG
 
 
 def _split(line: str) -> list[str]:
@@ -273,8 +291,30 @@ def validate_motion(
         out_src.append(k)
     A2, t2 = np.array(out_A), np.array(out_t)
     t2 = (t2 - t2[0]) / (t2[-1] - t2[0])
-    closure = np.array([closure_error(link, np.deg2rad(a)).max(initial=0.0) for a in A2])
-    info = {"strategy": "user-supplied", "source": where, "frames": T, "samples": len(A2)}
+    # The accepted motion itself: its own angles, its closure recomputed, its steps bounded.
+    over = np.abs(A2) > 180.0 + 1e-9
+    if over.any():
+        k, e = np.argwhere(over)[0]
+        raise PlanningError(f"{sheet.edge_label(e)} reaches {A2[k, e]:g}° on the manifold, beyond ±180°",
+                            names[out_src[k]])
+    errs = [closure_error(link, np.deg2rad(a)) for a in A2]
+    closure = np.array([e.max(initial=0.0) for e in errs])
+    if len(closure) and closure.max() > MOTION_CLOSURE_TOL:
+        k = int(np.argmax(closure))
+        v = int(np.argmax(errs[k]))
+        raise PlanningError(
+            f"vertex {link.vertex_names[v]} does not close (residual {closure[k]:.3g} > {MOTION_CLOSURE_TOL:g})",
+            names[out_src[k]],
+        )
+    step = np.abs(np.diff(A2, axis=0))
+    if step.size and step.max() > MAX_STEP + 1e-9:
+        k, e = np.unravel_index(int(np.argmax(step)), step.shape)
+        raise PlanningError(
+            f"{sheet.edge_label(e)} moves {step[k, e]:.3g}° in one step, more than the step limit of {MAX_STEP:g}°",
+            names[out_src[k + 1]],
+        )
+    info = {"strategy": "user-supplied", "user_motion": True, "source": where, "frames": T, "samples": len(A2),
+            "max_closure": float(closure.max(initial=0.0)), "max_step_deg": float(step.max(initial=0.0))}
     motion = Motion(design, t2, A2, closure, info)
     if check_penetration:
         pen = motion_penetration(motion)
@@ -284,3 +324,79 @@ def validate_motion(
                 f"{tile_label(sheet, a)} and {tile_label(sheet, b)} pass through each other", names[out_src[pen.sample]]
             )
     return motion
+
+
+# ------------------------------------------------------------------ motion files
+MOTION_SUFFIXES = (".fold", ".csv")
+
+
+def read_motion(design: Design, data: bytes | str, filename: str = "motion", **options) -> Motion:
+    """A validated :class:`Motion` from a motion file's contents: FOLD (``.fold``, also
+    ``.json``) or CSV (``.csv``, also ``.txt``) by the file's extension, else by its first
+    character (``{`` is FOLD). At most ``planner.limits.MAX_UPLOAD_BYTES``, like a design file.
+    ``options`` go to :func:`validate_motion`."""
+    cap = limits.MAX_UPLOAD_BYTES
+    if len(data) > cap:
+        raise FormatError(f"the motion file is {len(data)} bytes, larger than the limit of {cap} bytes", filename)
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        try:
+            text = bytes(data).decode("utf-8-sig")
+        except UnicodeDecodeError as e:
+            raise FormatError(f"not UTF-8 text (byte {e.start}): a motion is a FOLD (.fold) or CSV (.csv) file",
+                              filename) from None
+    else:
+        text = data
+    if not text.strip():
+        raise FormatError("the motion file is empty", filename)
+    ext = os.path.splitext(filename)[1].lower()
+    if ext in (".fold", ".json") or (ext not in (".csv", ".txt") and text.lstrip().startswith("{")):
+        return motion_from_fold(design, text, filename, **options)
+    if ext in (".csv", ".txt") or ext == "":
+        return motion_from_csv(design, text, filename, **options)
+    raise FormatError(f"unknown motion format {ext}: use a FOLD animation (.fold) or a CSV of time and angles (.csv)",
+                      filename)
+
+
+def load_motion(design: Design, path: str | os.PathLike, **options) -> Motion:
+    """:func:`read_motion` of a file on disk (its size checked before it is read)."""
+    p = Path(path)
+    cap = limits.MAX_UPLOAD_BYTES
+    try:
+        size = p.stat().st_size
+        if size > cap:
+            raise FormatError(f"the motion file is {size} bytes, larger than the limit of {cap} bytes", str(p))
+        data = p.read_bytes()
+    except OSError as e:
+        raise FormatError(f"cannot read: {e.strerror or e}", str(p)) from None
+    return read_motion(design, data, p.name, **options)
+
+
+def motion_bytes(motion: Motion) -> bytes:
+    """An accepted motion's samples, compact and exact (compressed ``.npz``: sheet, times, and
+    the angles of the hinges that move). Read back with :func:`motion_arrays`."""
+    edges = motion.creases
+    buf = io.BytesIO()
+    np.savez_compressed(buf, sheet=np.array([motion.design.sheet.nx, motion.design.sheet.ny]),
+                        times=np.asarray(motion.times, dtype=float), edges=edges.astype(np.int64),
+                        angles=np.asarray(motion.fold_angles[:, edges], dtype=float))
+    return buf.getvalue()
+
+
+def motion_arrays(design: Design, data: bytes) -> tuple[np.ndarray, np.ndarray]:
+    """``(times (T,), fold_angles (T, E))`` stored by :func:`motion_bytes`, on ``design``'s sheet.
+
+    Not validated: a :class:`Motion` built from them is checked by :func:`validate_motion`
+    (``planner.pipeline.plan`` does so for every motion it is given)."""
+    try:
+        with np.load(io.BytesIO(data), allow_pickle=False) as z:
+            nx, ny = (int(x) for x in z["sheet"])
+            times, edges, angles = z["times"], z["edges"], z["angles"]
+    except Exception as e:  # noqa: BLE001 - any damage to the stored blob is one format error
+        raise FormatError(f"the stored motion cannot be read ({type(e).__name__})", design.name) from None
+    sheet = design.sheet
+    if (nx, ny) != (sheet.nx, sheet.ny):
+        raise FormatError(f"the stored motion is on a {nx}×{ny} sheet, the design on {sheet.nx}×{sheet.ny}",
+                          design.name)
+    A = np.zeros((len(times), sheet.num_edges))
+    A[:, edges] = angles
+    return np.asarray(times, dtype=float), A

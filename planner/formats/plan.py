@@ -59,6 +59,7 @@ def plan_json(p, source_sheets: Sequence[Sheet]) -> dict:
                     for i, ph in enumerate(pp.phases)
                 ],
                 "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
+                "user_motion": bool(p.motions[k].info.get("user_motion", False)),
             }
         )
         if pp.design.root is not None:
@@ -112,6 +113,8 @@ def plan_json(p, source_sheets: Sequence[Sheet]) -> dict:
     }
     if dropped:
         doc["dropped_folds"] = dropped
+    if getattr(p, "wiring", None) is not None:
+        doc["wiring"] = p.wiring.to_json()  # docs/design.md §3.11
     return doc
 
 
