@@ -63,6 +63,7 @@ __all__ = [
     "RoutingGraph",
     "Wiring",
     "WiringError",
+    "check_wiring_parameters",
     "plan_actuators",
     "route_wiring",
     "routing_graph",
@@ -373,7 +374,7 @@ class Wiring:
 
     @property
     def pins(self) -> list[dict]:
-        return [{"net": n["id"], "group": n["group"], "at": n["pin"]} for n in self.nets if n["pin"] is not None]
+        return [{"net": n["id"], "group": n["group"], "at": at} for n in self.nets for at in n["pins"]]
 
     def to_json(self) -> dict:
         doc = {
@@ -401,6 +402,11 @@ class Wiring:
 
 
 # ------------------------------------------------------------------------------------ router
+def check_wiring_parameters(layers, connector, clearance=DEFAULT_CLEARANCE):
+    """``(layers, connector, clearance)`` validated; :class:`WiringError` names the bad one."""
+    return _check_params(layers, connector, clearance)
+
+
 def _check_params(layers, connector, clearance):
     try:
         layers = int(layers)
