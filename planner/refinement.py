@@ -53,12 +53,13 @@ from .motion import Motion
 #: Default wall-time budget of the refinement search per design (seconds).
 TIME_LIMIT = 15.0
 #: Default wall time spent comparing the execution margins of refinements that execute (seconds).
-MARGIN_BUDGET = 2.0
+#: Off by default: a margin costs several whole-plan simulations (about 1–2 s for an 8 × 8
+#: design), more than the refinement itself; pass ``margin_budget=2.0`` to prefer robust plans.
+MARGIN_BUDGET = 0.0
 #: A margin (degrees) that is good enough: no further candidates are compared once one has it.
 GOOD_MARGIN = 1.0
 #: Angle (degrees) of the small rigid rotation that tests whether a line folds alone.
 _PROBE_DEG = 1.0
-_DEBUG = False
 
 
 @dataclass(frozen=True)
@@ -302,10 +303,7 @@ def executable_phase_plan(
             lo = p - 1 if keep == [-1] else p
             cand = phases[:lo] + new + phases[p + 1 :]
             cand_source = source[:lo] + tuple(source[p] for _ in new) + source[p + 1 :]
-            _t = time.perf_counter()
             cex = run(cand, _prefix(ex, lo), lo)
-            if _DEBUG:
-                print(f"  {name}: {time.perf_counter() - _t:.2f}s", [(r.status, r.frames, (r.reason or '')[:100]) for r in cex.phases[lo:] if r.status != 'reached'][:1])
             score = _progress(cex, cand_source)
             if score > _progress(ex, source) and (best is None or score > best[0]):
                 best = (score, cand, cand_source, cex, f"phase {source[p] + 1}: {words}")
