@@ -356,7 +356,8 @@ def test_exported_pattern_folds_like_its_folded_form(design, scale, a, bx, by, r
 
 def test_export_structure():
     d = Design.from_creases("tray-edge", 4, 4, [Crease((1, 1), (3, 1), 90)])
-    doc = json.loads(write_fold(d))
+    doc = json.loads(write_fold(d, full_grid=True))
+    assert json.loads(write_fold(d)) == doc  # small sheets: the full grid by default
     s = d.sheet
     assert doc["frame_classes"] == ["creasePattern"] and doc["file_classes"] == ["singleModel"]
     assert len(doc["vertices_coords"]) == s.num_vertices and len(doc["vertices_coords"][0]) == 2
@@ -432,8 +433,6 @@ def test_frame_vertices_inside_file_faces_are_placed_by_the_face():
 
 
 # ------------------------------------------------------------- fast paths = references
-from hypothesis import given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
 
 
 @settings(max_examples=60, deadline=None)
@@ -465,3 +464,123 @@ def test_vectorised_edge_angles_equal_the_loop(rows, with_angles):
         return
     got = F._edge_angles(frame, len(assign), "t")
     assert np.array_equal(got[0], want[0], equal_nan=True) and np.array_equal(got[1], want[1])
+
+
+# ------------------------------------------------------------------ compact crease patterns
+def _polygon_area(p):
+    p = np.asarray(p, float)
+    return 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
+
+
+def _random_design(rng, n, density, angles=(-180.0, -90.0, 90.0, 180.0, 37.5)):
+    s = sheet_for(n, n)
+    a = np.zeros(s.num_edges)
+    h = s.hinges[rng.random(len(s.hinges)) < density]
+    a[h] = rng.choice(angles, len(h))
+    return Design("r", s, a)
+
+
+def test_compact_tray_is_its_creases_and_faces():
+    from planner.samples import load_sample
+
+    d = load_sample("tray")
+    doc = json.loads(write_fold(d, full_grid=False))
+    # 4 base lines of two hinges each, 12 corner hinges, the boundary: 4 sides cut at the 8 crease ends
+    assert doc["edges_assignment"].count("B") == 12 and len(doc["edges_vertices"]) == 4 + 12 + 12
+    folds = [a for a in doc["edges_foldAngle"] if a]
+    assert (folds.count(90), folds.count(180), folds.count(-180)) == (4 + 4, 4, 4)
+    assert doc["selffold:sheet"] == {"nx": 4, "ny": 4}
+    faces = doc["faces_vertices"]
+    xy = np.array(doc["vertices_coords"], float)
+    assert len(faces) == 13 and all(_polygon_area(xy[f]) > 0 for f in faces)
+    assert sum(_polygon_area(xy[f]) for f in faces) == pytest.approx(16.0)
+    back = read_fold(json.dumps(doc), "t.fold")
+    assert back.sheet == d.sheet and np.array_equal(back.fold_angles, d.fold_angles) and back.root == d.root
+
+
+@settings(max_examples=40, deadline=None)
+@given(random_designs(max_side=9), st.data())
+def test_compact_design_fold_design_is_exact(design, data):
+    """The design's own crease pattern — holes, pinched regions and creases ending inside a flat
+    region included (random angles need not close) — reads back exactly, at its own resolution."""
+    if data.draw(st.booleans()):
+        design = dataclasses.replace(design, root=data.draw(st.integers(0, design.sheet.num_faces - 1)))
+    text = write_fold(design, full_grid=False)
+    doc = json.loads(text)
+    xy = np.array(doc["vertices_coords"], float)
+    s = design.sheet
+    assert all(_polygon_area(xy[f]) > 0 for f in doc["faces_vertices"])
+    assert sum(_polygon_area(xy[f]) for f in doc["faces_vertices"]) == pytest.approx(s.nx * s.ny)
+    back = read_fold(text, "r.fold")
+    assert back.sheet == s and np.array_equal(back.fold_angles, design.fold_angles) and back.root == design.root
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_compact_file_folds_to_the_full_grid_coordinates(seed):
+    """A merged FOLD file's folded frame holds the full grid's coordinates at its vertices, and
+    every lattice point placed from it (through the file's faces) matches the full folded state."""
+    from planner.samples import load_sample, sample_names
+
+    rng = np.random.default_rng(seed)
+    d = load_sample(sample_names()[seed % len(sample_names())]).refined(int(rng.integers(1, 4)))
+    state = folded_state(d)
+    compact = write_fold(d, state, full_grid=False)
+    full = write_fold(d, state, full_grid=True)
+    assert len(compact) < len(full)
+    for text in (compact, full):
+        (frame,) = read_fold_frames(text, "c.fold").frames
+        assert np.abs(frame.vertices_coords - state.vertices_coords).max() <= 1e-6
+        assert np.array_equal(frame.fold_angles, d.fold_angles)
+
+
+def test_compact_motion_round_trip_and_old_files_still_read():
+    from planner.samples import load_sample
+
+    d = load_sample("tray").refined(3)
+    T = 400
+    times = np.linspace(0, 1, T)
+    angles = times[:, None] * d.fold_angles[None, :]  # not closing: format only
+    m = Motion(d, times, angles, np.zeros(T))
+    for full in (False, True):
+        text = write_motion_fold(m, full_grid=full)
+        doc = json.loads(text)
+        frames = doc["file_frames"]
+        kept = [int(round(f["selffold:time"] * (T - 1))) for f in frames]
+        assert kept[0] == 0 and kept[-1] == T - 1 and len(frames) < T
+        A = np.array([f["edges_foldAngle"] for f in frames], float)
+        assert np.abs(np.diff(A, axis=0)).max() <= 2.0 + 1e-9
+        assert all("edges_vertices" not in f and "faces_vertices" not in f for f in frames)  # inherited
+        ff = read_fold_frames(text, "m.fold")
+        assert ff.design.sheet == d.sheet
+        for f, k in zip(ff.frames, kept):
+            assert np.array_equal(f.fold_angles, angles[k])
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_compact_motion_frames_place_every_vertex(seed):
+    from planner.kinematics import vertex_closure  # noqa: F401  (the frames need not close here)
+
+    rng = np.random.default_rng(seed)
+    d = Design.from_creases("pleats", 12, 12, [Crease((0, 3), (12, 3), 180.0), Crease((0, 7), (12, 7), -150.0), Crease((0, 9), (12, 9), 90.0)])
+    T = int(rng.integers(3, 12))
+    times = np.linspace(0, 1, T)
+    angles = times[:, None] * d.fold_angles[None, :]
+    m = Motion(d, times, angles, np.zeros(T))
+    ff = read_fold_frames(write_motion_fold(m, full_grid=False, step=1000.0), "m.fold")
+    assert len(ff.frames) == 2  # with a huge step only the ends are kept
+    for f, k in zip(ff.frames, [0, T - 1]):
+        assert np.abs(f.vertices_coords - folded_state(d, angles[k]).vertices_coords).max() <= 1e-6
+
+
+def test_animation_frames_keep_ends_key_changes_and_the_budget():
+    from planner.formats.fold import animation_frames
+
+    rng = np.random.default_rng(0)
+    A = np.cumsum(rng.uniform(0, 0.7, (300, 5)), axis=0)
+    phase = np.repeat([0, 1, 2], 100)
+    keep = animation_frames(A, 10, [phase.tolist()], step=2.0)
+    assert keep[0] == 0 and keep[-1] == 299 and {99, 100, 199, 200} <= set(keep.tolist())
+    assert np.abs(np.diff(A[keep], axis=0)).max() <= 2.0
+    assert len(keep) < 300
+    small = animation_frames(A, 10, [phase.tolist()], step=2.0, budget=200)
+    assert len(small) <= 20 + 5 and {0, 99, 100, 199, 200, 299} <= set(small.tolist())

@@ -36,6 +36,8 @@ from dataclasses import dataclass, field
 from pathlib import PurePath
 
 import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components as sp_connected_components
 
 from ..design import Design, tile_containing
 from ..errors import DesignError, FormatError
@@ -343,7 +345,11 @@ def import_fold(text: str, filename: str = "<fold>") -> FoldImport:
     P, Q = xy[ev[:, 0]], xy[ev[:, 1]]
     labels = lambda k: f"edge {k}"  # noqa: E731
     sel = np.flatnonzero(keep)
-    fit = fit_box_pleat_grid(P[sel], Q[sel], angles[sel], boundary[sel], lambda k: labels(sel[k]), fw)
+    hint = doc.get("selffold:sheet")
+    hint = (hint.get("nx"), hint.get("ny")) if isinstance(hint, dict) else None
+    if hint is not None and not all(isinstance(x, int) and not isinstance(x, bool) for x in hint):
+        hint = None
+    fit = fit_box_pleat_grid(P[sel], Q[sel], angles[sel], boundary[sel], lambda k: labels(sel[k]), fw, sheet_hint=hint)
     name = _title(doc, f, filename)
     description = doc.get("file_description") if isinstance(doc.get("file_description"), str) else ""
     design = design_from_fit(fit, angles[sel], lambda k: labels(sel[k]), name, description, fw)
@@ -484,15 +490,34 @@ def edges_fold_angle_from_coords(sheet: Sheet, vertices_coords: np.ndarray, sign
 
 def _lattice_coords(imp: "FoldImport", c3: np.ndarray, faces) -> np.ndarray:
     """3-D position of every lattice vertex: from the file vertex there, else from the affine
-    map of the file face that contains it (a face is rigid, so the map is exact)."""
+    map of the file face that contains it (a face is rigid, so the map is exact).
+
+    Which file vertex or face places each lattice vertex depends on the crease pattern only, so
+    it is found once per import (:func:`_lattice_placement`); each frame is then one gather and
+    one weighted sum (barycentric weights on three corners of the face)."""
+    on_file, on_lattice, missing, tri, w = _lattice_placement(imp, faces)
+    X = np.full((imp.design.sheet.num_vertices, 3), np.nan)
+    X[on_lattice] = c3[on_file]
+    if len(missing):
+        X[missing] = np.einsum("mk,mki->mi", w, c3[tri])
+    return X
+
+
+def _lattice_placement(imp: "FoldImport", faces):
+    cached = getattr(imp, "_placement", None)
+    if cached is not None and cached[0] is faces:
+        return cached[1]
     sheet = imp.design.sheet
     lat = imp.vertices_lattice
     li = np.round(lat).astype(np.int64)
     on = (np.abs(lat - li) * imp.fit.unit[None, :] <= imp.fit.tolerance).all(1)
     on &= (li[:, 0] >= 0) & (li[:, 0] <= sheet.nx) & (li[:, 1] >= 0) & (li[:, 1] <= sheet.ny)
-    X = np.full((sheet.num_vertices, 3), np.nan)
-    X[sheet.vertex_index(li[on, 0], li[on, 1])] = c3[on]
-    missing = np.flatnonzero(np.isnan(X[:, 0]))
+    on_file = np.flatnonzero(on)
+    on_lattice = sheet.vertex_index(li[on, 0], li[on, 1])
+    placed = np.zeros(sheet.num_vertices, bool)
+    placed[on_lattice] = True
+    missing = np.flatnonzero(~placed)
+    found_v, found_tri, found_w = [], [], []
     if len(missing) and faces:
         q = sheet.vertices_coords[missing].astype(float)
         for f in faces:
@@ -506,13 +531,38 @@ def _lattice_coords(imp: "FoldImport", c3: np.ndarray, faces) -> np.ndarray:
             inside = _in_polygon(q[cand], poly)
             if not inside.any():
                 continue
-            A, *_ = np.linalg.lstsq(np.c_[poly, np.ones(len(poly))], c3[f], rcond=None)
+            tri = _spanning_corners(poly)
+            if tri is None:
+                continue
             hit = cand[inside]
-            X[missing[hit]] = np.c_[q[hit], np.ones(len(hit))] @ A
+            M = np.c_[poly[tri], np.ones(3)].T  # barycentric weights w: M w = (x, y, 1)
+            w = np.linalg.solve(M, np.c_[q[hit], np.ones(len(hit))].T).T
+            found_v.append(missing[hit])
+            found_tri.append(np.broadcast_to(np.asarray(f)[tri], (len(hit), 3)))
+            found_w.append(w)
             keep = np.ones(len(missing), bool)
             keep[hit] = False
             missing, q = missing[keep], q[keep]
-    return X
+    if found_v:
+        res = (on_file, on_lattice, np.concatenate(found_v), np.concatenate(found_tri), np.concatenate(found_w))
+    else:
+        res = (on_file, on_lattice, np.zeros(0, np.int64), np.zeros((0, 3), np.int64), np.zeros((0, 3)))
+    object.__setattr__(imp, "_placement", (faces, res))
+    return res
+
+
+def _spanning_corners(poly: np.ndarray):
+    """Three corners of a polygon spanning the largest triangle (well conditioned weights)."""
+    if len(poly) < 3:
+        return None
+    a = 0
+    b = int(np.argmax(((poly - poly[a]) ** 2).sum(1)))
+    d = poly[b] - poly[a]
+    cross = np.abs(d[0] * (poly[:, 1] - poly[a, 1]) - d[1] * (poly[:, 0] - poly[a, 0]))
+    c = int(np.argmax(cross))
+    if cross[c] <= 1e-12:
+        return None
+    return np.array([a, b, c])
 
 
 def _in_polygon(pts: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> np.ndarray:
@@ -608,11 +658,184 @@ def read_motion_fold(text: str, filename: str = "<fold>"):
 def _on_sheet(sheet: Sheet, edges_hinges: list, values: np.ndarray) -> np.ndarray:
     """Per-file-edge values spread onto the sheet edges each file edge covers (others 0)."""
     out = np.zeros(sheet.num_edges)
-    for k, hs in enumerate(edges_hinges):
-        if len(hs) and not np.isnan(values[k]):
-            out[hs[hs >= 0]] = values[k]
+    counts = np.fromiter((len(h) for h in edges_hinges), np.int64, len(edges_hinges))
+    if counts.sum():
+        seg = np.repeat(np.arange(len(edges_hinges)), counts)
+        flat = np.concatenate(edges_hinges)
+        v = np.asarray(values, float)[seg]
+        ok = (flat >= 0) & ~np.isnan(v)
+        out[flat[ok]] = v[ok]
     out[~sheet.edges_is_hinge] = 0.0
     return out
+
+
+
+
+# --------------------------------------------------------------------------------------------
+# The file's own crease pattern (compact export)
+# --------------------------------------------------------------------------------------------
+#: Sheets with more edges than this are written as their own crease pattern unless the full
+#: grid is asked for (a 16 × 16 sheet has 800 edges; docs/design.md §4).
+COMPACT_ABOVE_EDGES = 800
+#: Decimals of the 3-D coordinates of folded frames (sheet units: rounded to 1e-6).
+COORD_DECIMALS = 6
+#: Animations keep a frame whenever some hinge has moved this many degrees since the last kept
+#: frame (the user-motion reader's largest gap, so a file reads back without inserted frames).
+FRAME_STEP_DEG = 2.0
+#: Frame budget of an animation: at most this many numbers (coordinates and angles) over all
+#: its frames; beyond, frames are taken evenly (first, last and phase changes always kept).
+FRAME_BUDGET = 2_000_000
+
+
+@dataclass(frozen=True, eq=False)
+class FilePattern:
+    """The mesh a FOLD export lists (docs/design.md §4).
+
+    ``vertices`` (Vk,) sheet vertices written, in order; ``edges_vertices`` (Ek, 2) indices into
+    them; ``edge_rep`` (Ek,) one sheet edge per file edge (every sheet edge of one file edge has
+    the same angle in every state written); ``boundary`` (Ek,) bool; ``faces_vertices`` lists of
+    file vertex indices, counter-clockwise; ``full`` when it is the whole hinge grid.
+    """
+
+    sheet: Sheet
+    vertices: np.ndarray
+    edges_vertices: np.ndarray
+    edge_rep: np.ndarray
+    boundary: np.ndarray
+    faces_vertices: list
+    full: bool
+
+
+def full_pattern(sheet: Sheet) -> FilePattern:
+    """Every vertex, edge and tile of the sheet."""
+    return FilePattern(sheet, np.arange(sheet.num_vertices), sheet.edges_vertices, np.arange(sheet.num_edges),
+                       ~sheet.edges_is_hinge, sheet.faces_vertices.tolist(), True)
+
+
+def _tile_components(sheet: Sheet, join: np.ndarray) -> tuple[int, np.ndarray]:
+    """Connected components of tiles joined across the hinges where ``join`` (E,) is set."""
+    ef = sheet.edges_faces
+    h = np.flatnonzero(join & sheet.edges_is_hinge)
+    F = sheet.num_faces
+    g = sp.coo_matrix((np.ones(len(h)), (ef[h, 0], ef[h, 1])), shape=(F, F))
+    n, label = sp_connected_components(g, directed=False)
+    return int(n), label.astype(np.int64)
+
+
+def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
+    """The crease pattern of states ``angles`` (T, E) degrees as FOLD wants it drawn: faces are
+    the flat regions (tiles joined by hinges at 0 in every state), edges the maximal straight runs
+    of hinges with equal angles in every state (plus the boundary), vertices their ends and
+    junctions — what the FOLD spec calls the crease pattern, with the full grid's geometry.
+
+    A region that is not a simple polygon (it has a hole, touches itself at a vertex, or holds a
+    crease that ends inside it) is written as its tiles, joined by flat (``"F"``) edges.
+    """
+    A = np.atleast_2d(np.asarray(angles, float))
+    V, F = sheet.num_vertices, sheet.num_faces
+    hinge = sheet.edges_is_hinge
+    ef = sheet.edges_faces
+    kept = ~hinge.copy()
+    kept[hinge] = (A[:, hinge] != 0).any(axis=0)
+    fv = sheet.faces_vertices
+    hu_all, hv_all = fv.ravel(), np.roll(fv, -1, axis=1).ravel()
+    he_all = sheet.faces_edges.ravel()
+    htile_all = np.repeat(np.arange(F), 3)
+    for _ in range(3):
+        n, label = _tile_components(sheet, ~kept)
+        b = kept[he_all]
+        hu, hv, hface, htile = hu_all[b], hv_all[b], label[htile_all[b]], htile_all[b]
+        bad = np.zeros(n, bool)
+        kh = np.flatnonzero(kept & hinge)
+        inside = label[ef[kh, 0]] == label[ef[kh, 1]]
+        bad[label[ef[kh[inside], 0]]] = True  # a crease inside one region
+        key = hface * V + hu
+        order = np.argsort(key, kind="stable")
+        ks = key[order]
+        dup = np.flatnonzero(ks[1:] == ks[:-1])
+        bad[hface[order[dup]]] = True  # the region's boundary passes a vertex twice
+        pos = np.clip(np.searchsorted(ks, hface * V + hv), 0, len(ks) - 1)
+        succ = order[pos]
+        m = len(hu)
+        _, loop = sp_connected_components(sp.coo_matrix((np.ones(m), (np.arange(m), succ)), shape=(m, m)), directed=True, connection="weak")
+        pair = np.unique(np.c_[hface, loop], axis=0)
+        bad[pair[np.flatnonzero(pair[1:, 0] == pair[:-1, 0]), 0]] = True  # more than one loop: a hole
+        if not bad.any():
+            break
+        split = hinge & ~kept & bad[label[np.maximum(ef[:, 0], 0)]]
+        kept |= split
+    else:  # pragma: no cover - splitting regions into tiles always ends in triangles
+        raise AssertionError("compact_pattern did not converge")
+    # Vertices where a straight run of one angle passes through and nothing else meets: dropped.
+    ke = np.flatnonzero(kept)
+    ev = sheet.edges_vertices[ke]
+    deg = np.bincount(ev.ravel(), minlength=V)
+    ends = ev.ravel()
+    edge_of = np.repeat(ke, 2)
+    order = np.argsort(ends, kind="stable")
+    ends_s, edge_s = ends[order], edge_of[order]
+    first = np.searchsorted(ends_s, np.arange(V))
+    two = np.flatnonzero(deg == 2)
+    e1, e2 = edge_s[first[two]], edge_s[first[two] + 1]
+    c = sheet.vertices_coords
+    ev_full = sheet.edges_vertices
+    o1 = np.where(ev_full[e1, 0] == two, ev_full[e1, 1], ev_full[e1, 0])
+    o2 = np.where(ev_full[e2, 0] == two, ev_full[e2, 1], ev_full[e2, 0])
+    d1, d2 = c[o1] - c[two], c[o2] - c[two]
+    straight = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] == 0) & ((d1 * d2).sum(1) < 0)
+    same = (A[:, e1] == A[:, e2]).all(axis=0) & (hinge[e1] == hinge[e2])
+    removable = np.zeros(V, bool)
+    removable[two[straight & same]] = True
+    # Runs: kept edges joined at removable vertices.
+    rv = two[straight & same]
+    slot = np.full(sheet.num_edges, -1, np.int64)
+    slot[ke] = np.arange(len(ke))
+    ra, rb = slot[e1[straight & same]], slot[e2[straight & same]]
+    nrun, run = sp_connected_components(sp.coo_matrix((np.ones(len(ra)), (ra, rb)), shape=(len(ke), len(ke))), directed=False)
+    run = run.astype(np.int64)
+    end_mask = ~removable[ev.ravel()]
+    end_run = np.repeat(run, 2)[end_mask]
+    end_v = ev.ravel()[end_mask]
+    o = np.lexsort((end_v, end_run))
+    run_ends = end_v[o].reshape(nrun, 2)
+    rep = np.full(nrun, np.iinfo(np.int64).max)
+    np.minimum.at(rep, run, ke)
+    # Order the file's edges like the sheet's (by their first sheet edge).
+    eo = np.argsort(rep, kind="stable")
+    rep, run_ends = rep[eo], run_ends[eo]
+    verts = np.unique(run_ends)
+    index = np.full(V, -1, np.int64)
+    index[verts] = np.arange(len(verts))
+    # Faces: each region's boundary loop, dropped vertices left out.
+    n, label = _tile_components(sheet, ~kept)
+    b = kept[he_all]
+    hu, hv, hface = hu_all[b], hv_all[b], label[htile_all[b]]
+    size = np.bincount(label, minlength=n)
+    faces: list = [None] * n
+    single = np.flatnonzero(size == 1)
+    tile_of = np.full(n, -1, np.int64)
+    tile_of[label] = np.arange(F)
+    for f, row in zip(single.tolist(), index[fv[tile_of[single]]].tolist()):
+        faces[f] = row
+    multi = size[hface] > 1
+    hu, hv, hface = hu[multi], hv[multi], hface[multi]
+    if len(hu):
+        key = hface * V + hu
+        order = np.argsort(key, kind="stable")
+        succ = order[np.searchsorted(key[order], hface * V + hv)]
+        start = np.flatnonzero(np.r_[True, hface[order][1:] != hface[order][:-1]])
+        keep_v = ~removable[hu]
+        hu_l, succ_l, idx_l, keep_l = hu.tolist(), succ.tolist(), index[hu].tolist(), keep_v.tolist()
+        for s0 in order[start].tolist():
+            out, h = [], s0
+            while True:
+                if keep_l[h]:
+                    out.append(idx_l[h])
+                h = succ_l[h]
+                if h == s0:
+                    break
+            faces[int(hface[s0])] = out
+    return FilePattern(sheet, verts, index[run_ends], rep, ~hinge[rep], faces, False)
 
 
 # --------------------------------------------------------------------------------------------
@@ -623,43 +846,84 @@ def _num(a: float):
     return int(a) if a.is_integer() and abs(a) < 2**53 else a
 
 
+def _nums(a: np.ndarray) -> list:
+    """Numbers for JSON: integral values as ints (``90`` not ``90.0``), others in full."""
+    a = np.asarray(a, float) + 0.0  # no -0.0
+    out = a.tolist()
+    whole = np.flatnonzero((a == np.round(a)) & (np.abs(a) < 2**53))
+    if len(whole):
+        ints = a[whole].astype(np.int64).tolist()
+        for k, v in zip(whole.tolist(), ints):
+            out[k] = v
+    return out
+
+
+def _assignment_letters(boundary: np.ndarray, angles: np.ndarray) -> np.ndarray:
+    out = np.where(angles > 0, "V", np.where(angles < 0, "M", "F"))
+    out[boundary] = "B"
+    return out
+
+
 def _assignments(sheet: Sheet, angles: np.ndarray) -> list[str]:
-    out = np.where(angles > 0, "V", np.where(angles < 0, "M", "F")).astype(object)
-    out[~sheet.edges_is_hinge] = "B"
-    return out.tolist()
+    return _assignment_letters(~sheet.edges_is_hinge, angles).tolist()
 
 
-def crease_pattern_frame(design: Design) -> dict:
-    """Frame 0 of an export: the whole sheet, every edge, in lattice coordinates."""
-    s = design.sheet
-    a = design.fold_angles
+def file_pattern(sheet: Sheet, angles: np.ndarray, full_grid: bool | None = None) -> FilePattern:
+    """The mesh to write for states ``angles`` (T, E): the full grid when ``full_grid`` (default:
+    sheets of at most :data:`COMPACT_ABOVE_EDGES` edges), else :func:`compact_pattern`."""
+    if full_grid is None:
+        full_grid = sheet.num_edges <= COMPACT_ABOVE_EDGES
+    return full_pattern(sheet) if full_grid else compact_pattern(sheet, angles)
+
+
+def crease_pattern_frame(design: Design, pattern: FilePattern | None = None) -> dict:
+    """Frame 0 of an export: the crease pattern in lattice coordinates (``pattern``: the full
+    grid when None)."""
+    pattern = pattern or full_pattern(design.sheet)
+    a = design.fold_angles[pattern.edge_rep]
     return {
         "frame_title": design.name,
         "frame_classes": ["creasePattern"],
         "frame_attributes": ["2D"],
         "frame_unit": "unit",
-        "vertices_coords": s.vertices_coords.tolist(),
-        "edges_vertices": s.edges_vertices.tolist(),
-        "edges_assignment": _assignments(s, a),
-        "edges_foldAngle": [_num(x) for x in a],
-        "faces_vertices": s.faces_vertices.tolist(),
+        "vertices_coords": design.sheet.vertices_coords[pattern.vertices].tolist(),
+        "edges_vertices": pattern.edges_vertices.tolist(),
+        "edges_assignment": _assignment_letters(pattern.boundary, a).tolist(),
+        "edges_foldAngle": _nums(a),
+        "faces_vertices": pattern.faces_vertices,
     }
 
 
-def folded_frame(design: Design, fold_angles: np.ndarray, coords: np.ndarray, title: str) -> dict:
-    return {
-        "frame_title": title,
+def _coords(X: np.ndarray) -> list:
+    """3-D coordinates rounded to :data:`COORD_DECIMALS` decimals (no -0.0)."""
+    return (np.round(np.asarray(X, float), COORD_DECIMALS) + 0.0).tolist()
+
+
+def folded_frame(design: Design, fold_angles: np.ndarray, coords: np.ndarray, title: str | None,
+                 pattern: FilePattern | None = None, base_assignment: list | None = None) -> dict:
+    """A ``foldedForm`` frame inheriting frame 0: its 3-D coordinates (``coords`` per sheet
+    vertex, rounded to :data:`COORD_DECIMALS` decimals), its fold angles, and its assignments
+    only where they differ from ``base_assignment`` (frame 0's)."""
+    pattern = pattern or full_pattern(design.sheet)
+    a = np.asarray(fold_angles, float)[pattern.edge_rep]
+    f = {}
+    if title is not None:
+        f["frame_title"] = title
+    f.update({
         "frame_classes": ["foldedForm"],
         "frame_attributes": ["3D"],
         "frame_parent": 0,
         "frame_inherit": True,
-        "vertices_coords": [[float(x) for x in p] for p in coords],
-        "edges_assignment": _assignments(design.sheet, fold_angles),
-        "edges_foldAngle": [_num(x) for x in fold_angles],
-    }
+        "vertices_coords": _coords(np.asarray(coords)[pattern.vertices]),
+    })
+    letters = _assignment_letters(pattern.boundary, a).tolist()
+    if base_assignment is None or letters != base_assignment:
+        f["edges_assignment"] = letters
+    f["edges_foldAngle"] = _nums(a)
+    return f
 
 
-def _document(design: Design, classes: list, frames: list) -> dict:
+def _document(design: Design, classes: list, frames: list, pattern: FilePattern | None = None) -> dict:
     doc = {
         "file_spec": 1.1,
         "file_creator": "selffold",
@@ -668,61 +932,132 @@ def _document(design: Design, classes: list, frames: list) -> dict:
     }
     if design.description:
         doc["file_description"] = design.description
+    doc["selffold:sheet"] = {"nx": design.sheet.nx, "ny": design.sheet.ny}
     if design.root is not None:
         doc["selffold:root"] = design.root_corners
-    doc.update(crease_pattern_frame(design))
+    doc.update(crease_pattern_frame(design, pattern))
     doc["file_frames"] = frames
     return doc
 
 
 def _dumps(doc: dict) -> str:
-    # One array row per line keeps files diffable without the bulk of full indentation.
-    head = {k: v for k, v in doc.items() if k != "file_frames"}
-    parts = [f"  {json.dumps(k)}: {_dump_value(v)}" for k, v in head.items()]
-    frames = doc.get("file_frames", [])
-    body = []
-    for f in frames:
-        body.append("    {\n" + ",\n".join(f"      {json.dumps(k)}: {_dump_value(v, 6)}" for k, v in f.items()) + "\n    }")
-    parts.append('  "file_frames": [' + ("\n" + ",\n".join(body) + "\n  ]" if body else "]"))
-    return "{\n" + ",\n".join(parts) + "\n}\n"
+    # No indentation: one line, FOLD readers do not care and files stay a fraction of the size.
+    return json.dumps(doc, ensure_ascii=False, separators=(",", ":")) + "\n"
 
 
-def _dump_value(v, indent: int = 2) -> str:
-    if isinstance(v, list) and v and isinstance(v[0], list):
-        pad = " " * (indent + 2)
-        return "[\n" + ",\n".join(pad + json.dumps(r, separators=(",", ":")) for r in v) + "\n" + " " * indent + "]"
-    return json.dumps(v, ensure_ascii=False)
-
-
-def write_fold(design: Design, state=None) -> str:
+def write_fold(design: Design, state=None, full_grid: bool | None = None) -> str:
     """FOLD text: the crease pattern (frame 0) and the folded state as a ``foldedForm`` frame.
 
     ``state`` is a :class:`~planner.folded_state.FoldedState` of ``design`` (computed when None).
+    ``full_grid``: list every hinge of the sheet (default for sheets of at most
+    :data:`COMPACT_ABOVE_EDGES` edges), else the design's own crease pattern (docs/design.md §4).
     """
     if state is None:
         from ..folded_state import folded_state
 
         state = folded_state(design)
-    frame = folded_frame(design, state.design.fold_angles, state.vertices_coords, f"{design.name} (folded)")
-    return _dumps(_document(design, ["singleModel"], [frame]))
+    pattern = file_pattern(design.sheet, design.fold_angles[None], full_grid)
+    base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep]).tolist()
+    frame = folded_frame(design, state.design.fold_angles, state.vertices_coords, f"{design.name} (folded)", pattern, base)
+    return _dumps(_document(design, ["singleModel"], [frame], pattern))
 
 
-def write_motion_fold(motion, frame_keys: dict | None = None) -> str:
+def animation_frames(fold_angles: np.ndarray, numbers_per_frame: int, keys: list | None = None,
+                     step: float = FRAME_STEP_DEG, budget: int = FRAME_BUDGET) -> np.ndarray:
+    """Indices of the samples an animation keeps (docs/design.md §4).
+
+    The first and last samples, every sample where a value of ``keys`` (per-sample lists, e.g.
+    the phase) changes and the one before it, and otherwise a sample whenever some hinge has
+    moved ``step`` degrees since the last kept one (the sample before that point is kept, so
+    kept frames are at most ``step`` apart where the samples are). When that exceeds ``budget``
+    numbers, frames are taken evenly instead (first, last and key changes kept).
+    """
+    A = np.asarray(fold_angles, float)
+    T = len(A)
+    if T <= 2:
+        return np.arange(T)
+    must = np.zeros(T, bool)
+    must[[0, T - 1]] = True
+    for values in keys or []:
+        v = np.asarray(values)
+        change = np.flatnonzero(v[1:] != v[:-1])
+        must[change] = must[change + 1] = True
+    moving = np.flatnonzero((A != A[0]).any(axis=0))
+    A = A[:, moving]
+    keep = [0]
+    last = A[0]
+    for k in range(1, T):
+        if must[k] or k == T - 1:
+            keep.append(k)
+            last = A[k]
+            continue
+        if np.abs(A[k + 1] - last).max(initial=0.0) > step:
+            keep.append(k)
+            last = A[k]
+    keep = np.array(sorted(set(keep)), np.int64)
+    cap = max(2, budget // max(1, numbers_per_frame))
+    if len(keep) > cap:
+        fixed = np.flatnonzero(must)
+        even = np.unique(np.round(np.linspace(0, T - 1, max(2, cap - len(fixed)))).astype(np.int64))
+        keep = np.union1d(fixed, even)
+    return keep
+
+
+def _frame_vertices(design: Design, rad: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(T, Vk, 3) positions of sheet ``vertices`` at fold angles ``rad`` (T, E) radians: one
+    facet walk for all states, each vertex placed by its first tile corner (as
+    :func:`~planner.folded_state.folded_state` does), in chunks of states."""
+    from ..kinematics import creased, facet_walk
+
+    sheet = design.sheet
+    walk = facet_walk(sheet, creased(sheet, rad), design.root_tile)
+    corner = sheet.vertices_corners[vertices, 0]
+    facet = walk.label[corner // 3]
+    xy = sheet.vertices_coords[vertices].astype(float)
+    out = np.empty((len(rad), len(vertices), 3))
+    step = max(1, 2_000_000 // max(1, 12 * walk.num + 3 * len(vertices)))
+    for c0 in range(0, len(rad), step):
+        R, t = walk.place(rad[c0 : c0 + step])
+        Rv, tv = R[:, facet], t[:, facet]
+        out[c0 : c0 + step] = xy[None, :, 0, None] * Rv[..., 0] + xy[None, :, 1, None] * Rv[..., 1] + tv
+    return out
+
+
+def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | None = None,
+                      step: float = FRAME_STEP_DEG, budget: int = FRAME_BUDGET) -> str:
     """FOLD animation of a :class:`~planner.motion.Motion`: the crease pattern, then one
-    ``foldedForm`` frame per sample (``selffold:time`` holds its time in [0, 1]).
+    ``foldedForm`` frame per kept sample (``selffold:time`` holds its time in [0, 1]).
 
     ``frame_keys`` maps extra per-frame keys to one value per sample (e.g. the execution
-    animation's integer ``selffold:phase``, docs/design.md §4)."""
-    from ..folded_state import folded_state
-
+    animation's integer ``selffold:phase``, docs/design.md §4). Frames inherit the crease
+    pattern and carry their 3-D coordinates (rounded to :data:`COORD_DECIMALS` decimals), fold
+    angles, and assignments only where these differ from frame 0's. Samples are decimated by
+    :func:`animation_frames` (``step`` degrees, ``budget`` numbers); ``full_grid`` as in
+    :func:`write_fold`."""
     design = motion.design
+    A = np.asarray(motion.fold_angles, float)
+    pattern = file_pattern(design.sheet, A, full_grid)
+    keys = frame_keys or {}
+    keep = animation_frames(A, 3 * len(pattern.vertices) + len(pattern.edge_rep), list(keys.values()), step, budget)
+    X = _frame_vertices(design, np.deg2rad(A[keep]), pattern.vertices)
+    base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep]).tolist()
     frames = []
-    for k in range(motion.num_samples):
-        state = folded_state(design, motion.fold_angles[k])
-        f = folded_frame(design, motion.fold_angles[k], state.vertices_coords, f"{design.name} t={motion.times[k]:.4f}")
+    for j, k in enumerate(keep.tolist()):
+        a = A[k][pattern.edge_rep]
+        f = {
+            "frame_classes": ["foldedForm"],
+            "frame_attributes": ["3D"],
+            "frame_parent": 0,
+            "frame_inherit": True,
+            "vertices_coords": _coords(X[j]),
+        }
+        letters = _assignment_letters(pattern.boundary, a).tolist()
+        if letters != base:
+            f["edges_assignment"] = letters
+        f["edges_foldAngle"] = _nums(a)
         f["selffold:time"] = float(motion.times[k])
-        for key, values in (frame_keys or {}).items():
+        for key, values in keys.items():
             v = values[k]
             f[key] = int(v) if isinstance(v, (int, np.integer)) else v
         frames.append(f)
-    return _dumps(_document(design, ["animation"], frames))
+    return _dumps(_document(design, ["animation"], frames, pattern))

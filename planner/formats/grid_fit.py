@@ -171,7 +171,7 @@ def _fmt(p) -> str:
     return "(" + ", ".join(f"{float(v):.6g}" for v in p) + ")"
 
 
-def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
+def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False, sheet_hint=None):
     """One fitting attempt on the segments selected by ``use``; raises _FitFailure.
 
     Returns ``(nx, ny, origin, unit (2,), tolerance, stretched)``. ``show`` maps a point to the
@@ -222,6 +222,12 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False):
     grow = 1 + pts / W  # (K, 2)
     cand = np.flatnonzero(ok)
     best, killer = None, None
+    if sheet_hint is not None:
+        # A file that names its sheet (``selffold:sheet``) reads back at that resolution when
+        # the drawing lies on it, not on the coarsest grid that carries its creases.
+        h = int(sheet_hint[0]) - 1
+        if 0 <= h < len(ok) and ok[h] and int(m[h]) == sheet_hint[1] and _unit_fits(pts, diag, u, tol_n, grow, np.array([h]))[0]:
+            return h + 1, int(m[h]), origin, np.array([u[h], u[h]]), float(tol_n[h]), False
     fast = _surviving_units(pts, diag, u, tol_n, grow, cand)
     if fast is not None:
         cand = fast  # the candidates that fit every point: the loop below has nothing to do
@@ -337,12 +343,15 @@ def fit_box_pleat_grid(
     labels,
     where: str,
     show=lambda p: p,
+    sheet_hint: tuple[int, int] | None = None,
 ) -> GridFit:
     """Find the coarsest box-pleat grid carrying segments ``P[k]→Q[k]`` (2-D, y up).
 
     ``angles`` are fold angles (0 for flat edges and the boundary); ``labels(k)`` names segment k
     for messages (e.g. ``"edge 12"``). Tries every segment first, then only the folding ones and
     the boundary. Raises :class:`FormatError` naming ``where`` when no grid fits.
+    ``sheet_hint`` ``(nx, ny)``: that grid when the segments lie on it (a file that names its
+    sheet), else the coarsest.
     """
     P, Q = np.asarray(P, float).reshape(-1, 2), np.asarray(Q, float).reshape(-1, 2)
     angles = np.asarray(angles, float)
@@ -364,7 +373,7 @@ def fit_box_pleat_grid(
     for allow_stretch in (False, True):
         for use in passes:
             try:
-                nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show, allow_stretch)
+                nx, ny, origin, unit, tol, stretched = _fit(P, Q, angles, kind, labels, use, show, allow_stretch, sheet_hint)
                 break
             except _FitFailure as e:
                 reason = reason if allow_stretch else e  # the folding creases' reason
