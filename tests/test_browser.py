@@ -134,6 +134,19 @@ def test_upload_plan_metrics_download_and_viewer(live_app, tmp_path):
             time.sleep(1)
             flat = cv.client.get_render(300, 400).astype(int)[..., :3]
             assert np.abs(flat - render).sum(axis=2).astype(bool).mean() > 0.01
+            # The plan's page at phone width: nothing overflows sideways; the viewer starts minimised.
+            phone = browser.new_page(viewport={"width": 420, "height": 860})
+            phone.on("pageerror", lambda e: errors.append(str(e)))
+            phone.goto(url + "/")
+            phone.wait_for_selector("#plans li[data-status=done] a")
+            assert "executes" not in phone.inner_text("#plans") or "executes:" in phone.inner_text("#plans")
+            phone.click("#plans li[data-status=done] a")
+            phone.wait_for_selector("#results:not([hidden])")
+            phone.wait_for_selector("#plot svg")
+            sw, iw = phone.evaluate("() => [document.documentElement.scrollWidth, innerWidth]")
+            assert sw <= iw, f"420 px: the plan page is {sw} px wide"
+            assert "panel%3Dmin" in phone.get_attribute("#viewer", "src")
+            phone.screenshot(path="/tmp/selffold-shots/plan-420.png", full_page=True)
             assert errors == []
         finally:
             browser.close()
@@ -145,3 +158,79 @@ def plan_id_from(page) -> str:
 
     ws = unquote(parse_qs(urlsplit(src).query)["websocket"][0])
     return parse_qs(urlsplit(ws).query)["plan"][0]
+
+
+LONG = "a-very-long-design-name-that-goes-on-and-on-and-on-forever-and-ever-without-any-space"
+
+
+def _upload(page, name: str, text: str):
+    page.set_input_files("#file-input", files=[{"name": name, "mimeType": "application/json", "buffer": text.encode()}])
+    page.wait_for_function("n => [...document.querySelectorAll('#upload-messages li.ok')].some(li => li.textContent.startsWith(n))",
+                           arg=name)
+    page.wait_for_function("() => !document.querySelector('#designs .muted') || document.querySelector('#designs label')")
+
+
+def test_selections_say_what_they_do_and_the_page_fits_every_width(live_app, tmp_path):
+    """The plan button lists what it plans and refuses duplicates; an upload is not ticked on top of
+    a selection; at phone width nothing overflows sideways and every delete button stays visible;
+    screenshots at the four widths (/tmp/selffold-shots) for a person to look at."""
+    from playwright.sync_api import sync_playwright
+
+    url, _ = live_app
+    tray = json.loads(_sample_file(tmp_path).read_text())
+    shots = Path("/tmp/selffold-shots")
+    shots.mkdir(exist_ok=True)
+    with sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 900})
+            errors = []
+            page.on("pageerror", lambda e: errors.append(str(e)))
+            page.goto(url + "/")
+            page.wait_for_selector("#samples input[value=tray]")
+            assert "tick designs first" in page.inner_text("#run")
+            page.check("#samples input[value=tray]")
+            page.check("#samples input[value=boat]")
+            assert page.inner_text("#run") == "Plan 2 designs: boat, tray"
+            # an upload while something is ticked: added, not ticked
+            long = dict(tray, name=LONG)
+            _upload(page, "long.json", json.dumps(long))
+            assert "not ticked" in page.inner_text("#upload-messages li.ok")
+            assert not page.is_checked(f"#designs input[data-name='{LONG}']")
+            assert page.inner_text("#run") == "Plan 2 designs: boat, tray"
+            # a second tray ticked: the button says so and the plan is refused with a message
+            _upload(page, "tray.json", json.dumps(tray))
+            page.check("#designs input[data-name='tray']")
+            assert page.inner_text("#run") == "Plan 3 designs: boat, tray, tray"
+            assert "ticked twice" in page.inner_text("#plan-note")
+            n_plans = len(json.loads(page.evaluate("() => fetch('/api/plans').then(r => r.text())")))
+            page.click("#run")
+            page.wait_for_selector("#plan-error:not([hidden])")
+            assert "tray is ticked twice" in page.inner_text("#plan-error")
+            assert len(json.loads(page.evaluate("() => fetch('/api/plans').then(r => r.text())"))) == n_plans
+            # with nothing ticked, an upload is ticked
+            for cb in page.query_selector_all("#samples input:checked, #designs input:checked"):
+                cb.uncheck()
+            _upload(page, "tray2.json", json.dumps(dict(tray, name="tray-two")))
+            assert page.is_checked("#designs input[data-name='tray-two']")
+            assert page.inner_text("#run") == "Plan 1 design: tray-two"
+            page.check(f"#designs input[data-name='{LONG}']")
+            for w, h in ((1400, 900), (1024, 768), (768, 1000), (420, 860)):
+                pg = browser.new_page(viewport={"width": w, "height": h})
+                pg.on("pageerror", lambda e: errors.append(str(e)))
+                pg.goto(url + "/")
+                pg.wait_for_selector(f"#designs input[data-name='{LONG}']")
+                pg.wait_for_selector("#samples svg")
+                sw, iw = pg.evaluate("() => [document.documentElement.scrollWidth, innerWidth]")
+                assert sw <= iw, f"{w} px: the page is {sw} px wide"
+                for btn in pg.query_selector_all("#designs button.delete"):
+                    box = btn.bounding_box()
+                    assert box is not None and box["x"] >= 0 and box["x"] + box["width"] <= iw, f"{w} px: delete ✕ out of view"
+                name = pg.query_selector(f"#designs label:has(input[data-name='{LONG}']) .name")
+                assert name.get_attribute("title") == LONG
+                assert pg.evaluate("e => e.scrollWidth > e.clientWidth", name)  # truncated with an ellipsis
+                pg.screenshot(path=str(shots / f"page-{w}.png"), full_page=True)
+                pg.close()
+            assert errors == []
+        finally:
+            browser.close()
