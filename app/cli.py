@@ -198,6 +198,7 @@ def cmd_convert(args) -> int:
     from planner.folded_state import folded_state
     from planner.formats.design_json import write_design_json
     from planner.formats.fold import write_fold
+    from planner.formats.oripa import write_cp
     from planner.formats.svg import write_svg
 
     d = _load(args.design)
@@ -207,9 +208,10 @@ def cmd_convert(args) -> int:
         ".json": lambda: write_design_json(d),
         ".fold": lambda: write_fold(d, folded_state(d)),
         ".svg": lambda: write_svg(d),
+        ".cp": lambda: write_cp(d),
     }
     if ext not in writers:
-        raise CliError(f"{out}: unknown output format {ext or '(none)'}; use .json, .fold or .svg")
+        raise CliError(f"{out}: unknown output format {ext or '(none)'}; use .json, .fold, .svg or .cp")
     _write(out, writers[ext]())
     print(f"{out}: {d.name} written")
     return 0
@@ -223,7 +225,7 @@ def cmd_plan(args) -> int:
     bar = _Progress("planning", enabled=not args.quiet)
     try:
         result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, motions=motions,
-                      progress=bar)
+                      progress=bar, layers=args.layers, connector=args.connector)
     finally:
         bar.close()
     for d, mo in zip(result.designs, result.motions):
@@ -240,6 +242,9 @@ def cmd_plan(args) -> int:
     failed = [(d, ex.first_failure) for d, ex in zip(result.designs, result.executions) if ex is not None and not ex.reached]
     for d, bad in failed:
         print(f"selffold: warning: {d.name} is not executable: phase {bad.phase} {bad.status}: {bad.reason}", file=sys.stderr)
+    for prob in (result.wiring.problems if result.wiring is not None else ()):  # docs/design.md §3.11
+        fix = f" — fix: {prob['fix']}" if prob.get("fix") else ""
+        print(f"selffold: warning: wiring: {prob['reason']}{fix}", file=sys.stderr)
     return 2 if failed and args.strict else 0
 
 
@@ -371,6 +376,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--report", action="store_true", help="print the best/worst orientation table (paper Table V)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("--strict", action="store_true", help="exit 2 when a design's plan is not executable")
+    s.add_argument("--layers", type=int, default=2, metavar="L", help="wiring layers (default 2; vias on tiles)")
+    s.add_argument("--connector", choices=["left", "right", "bottom", "top"], default="left",
+                   help="sheet side carrying the connector pins (default left)")
     s.add_argument("--motion", action="append", default=None, metavar="DESIGN=FILE",
                    help="use this folding motion for DESIGN instead of planning one (FOLD animation as "
                         "'selffold motion' writes it, or CSV of time and angles); repeatable")

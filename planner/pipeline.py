@@ -31,6 +31,7 @@ from .refinement import Refinement, executable_phase_plan
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
 from .sheet import Sheet
 from .threads import NoThreadingError, threading_plan
+from .wiring import DEFAULT_LAYERS, check_wiring_parameters, wiring_for_plan
 
 __all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
 
@@ -70,6 +71,7 @@ class Plan:
     timings: dict = field(default_factory=dict)
     executions: tuple[Execution | None, ...] = ()
     refinements: tuple[tuple[str, ...], ...] = ()
+    wiring: object | None = None  # planner.wiring.Wiring (docs/design.md §3.11)
 
     @property
     def executable(self) -> bool:
@@ -101,6 +103,10 @@ class Plan:
             state = folded_state(d)
             out[names["stl"]] = stl_bytes(state)
             out[names["glb"]] = glb_bytes(state)
+        if self.wiring is not None:  # fabrication drawings and bill of materials (docs/design.md §3.11)
+            from .fabrication import fabrication_files
+
+            out.update(fabrication_files(self))
         return out
 
 
@@ -133,13 +139,21 @@ def _unique_names(designs: Sequence[Design]) -> list[Design]:
     return out
 
 
-def _check_motion(design: Design, motion: Motion, k: int) -> Motion:
+def _check_motion(design: Design, motion: Motion, k: int, supplied: bool = False) -> Motion:
     if motion.design.sheet != design.sheet:
         raise DesignError(
             f"the motion is on a {motion.design.sheet.nx}×{motion.design.sheet.ny} sheet but the design is "
             f"{design.sheet.nx}×{design.sheet.ny}",
             f"motion {k} ({design.name})",
         )
+    if supplied:
+        # A caller's motion is checked like a motion file, closure recomputed, never taken from
+        # motion.closure (docs/design.md §3.2).
+        from .user_motion import validate_motion
+
+        checked = validate_motion(design, motion.times, motion.fold_angles, where=f"motion {k} ({design.name})")
+        info = {**checked.info, **{key: motion.info[key] for key in ("source", "frames") if key in motion.info}}
+        return Motion(design, checked.times, checked.fold_angles, checked.closure, info)
     if motion.num_samples < 2 or not np.allclose(motion.fold_angles[0], 0.0, atol=1e-6):
         raise DesignError("a motion must have at least two samples and start flat", f"motion {k} ({design.name})")
     last = motion.fold_angles[-1]
@@ -168,6 +182,8 @@ def plan(
     progress: Progress | None = None,
     simulate: bool = True,
     refine_time_limit: float = 15.0,
+    layers: int = DEFAULT_LAYERS,
+    connector: str = "left",
 ) -> Plan:
     """Plan one self-folding sheet for ``designs`` (paper Figs. 2, 7 and 12).
 
@@ -188,6 +204,10 @@ def plan(
     refined phases. A design whose execution still fails is kept, marked not executable in
     ``plan_json`` with its phase and reason.
 
+    Last, each group and the shared return are wired to pins on the ``connector`` side on
+    ``layers`` layers (:func:`planner.wiring.wiring_for_plan`, docs/design.md §3.11); a wiring
+    that cannot be routed is kept with its problems and the fix found.
+
     ``progress(stage, fraction)`` is called as stages complete (fraction in [0, 1]).
     Raises :class:`SelffoldError` subclasses for bad input (incompatible sheets, a motion that
     does not match its design, an unthreadable combination).
@@ -207,6 +227,7 @@ def plan(
             "half the 90° between actuator angles",
             "epsilon",
         )
+    layers, connector, _ = check_wiring_parameters(layers, connector)
     designs = _unique_names(list(designs))
     if not designs:
         raise DesignError("no designs given")
@@ -232,7 +253,7 @@ def plan(
 
             report_progress(f"continuous plan {d.name}", lo)
             m = continuous_plan(d, progress=sub)
-        planned.append(_check_motion(d, m, i))
+        planned.append(_check_motion(d, m, i, supplied=motions[i] is not None))
     timings["continuous"] = time.perf_counter() - t0
 
     # 2. Discrete plans, in each design's own frame.
@@ -299,6 +320,7 @@ def plan(
         reached = sum(ex.reached for ex in executions)
         metrics["executable"] = f"{reached}/{k}"
     report = _report(searches, thread_search)
+    report["user_motions"] = [d.name for d, m in zip(designs, motions) if m is not None]
     out = Plan(
         sheet=sheet,
         model=model,
@@ -320,6 +342,14 @@ def plan(
         executions=executions,
         refinements=tuple(() if r is None else r.changes for r in refined),
     )
+    # 7. Wiring of every group and the return (docs/design.md §3.11).
+    report_progress("wiring", 0.97)
+    t0 = time.perf_counter()
+    wired = wiring_for_plan(out, layers=layers, connector=connector)
+    object.__setattr__(out, "wiring", wired)
+    metrics["wire_length"] = round(wired.total_length, 3)
+    metrics["pins"] = len(wired.pins)
+    timings["wiring"] = time.perf_counter() - t0
     object.__setattr__(out, "plan_json", plan_json(out, [d.sheet for d in designs]))
     report_progress("done", 1.0)
     return out

@@ -1,4 +1,4 @@
-"""File formats, one module each (docs/design.md §4): design JSON, FOLD, SVG, meshes.
+"""File formats, one module each (docs/design.md §4): design JSON, FOLD, SVG, ORIPA, meshes.
 
 Beside them, the FOLD and SVG readers share :mod:`.grid_fit` (drawings onto a box-pleat grid),
 FOLD's :mod:`.unfold` lays folded forms flat, and :mod:`.names` makes file names from designs.
@@ -16,12 +16,13 @@ from ..design import Design
 from ..errors import FormatError
 from .design_json import read_design_json, write_design_json
 from .fold import import_fold, read_fold, read_fold_frames, read_motion_fold, write_fold, write_motion_fold
+from .oripa import read_cp, read_opx, write_cp
 from .svg import read_svg, write_svg
 
 #: Largest design file accepted (bytes).
 MAX_FILE_BYTES = 5 * 1024 * 1024
 
-_READERS = {".json": read_design_json, ".fold": read_fold, ".svg": read_svg}
+_READERS = {".json": read_design_json, ".fold": read_fold, ".svg": read_svg, ".cp": read_cp, ".opx": read_opx}
 
 __all__ = [
     "MAX_FILE_BYTES",
@@ -32,10 +33,13 @@ __all__ = [
     "read_fold",
     "read_fold_frames",
     "read_motion_fold",
+    "read_cp",
+    "read_opx",
     "read_svg",
     "write_design_json",
     "write_fold",
     "write_motion_fold",
+    "write_cp",
     "write_svg",
 ]
 
@@ -43,7 +47,7 @@ __all__ = [
 def _sniff(text: str, filename: str):
     head = text.lstrip("\ufeff \t\r\n")[:4096]
     if head.startswith("<"):
-        return read_svg
+        return read_opx if "oripa." in head else read_svg
     if head.startswith("{"):
         if '"selffold.design/' in head or '"schema"' in head:
             return read_design_json
