@@ -346,6 +346,10 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
     try:
         scene = server.scene
         scene.set_up_direction("+z")
+        # No environment map: it loads asynchronously and the page would start pale until it
+        # arrives; the default lights alone light the first frame as every later one.
+        scene.configure_environment_map(hdri=None)
+        scene.configure_default_lights(enabled=True, cast_shadow=False)
         ser = server.get_scene_serializer()
         sc = SheetScene(scene, view, k, geom, d.angles_at(float(ts[0])), actuators=False)
         position, look_at = sc.camera(aspect=1.0)
