@@ -168,6 +168,13 @@ def test_view_plan_from_a_real_thread_plan():
     assert [[v.groups[g]["id"] for g in ph] for ph in d.phase_groups] == [ph["groups"] for ph in pj["designs"][0]["phases"]]
     assert d.phase_times == tuple(p.phases[0].pause_times)
     assert np.array_equal(d.fold_angles, p.designs[0].fold_angles)
+    assert d.root == p.designs[0].root  # the tile held fixed is the plan's, not the centre tile
+    ex = (getattr(p, "executions", None) or (None,))[0]
+    if ex is not None:  # the plan's simulated execution, frame for frame, with its phases
+        assert d.execution is not None and np.allclose(d.execution.motion, ex.fold_angles, atol=1e-4)
+        assert np.array_equal(d.execution.phase_of_frame, ex.phase_of_frame)
+        assert [ph.reached for ph in d.execution.phases] == [ph.reached for ph in ex.phases]
+        assert d.files["execution"] == pj["designs"][0]["execution"]["file"]
     s = p.sheet
     g = SheetGeometry(s)
     fc = folded_state(p.designs[0]).faces_coords
