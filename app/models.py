@@ -57,6 +57,20 @@ class DesignDocument(BaseModel):
     creases: list[CreaseDoc]
 
 
+class MotionOut(BaseModel):
+    """A design's user-supplied motion, accepted (a refused one is a 4xx): plans of the design
+    use it instead of planning one."""
+
+    design_id: str
+    filename: str = Field(description="the uploaded file's name")
+    frames: int = Field(description="frames in the file")
+    samples: int = Field(description="samples of the accepted motion (frames further apart than 2° are joined)")
+    max_closure: float = Field(description="largest vertex closure residual, recomputed from the angles")
+    max_step_deg: float = Field(description="largest change of one hinge between two samples (degrees)")
+    created: float
+    source: str = Field(description="URL of the uploaded file, byte for byte")
+
+
 class DesignOut(BaseModel):
     id: str
     name: str
@@ -65,6 +79,7 @@ class DesignOut(BaseModel):
     sheet: SheetSize
     validation: Validation
     created: float
+    motion: MotionOut | None = Field(None, description="the motion plans use instead of planning one, if uploaded")
 
 
 class DesignDetail(DesignOut):

@@ -69,7 +69,7 @@ def _validation_message(err: dict, body) -> str:
         msg = msg[len("Value error, "):]
     if loc == ["file"] and "Expected UploadFile" in msg:
         return ("file: the upload has no file name; send the design as a file named like design.json, "
-                "design.fold or design.svg")
+                "design.fold or design.svg (a motion: motion.fold or motion.csv)")
     where = ".".join(str(x) for x in loc) or "request"
     if msg.startswith(f"{where} "):
         return msg  # the message names its field already
@@ -84,7 +84,7 @@ async def _validation_error(request: Request, exc: RequestValidationError):
 
 async def _limit_upload(request: Request, call_next):
     """Refuse an oversize body before multipart parsing spools it to disk."""
-    if request.method == "POST" and request.url.path == "/api/designs":
+    if request.method == "POST" and (request.url.path == "/api/designs" or request.url.path.endswith("/motion")):
         n = request.headers.get("content-length")
         if n is not None and n.isdigit() and int(n) > MAX_UPLOAD_BYTES + 64 * 1024:
             return JSONResponse(

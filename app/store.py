@@ -1,10 +1,12 @@
-"""SQLite persistence for the web app: designs, plans and plan files (docs/design.md §4).
+"""SQLite persistence for the web app: designs, their motions, plans and plan files (docs/design.md §4).
 
 One database file in the data directory, opened in WAL mode so the API threads and the planning
 worker processes read while one of them writes. Every change is one transaction:
 
 * an upload is stored (its original bytes and its canonical ``selffold.design/1`` JSON) only
   after the planner accepted it — a refused upload leaves nothing behind;
+* a design's user-supplied motion (the uploaded file and its validated samples) is stored only
+  after it was validated against that design, and is deleted with the design;
 * a finished plan's files, metrics, viewer data and its ``done`` status are written together, so
   a crash mid-plan never leaves a half record: the plan is still ``running`` and the next start
   (:meth:`Store.recover`) marks it failed, "interrupted — re-run it"; it is never re-run silently;
@@ -72,6 +74,22 @@ CREATE TABLE IF NOT EXISTS plan_views (
     content BLOB NOT NULL
 );
 """
+
+#: Tables added since the first schema, created in older databases on open (schema version 2:
+#: a user-supplied motion per design — the uploaded file and its validated samples,
+#: ``planner.user_motion.motion_bytes``; deleted with its design).
+_ADDED_TABLES = """
+CREATE TABLE IF NOT EXISTS design_motions (
+    design_id TEXT PRIMARY KEY REFERENCES designs(id) ON DELETE CASCADE,
+    filename TEXT NOT NULL,
+    source BLOB NOT NULL,
+    motion BLOB NOT NULL,
+    info TEXT NOT NULL,
+    created REAL NOT NULL
+);
+"""
+#: ``PRAGMA user_version`` of a database this code has migrated.
+SCHEMA_VERSION = 2
 
 #: Columns added since the first schema: (name, declaration), added to older databases on open.
 _ADDED_COLUMNS = (("plans", "error_detail", "TEXT"), ("plans", "owner", "TEXT"), ("plans", "started", "REAL"))
@@ -161,6 +179,18 @@ class DesignRecord:
 
 
 @dataclass(frozen=True)
+class MotionRecord:
+    """A design's user-supplied motion: the uploaded file, its validated samples, a summary."""
+
+    design_id: str
+    filename: str
+    source: bytes
+    motion: bytes
+    info: dict
+    created: float
+
+
+@dataclass(frozen=True)
 class PlanRecord:
     id: str
     request: dict
@@ -192,6 +222,7 @@ class Store:
         self._local = threading.local()
         db = self._conn()
         db.executescript(SCHEMA)  # executescript manages its own transaction
+        db.executescript(_ADDED_TABLES)  # migration of databases made before them (idempotent)
         for table, column, decl in _ADDED_COLUMNS:
             have = {r[1] for r in db.execute(f"PRAGMA table_info({table})")}
             if column not in have:
@@ -200,6 +231,8 @@ class Store:
                 except sqlite3.OperationalError as e:  # another process added it first
                     if "duplicate column" not in str(e):
                         raise
+        if db.execute("PRAGMA user_version").fetchone()[0] < SCHEMA_VERSION:
+            db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
 
     # ------------------------------------------------------------ connection
     def _conn(self) -> sqlite3.Connection:
@@ -256,6 +289,33 @@ class Store:
     def delete_design(self, design_id: str) -> bool:
         with self._tx() as db:
             return db.execute("DELETE FROM designs WHERE id = ?", (design_id,)).rowcount > 0
+
+    # ---------------------------------------------------- a design's motion
+    def set_motion(self, design_id: str, filename: str, source: bytes, motion: bytes,
+                   info: dict) -> MotionRecord | None:
+        """Store (or replace) the user-supplied motion of a design; None if the design is gone."""
+        rec = MotionRecord(design_id, filename, bytes(source), bytes(motion), dict(info), time.time())
+        with self._tx() as db:
+            if db.execute("SELECT 1 FROM designs WHERE id = ?", (design_id,)).fetchone() is None:
+                return None
+            db.execute("INSERT OR REPLACE INTO design_motions VALUES (?,?,?,?,?,?)",
+                       (rec.design_id, rec.filename, rec.source, rec.motion, json.dumps(rec.info), rec.created))
+        return rec
+
+    def get_motion(self, design_id: str) -> MotionRecord | None:
+        row = self._conn().execute("SELECT * FROM design_motions WHERE design_id = ?", (design_id,)).fetchone()
+        return None if row is None else _motion(row)
+
+    def motion_summaries(self) -> dict[str, MotionRecord]:
+        """Every stored motion by design id, without its blobs (for listings)."""
+        rows = self._conn().execute(
+            "SELECT design_id, filename, x'' AS source, x'' AS motion, info, created FROM design_motions"
+        ).fetchall()
+        return {r["design_id"]: _motion(r) for r in rows}
+
+    def delete_motion(self, design_id: str) -> bool:
+        with self._tx() as db:
+            return db.execute("DELETE FROM design_motions WHERE design_id = ?", (design_id,)).rowcount > 0
 
     # ----------------------------------------------------------------- plans
     def add_plan(self, request: dict) -> PlanRecord:
@@ -409,6 +469,11 @@ def _design(row: sqlite3.Row) -> DesignRecord:
         row["id"], row["name"], row["filename"], row["nx"], row["ny"], bytes(row["source"]),
         bytes(row["design_json"]), json.loads(row["validation"]), row["created"],
     )
+
+
+def _motion(row: sqlite3.Row) -> MotionRecord:
+    return MotionRecord(row["design_id"], row["filename"], bytes(row["source"]), bytes(row["motion"]),
+                        json.loads(row["info"]), row["created"])
 
 
 def _plan(row: sqlite3.Row, files: list[str]) -> PlanRecord:

@@ -1,4 +1,4 @@
-"""Reading and checking an uploaded design, away from the event loop (docs/design.md §5).
+"""Reading and checking an uploaded design or a design's motion, away from the event loop (docs/design.md §5).
 
 :func:`check_upload` parses a file with ``planner.formats``, bounds it (sheet side, name length:
 :mod:`planner.limits`), folds it (``planner.folded_state``; a design that does not close is
@@ -93,6 +93,26 @@ def check_upload(data: bytes, filename: str) -> CheckedUpload:
     return CheckedUpload(design.name, int(design.sheet.nx), int(design.sheet.ny), canonical, validation)
 
 
+@dataclass(frozen=True)
+class CheckedMotion:
+    """What is stored of an accepted motion upload: its validated samples and a summary."""
+
+    motion: bytes
+    info: dict
+
+
+def check_motion_upload(data: bytes, filename: str, design_json: bytes, design_name: str = "design") -> CheckedMotion:
+    """Parse and validate a motion file against a stored design (:func:`planner.user_motion.read_motion`:
+    starts flat, ends at the design, closure recomputed, step limit, ±180°, no crossing tiles).
+    Raises SelffoldError naming the frame, vertex or tiles."""
+    from planner.user_motion import motion_bytes, read_motion
+
+    design = read_design_bytes(design_json, f"{design_name}.json")
+    m = read_motion(design, data, filename)
+    info = {k: m.info[k] for k in ("frames", "samples", "max_closure", "max_step_deg") if k in m.info}
+    return CheckedMotion(motion_bytes(m), info)
+
+
 def _ready() -> int:
     return os.getpid()
 
@@ -122,15 +142,20 @@ class UploadChecker:
 
     async def check(self, data: bytes, filename: str, seconds: float | None = None) -> CheckedUpload:
         """The checked upload; TimeoutError after ``seconds`` (default: the upload time limit)."""
+        return await self.run(check_upload, data, filename, seconds=seconds)
+
+    async def run(self, fn, *args, seconds: float | None = None):
+        """``fn(*args)`` in a worker (an importable function: :func:`check_upload`,
+        :func:`check_motion_upload`); TimeoutError after ``seconds`` (default: the upload time limit)."""
         seconds = limits.MAX_UPLOAD_SECONDS if seconds is None else seconds
         if self._limiter is None:
             self._limiter = anyio.CapacityLimiter(self.slots)
         with anyio.fail_after(seconds):
             async with self._limiter:
                 if self.mode == "thread":
-                    return await anyio.to_thread.run_sync(check_upload, data, filename, abandon_on_cancel=True)
+                    return await anyio.to_thread.run_sync(fn, *args, abandon_on_cancel=True)
                 pool = (self._free.pop() if self._free else None) or self._new_pool()
-                fut = pool.submit(check_upload, data, filename)
+                fut = pool.submit(fn, *args)
                 try:
                     return await asyncio.wrap_future(fut)
                 finally:

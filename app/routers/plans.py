@@ -6,6 +6,7 @@ worker stored (docs/design.md §5).
 
 from __future__ import annotations
 
+import base64
 import mimetypes
 from pathlib import Path
 from typing import Annotated
@@ -26,10 +27,16 @@ MEDIA_TYPES = {".fold": "application/json", ".stl": "model/stl", ".glb": "model/
 
 
 def resolve_design(store: Store, ref: str) -> dict:
-    """An uploaded design id or a sample name as the canonical JSON the worker reads."""
+    """An uploaded design id or a sample name as the canonical JSON the worker reads, with the
+    design's user-supplied motion if it has one (its validated samples; the pipeline checks them
+    again, docs/design.md §5)."""
     rec = store.get_design(ref)
     if rec is not None:
-        return {"ref": ref, "name": rec.name, "json": rec.design_json.decode()}
+        out = {"ref": ref, "name": rec.name, "json": rec.design_json.decode()}
+        motion = store.get_motion(ref)
+        if motion is not None:
+            out["motion"] = {"filename": motion.filename, "npz": base64.b64encode(motion.motion).decode("ascii")}
+        return out
     if ref in sample_names():
         d = load_sample(ref)
         return {"ref": ref, "name": d.name, "json": design_json_bytes(d).decode()}
@@ -39,6 +46,7 @@ def resolve_design(store: Store, ref: str) -> dict:
 def plan_out(rec) -> models.PlanOut:
     request = {k: v for k, v in rec.request.items() if k != "resolved"}
     request["names"] = [d["name"] for d in rec.request.get("resolved", [])]
+    request["user_motions"] = [d["name"] for d in rec.request.get("resolved", []) if "motion" in d]
     return models.PlanOut(id=rec.id, status=rec.status, progress=rec.progress, stage=rec.stage,
                           metrics=rec.metrics, report=rec.report, error=rec.error, error_detail=rec.error_detail,
                           attempts=rec.attempts, request=request,
