@@ -2,7 +2,8 @@
 
 A plan is submitted by id; a worker (a separate process by default, so planning neither blocks
 the API nor the viewer on the GIL, and a crash cannot take the server down) opens the database
-itself, marks the plan ``running`` under its server's owner token, reports ``(stage, fraction)``
+itself, marks the plan ``running`` under its server's owner token, plans the designs (with the
+user-supplied motions stored with them, :func:`load_request_motions`), reports ``(stage, fraction)``
 progress into its row, and writes the files, metrics, viewer data and ``done`` in one
 transaction at the end — only if the plan is still running under that owner.
 
@@ -18,6 +19,7 @@ Workers die with their server: each one watches its parent process and exits whe
 
 from __future__ import annotations
 
+import base64
 import importlib
 import logging
 import multiprocessing
@@ -62,6 +64,26 @@ def read_design(data: bytes, filename: str):
 def load_request_designs(request: dict) -> list:
     """The request's designs as planner Designs (resolved to canonical JSON at submission)."""
     return [read_design(d["json"].encode(), f"{d['name']}.json") for d in request["resolved"]]
+
+
+def load_request_motions(request: dict, designs: list) -> list | None:
+    """The user-supplied motions stored with the request's designs, one per design (None where
+    the planner plans one), or None when no design has one. Their closure is not taken from
+    anywhere: ``planner.pipeline.plan`` validates every motion it is given (docs/design.md §3.2)."""
+    import numpy as np
+
+    from planner.motion import Motion
+    from planner.user_motion import motion_arrays
+
+    out = []
+    for entry, design in zip(request["resolved"], designs):
+        stored = entry.get("motion")
+        if stored is None:
+            out.append(None)
+            continue
+        times, angles = motion_arrays(design, base64.b64decode(stored["npz"]))
+        out.append(Motion(design, times, angles, np.full(len(times), np.nan), {"source": stored["filename"]}))
+    return out if any(m is not None for m in out) else None
 
 
 def view_bytes(plan, model: str) -> bytes:
@@ -147,10 +169,11 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
 
         try:
             designs = load_request_designs(req)
+            motions = load_request_motions(req, designs)
             report("loading designs", 0.0)
             plan = _resolve(plan_fn)(
                 designs, model=req["model"], objective=req["objective"], epsilon=float(req["epsilon"]),
-                progress=progress,
+                progress=progress, **({"motions": motions} if motions is not None else {}),
             )
             report("writing files", PIPELINE_SHARE)
             files = plan.files()
