@@ -225,7 +225,7 @@ def cmd_plan(args) -> int:
     bar = _Progress("planning", enabled=not args.quiet)
     try:
         result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, motions=motions,
-                      progress=bar, layers=args.layers, connector=args.connector)
+                      progress=bar, layers=args.layers, connector=args.connector, margins=not args.no_margin)
     finally:
         bar.close()
     for d, mo in zip(result.designs, result.motions):
@@ -237,6 +237,12 @@ def cmd_plan(args) -> int:
     for d, changes in zip(result.designs, result.refinements):
         for c in changes:
             print(f"{d.name}: refined {c}")
+    for d, ex, mg in zip(result.designs, result.executions, result.margins or [None] * len(result.designs)):
+        if ex is not None and ex.reached:
+            line = f"{d.name}: executes ({len(ex.phases)} phases simulated)"
+            if mg:
+                line += "; margin " + ", ".join(f"{h} {v:.1f}°" for h, v in mg.items())
+            print(line)
     if args.report:
         print(_report_table(result))
     failed = [(d, ex.first_failure) for d, ex in zip(result.designs, result.executions) if ex is not None and not ex.reached]
@@ -376,6 +382,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--report", action="store_true", help="print the best/worst orientation table (paper Table V)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("--strict", action="store_true", help="exit 2 when a design's plan is not executable")
+    s.add_argument("--no-margin", action="store_true",
+                   help="skip measuring each design's execution margin (largest actuator shortfall that still folds)")
     s.add_argument("--layers", type=int, default=2, metavar="L", help="wiring layers (default 2; vias on tiles)")
     s.add_argument("--connector", choices=["left", "right", "bottom", "top"], default="left",
                    help="sheet side carrying the connector pins (default left)")

@@ -174,6 +174,8 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
             plan = _resolve(plan_fn)(
                 designs, model=req["model"], objective=req["objective"], epsilon=float(req["epsilon"]),
                 progress=progress, **({"motions": motions} if motions is not None else {}),
+                # the real pipeline also measures each design's execution margin for the page
+                **({"margins": True} if plan_fn == DEFAULT_PLAN_FN else {}),
             )
             report("writing files", PIPELINE_SHARE)
             files = plan.files()

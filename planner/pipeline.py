@@ -22,11 +22,12 @@ from . import drawings
 from .design import Design
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
-from .execution import Execution
+from .execution import Execution, commands_of
 from .formats.names import design_files, file_stem
 from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
+from .margin import execution_margin
 from .refinement import Refinement, executable_phase_plan
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
 from .sheet import Sheet
@@ -71,6 +72,7 @@ class Plan:
     timings: dict = field(default_factory=dict)
     executions: tuple[Execution | None, ...] = ()
     refinements: tuple[tuple[str, ...], ...] = ()
+    margins: tuple[dict | None, ...] = ()
     wiring: object | None = None  # planner.wiring.Wiring (docs/design.md §3.11)
 
     @property
@@ -182,6 +184,8 @@ def plan(
     progress: Progress | None = None,
     simulate: bool = True,
     refine_time_limit: float = 15.0,
+    margins: bool = False,
+    margin_time_limit: float = 5.0,
     layers: int = DEFAULT_LAYERS,
     connector: str = "left",
 ) -> Plan:
@@ -202,7 +206,9 @@ def plan(
     the simulation reaches the design (:func:`planner.refinement.executable_phase_plan`, within
     ``refine_time_limit`` seconds per design); groups and actuators are computed from the
     refined phases. A design whose execution still fails is kept, marked not executable in
-    ``plan_json`` with its phase and reason.
+    ``plan_json`` with its phase and reason. With ``margins`` each design's execution margin
+    (the largest actuator shortfall under which it still folds, held and compliant holding,
+    :func:`planner.margin.execution_margin`, within ``margin_time_limit`` seconds) is measured.
 
     Last, each group and the shared return are wired to pins on the ``connector`` side on
     ``layers`` layers (:func:`planner.wiring.wiring_for_plan`, docs/design.md §3.11); a wiring
@@ -271,6 +277,17 @@ def plan(
             refined[i] = executable_phase_plan(pp, m, time_limit=refine_time_limit)
             own[i] = refined[i].phase_plan
         timings["execution"] = time.perf_counter() - t0
+    margin_of: list[dict | None] = [None] * k
+    if simulate and margins:
+        t0 = time.perf_counter()
+        for i, r in enumerate(refined):
+            report_progress(f"execution margin {r.phase_plan.design.name}", 0.77 + 0.01 * i / k)
+            if r.executable:
+                margin_of[i] = execution_margin(r.phase_plan.design, commands_of(r.phase_plan),
+                                                exact={"held": r.execution}, time_limit=margin_time_limit)
+            else:
+                margin_of[i] = {"held": 0.0, "compliant": 0.0}
+        timings["margin"] = time.perf_counter() - t0
 
     # 3. Common sheet.
     sheet, scales, scaled = scaled_phase_plans(own)
@@ -341,6 +358,7 @@ def plan(
         timings=timings,
         executions=executions,
         refinements=tuple(() if r is None else r.changes for r in refined),
+        margins=tuple(margin_of),
     )
     # 7. Wiring of every group and the return (docs/design.md §3.11).
     report_progress("wiring", 0.97)

@@ -157,10 +157,14 @@ def test_every_sample_plan_executes(name):
 
 
 def test_execution_file_and_plan_json(tmp_path):
-    result = plan([load_design("tray"), load_design("bench")], objective="none")
+    result = plan([load_design("tray"), load_design("bench")], objective="none", margins=True)
     write_outputs(result, tmp_path)
     doc = json.loads((tmp_path / "plan.json").read_text())
     assert doc["metrics"]["executable"] == "2/2"
+    # margins: the bench's folds are whole straight lines (nothing to lock: the whole range
+    # searched); the tray's corners branch at 135° and lock when an actuator stops short
+    assert doc["designs"][1]["execution"]["margin"] == {"held": 3.0, "compliant": 3.0}
+    assert doc["designs"][0]["execution"]["margin"]["held"] == 0.0
     for entry, d in zip(doc["designs"], result.designs):
         ex = entry["execution"]
         assert ex["reached"] is True and ex["model"] == "quasi-static actuation"

@@ -69,6 +69,9 @@ def plan_json(p, source_sheets: Sequence[Sheet]) -> dict:
         if ex is not None:
             entry = ex.to_json(design_files(pp.design.name)["execution"])
             entry["refinements"] = list(p.refinements[k])
+            mg = p.margins[k] if k < len(p.margins) else None
+            if mg is not None:
+                entry["margin"] = {h: round(float(v), 3) for h, v in mg.items()}
             designs[-1]["execution"] = entry
     bi = set(gp.bidirectional_edges.tolist())
     commanded: dict[int, set] = {}
