@@ -96,10 +96,10 @@ def cmd_validate(args) -> int:
               f"at {d.fold_angles[off[0]]:g}° (the discrete planner rounds them)")
     else:
         print("  actuator angles: ok (every crease at ±90 or ±180)")
-    from planner.collision import penetrating_pairs
+    from planner.collision import folded_state_penetration
 
     if state.is_valid:
-        pairs = penetrating_pairs(d.sheet, state.faces_coords)
+        pairs = folded_state_penetration(state)  # facet by facet, bounded memory (docs/design.md §3.10)
         if len(pairs):
             f, g = pairs[0]
             print(f"  penetration: FAILS, {len(pairs)} tile pairs cross, e.g. tiles {_tile(d, f)} and {_tile(d, g)}")

@@ -322,6 +322,143 @@ class LayerOrder:
         return bad
 
 
+#: Largest number of candidate pairs one sweep batch expands (bounds the memory of a sweep:
+#: ~100 bytes a pair, so ~0.2 GB at most; docs/design.md §3.10).
+MAX_BATCH_PAIRS = 2_000_000
+
+
+def _sweep_batches(lo: np.ndarray, hi: np.ndarray, group: np.ndarray | None = None, max_pairs: int = MAX_BATCH_PAIRS):
+    """:func:`_sweep` in batches of at most about ``max_pairs`` candidates along the sweep axis
+    (a box whose own run exceeds it is one batch): yields ``(i, j)`` index arrays whose union is
+    :func:`_sweep`'s answer, so a dense stack never holds all its pairs at once."""
+    if len(lo) < 2:
+        return
+    ax = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
+    r0, r1 = [k for k in range(3) if k != ax]
+    x0, x1 = lo[:, ax], hi[:, ax]
+    if group is not None:
+        shift = group * (float(x1.max() - x0.min()) + 1.0)
+        x0, x1 = x0 + shift, x1 + shift
+    order = np.argsort(x0, kind="stable")
+    xs = x0[order]
+    end = np.searchsorted(xs, x1[order], side="right")
+    start = np.arange(len(order)) + 1
+    count = np.maximum(end - start, 0)
+    cum = np.cumsum(count)
+    if not len(cum) or cum[-1] == 0:
+        return
+    cuts = np.searchsorted(cum, np.arange(max_pairs, int(cum[-1]) + max_pairs, max_pairs), side="left")
+    prev = 0
+    for c in np.unique(np.minimum(cuts + 1, len(order))).tolist():
+        if c <= prev:
+            continue
+        rows = np.arange(prev, c)
+        cnt = count[prev:c]
+        prev = c
+        total = int(cnt.sum())
+        if total == 0:
+            continue
+        a = np.repeat(rows, cnt)
+        b = np.arange(total) - np.repeat(np.cumsum(cnt) - cnt - start[rows], cnt)
+        i, j = order[a], order[b]
+        keep = (lo[i, r0] <= hi[j, r0]) & (lo[j, r0] <= hi[i, r0]) & (lo[i, r1] <= hi[j, r1]) & (lo[j, r1] <= hi[i, r1])
+        yield i[keep], j[keep]
+
+
+def _facet_boxes(faces_coords: np.ndarray, label: np.ndarray, n: int, tol: float):
+    """Boxes (n, 3) of the facets (tiles grouped by ``label``), and the tiles facet by facet."""
+    members = np.argsort(label, kind="stable")
+    count = np.bincount(label, minlength=n)
+    start = np.cumsum(count) - count
+    T = faces_coords[members]
+    lo = np.minimum.reduceat(_min3(T), start, axis=0) - tol
+    hi = np.maximum.reduceat(_max3(T), start, axis=0) + tol
+    return lo, hi, members, count, start
+
+
+def state_penetration(sheet: Sheet, faces_coords: np.ndarray, facets: np.ndarray, tol: float = TOL,
+                      max_pairs: int = MAX_BATCH_PAIRS) -> np.ndarray:
+    """(K, 2) tile pairs whose interiors cross in one state — :func:`penetrating_pairs`'s answer
+    (sorted), found facet by facet: ``facets`` (F,) labels of flat rigid facets (tiles of one
+    facet lie in one plane, e.g. :attr:`FacetWalk.label`).
+
+    Broad phase on the facets' boxes (batched, so memory stays bounded however deep the
+    stacks), then a plane test — each facet of a pair must have box corners strictly on both
+    sides of the other's plane, which drops the coplanar layers of flat folds at once — then the
+    tiles of each remaining facet pair that straddle the other facet's plane, their boxes (one
+    grouped sweep), and the exact narrow phase of :func:`penetrating_pairs`. The filters use
+    half the tolerance of the narrow phase, so they never drop a pair it would report.
+    """
+    facets = np.asarray(facets, np.int64)
+    n = int(facets.max()) + 1 if len(facets) else 0
+    empty = np.zeros((0, 2), np.int64)
+    if n < 2:
+        return empty
+    flo, fhi, members, count, start = _facet_boxes(faces_coords, facets, n, tol)
+    first = faces_coords[members[start]]  # one tile per facet: its plane
+    fn = _normals(first)
+    fo = first[:, 0]
+    # the 8 corners of each facet's own box (not widened by tol: a flat facet's box is flat)
+    corners = np.stack([np.where(np.array([(k >> a) & 1 for a in range(3)], bool), fhi - tol, flo + tol) for k in range(8)], axis=1)
+    half = 0.5 * tol
+    fv = sheet.faces_vertices
+    out = []
+
+    def straddles(X, Y):
+        d = np.einsum("kci,ki->kc", corners[X] - fo[Y][:, None, :], fn[Y])
+        return (d.min(axis=1) < -half) & (d.max(axis=1) > half)
+
+    tlo, thi = _min3(faces_coords) - tol, _max3(faces_coords) + tol
+    for i, j in _sweep_batches(flo, fhi, None, max_pairs):
+        fa, fb = np.minimum(i, j), np.maximum(i, j)
+        m = straddles(fa, fb) & straddles(fb, fa)
+        fa, fb = fa[m], fb[m]
+        if not len(fa):
+            continue
+        # tiles of each facet pair that straddle the other facet's plane, in batches of items
+        cnt = count[fa] + count[fb]
+        bounds = np.searchsorted(np.cumsum(cnt), np.arange(max_pairs // 4, int(cnt.sum()) + max_pairs // 4, max_pairs // 4))
+        p0 = 0
+        for p1 in np.unique(np.minimum(bounds + 1, len(fa))).tolist():
+            if p1 <= p0:
+                continue
+            A_, B_ = fa[p0:p1], fb[p0:p1]
+            p0 = p1
+            q = np.arange(len(A_))
+            own = np.concatenate([A_, B_])
+            other = np.concatenate([B_, A_])
+            side = np.repeat(np.r_[np.zeros(len(A_), np.int64), np.ones(len(B_), np.int64)], count[own])
+            qi = np.repeat(np.concatenate([q, q]), count[own])
+            oth = np.repeat(other, count[own])
+            c = count[own]
+            tiles = members[np.repeat(start[own] - np.cumsum(c) + c, c) + np.arange(int(c.sum()))]
+            d = np.einsum("kci,ki->kc", faces_coords[tiles] - fo[oth][:, None, :], fn[oth])
+            reach = _any3(d > half) & _any3(d < -half)
+            qi, side, tiles = qi[reach], side[reach], tiles[reach]
+            for ii, jj in _sweep_batches(tlo[tiles], thi[tiles], qi, max_pairs):
+                sel = side[ii] != side[jj]
+                a, b = tiles[ii[sel]], tiles[jj[sel]]
+                if not len(a):
+                    continue
+                pairs = np.stack([np.minimum(a, b), np.maximum(a, b)], axis=1)
+                shared = _shared_vertices(sheet, pairs)
+                A, B = faces_coords[pairs[:, 0]], faces_coords[pairs[:, 1]]
+                hit = _Pairs(A, B, _normals(A), _normals(B), shared, tol).crossing()
+                if hit.any():
+                    out.append(pairs[hit])
+    if not out:
+        return empty
+    return np.unique(np.concatenate(out), axis=0)
+
+
+def folded_state_penetration(state, tol: float = TOL) -> np.ndarray:
+    """:func:`state_penetration` of a :class:`~planner.folded_state.FoldedState` on the facets of
+    its creased hinges (what ``selffold validate`` checks)."""
+    d = state.design
+    walk = kinematics.facet_walk(d.sheet, d.fold_angles != 0, d.root_tile)
+    return state_penetration(d.sheet, state.faces_coords, walk.label, tol)
+
+
 def faces_coords(design, fold_angles_deg: np.ndarray) -> np.ndarray:
     """(F, 3, 3) tile corners of ``design``'s sheet folded at ``fold_angles_deg`` (degrees, root
     fixed): :func:`planner.kinematics.faces_coords` at the degree boundary."""

@@ -274,3 +274,61 @@ def test_facet_labels_skip_only_pairs_that_cannot_meet():
             assert a.update(state) == b.update(state)
             assert np.array_equal(np.sort(a.pairs, axis=0), np.sort(b.pairs, axis=0))
     assert len(penetrating_pairs(strip.sheet, folded_state(strip).faces_coords)) > 0
+
+
+# ------------------------------------------------------------- fast paths = references
+from hypothesis import given as _given, settings as _settings  # noqa: E402
+from hypothesis import strategies as _st  # noqa: E402
+
+from planner.samples import load_sample  # noqa: E402
+
+
+@_settings(max_examples=30, deadline=None)
+@_given(_st.integers(2, 200), _st.integers(1, 50), _st.integers(0, 2**32 - 1))
+def test_batched_sweep_is_the_sweep(n, max_pairs, seed):
+    from planner.collision import _sweep, _sweep_batches
+
+    rng = np.random.default_rng(seed)
+    lo = rng.uniform(0, 10, (n, 3))
+    hi = lo + rng.uniform(0, 3, (n, 3))
+    group = rng.integers(0, 3, n)
+    for g in (None, group):
+        i, j = _sweep(lo, hi, g)
+        want = set(zip(np.minimum(i, j).tolist(), np.maximum(i, j).tolist()))
+        got = [(a, b) for I, J in _sweep_batches(lo, hi, g, max_pairs) for a, b in zip(np.minimum(I, J).tolist(), np.maximum(I, J).tolist())]
+        assert len(got) == len(set(got)) and set(got) == want
+
+
+@_settings(max_examples=25, deadline=None)
+@_given(_st.integers(2, 9), _st.floats(0.05, 0.9), _st.integers(0, 2**32 - 1), _st.sampled_from([10**6, 7]))
+def test_state_penetration_equals_penetrating_pairs(n, density, seed, max_pairs):
+    """Random fold angles (most states cross themselves): the facet-wise check reports exactly
+    the tile pairs the plain check does."""
+    from planner.collision import penetrating_pairs, state_penetration
+    from planner.kinematics import facet_walk
+    from planner.sheet import sheet_for
+
+    rng = np.random.default_rng(seed)
+    s = sheet_for(n, n)
+    a = np.zeros(s.num_edges)
+    h = s.hinges[rng.random(len(s.hinges)) < density]
+    a[h] = rng.choice([-180.0, -90.0, 90.0, 180.0, 60.0, -135.0], len(h))
+    d = Design("r", s, a)
+    st = folded_state(d)
+    walk = facet_walk(s, a != 0, d.root_tile)
+    want = penetrating_pairs(s, st.faces_coords)
+    got = state_penetration(s, st.faces_coords, walk.label, max_pairs=max_pairs)
+    assert set(map(tuple, got.tolist())) == set(map(tuple, np.sort(want, axis=1).tolist()))
+
+
+def test_state_penetration_of_the_samples_and_a_crossing():
+    from planner.collision import folded_state_penetration, penetrating_pairs
+
+    for name in ("tray", "boat", "cup"):
+        st = folded_state(load_sample(name))
+        assert len(folded_state_penetration(st)) == 0
+    # a strip folded over itself by more than 180° in two steps: the last flap crosses the first
+    d = Design.from_creases("x", 6, 1, [Crease((2, 0), (2, 1), 150.0), Crease((4, 0), (4, 1), 150.0)])
+    st = folded_state(d)
+    assert len(penetrating_pairs(d.sheet, st.faces_coords)) > 0
+    assert set(map(tuple, folded_state_penetration(st).tolist())) == set(map(tuple, np.sort(penetrating_pairs(d.sheet, st.faces_coords), axis=1).tolist()))
