@@ -155,6 +155,9 @@ class PlanOut(BaseModel):
     created: float
     finished: float | None = None
     files: list[str] = []
+    design_files: list[dict] = Field(
+        [], description="per design of a finished plan: its files by kind (motion, execution, stl, glb, crease), "
+                        "its name, whether its simulated execution reaches it and its margin")
 
 
 class FileOut(BaseModel):

@@ -409,6 +409,12 @@ def test_real_pipeline_in_worker_processes(tmp_path):
         view = client.get(f"/api/plans/{final['id']}/view").json()
         (d,) = view["designs"]
         assert len(d["creases"]) == 20  # docs/design.md §2 tray: 20 creased unit hinges
+        # the server lists each design's files (the page never rebuilds names) and its execution
+        (files,) = client.get(f"/api/plans/{final['id']}").json()["design_files"]
+        assert files["execution"] == "execution-tray.fold" and files["execution"] in names
+        assert files["motion"] in names and files["executable"] is True
+        assert pj["designs"][0]["execution"]["reached"] is True
+        assert set(pj["designs"][0]["execution"]["margin"]) == {"held", "compliant"}
 
 
 # ------------------------------------------------------------------------ serve()

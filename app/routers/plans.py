@@ -7,6 +7,7 @@ worker stored (docs/design.md §5).
 from __future__ import annotations
 
 import base64
+import json
 import mimetypes
 from pathlib import Path
 from typing import Annotated
@@ -43,14 +44,35 @@ def resolve_design(store: Store, ref: str) -> dict:
     raise HTTPException(404, f"designs: {ref!r} is neither an uploaded design id nor a sample name")
 
 
-def plan_out(rec) -> models.PlanOut:
+def design_files(store: Store, rec) -> list[dict]:
+    """Each design's files by kind (motion, execution, stl, glb, crease), name and executable flag, from the plan's own plan.json (the
+    page never rebuilds file names)."""
+    if rec.status != "done":
+        return []
+    raw = store.plan_file(rec.id, "plan.json")
+    if raw is None:
+        return []
+    try:
+        doc = json.loads(raw)
+    except ValueError:
+        return []
+    out = []
+    for d in doc.get("designs", []):
+        ex = d.get("execution") or {}
+        out.append({**d.get("files", {}), "name": d.get("name"), "executable": ex.get("reached"),
+                    "margin": ex.get("margin")})
+    return out
+
+
+def plan_out(rec, store: Store | None = None) -> models.PlanOut:
     request = {k: v for k, v in rec.request.items() if k != "resolved"}
     request["names"] = [d["name"] for d in rec.request.get("resolved", [])]
     request["user_motions"] = [d["name"] for d in rec.request.get("resolved", []) if "motion" in d]
     return models.PlanOut(id=rec.id, status=rec.status, progress=rec.progress, stage=rec.stage,
                           metrics=rec.metrics, report=rec.report, error=rec.error, error_detail=rec.error_detail,
                           attempts=rec.attempts, request=request,
-                          created=rec.created, finished=rec.finished, files=rec.files)
+                          created=rec.created, finished=rec.finished, files=rec.files,
+                          design_files=design_files(store, rec) if store is not None else [])
 
 
 @router.post("", status_code=202, response_model=models.PlanCreated, responses={404: ERRORS[404]})
@@ -79,8 +101,8 @@ def list_plans(store: StoreDep):
 
 
 @router.get("/{plan_id}", response_model=models.PlanOut, responses={404: ERRORS[404]})
-def get_plan(rec: PlanDep):
-    return plan_out(rec)
+def get_plan(rec: PlanDep, store: StoreDep):
+    return plan_out(rec, store)
 
 
 @router.get("/{plan_id}/files", response_model=list[models.FileOut], responses={404: ERRORS[404]})
