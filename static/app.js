@@ -8,7 +8,7 @@ const SVGNS = "http://www.w3.org/2000/svg";
 const $ = (id) => document.getElementById(id);
 
 const state = { samples: [], designs: [], selected: new Set(), plan: null, planJson: null, view: null, poll: null,
-                listPoll: null };
+                listPoll: null, motionNotes: new Map(), openDetails: new Set() };
 
 // ------------------------------------------------------------------------------ helpers
 async function api(path, opts = {}) {
@@ -106,7 +106,10 @@ async function loadSamples() {
 }
 
 async function loadDesigns() {
-  state.designs = await api("/api/designs");
+  const token = state.designsToken = (state.designsToken || 0) + 1;
+  const designs = await api("/api/designs");
+  if (token !== state.designsToken) return;  // a later call renders
+  state.designs = designs;
   const box = $("designs");
   box.replaceChildren();
   if (!state.designs.length) box.append(el("span", { class: "muted", text: "none uploaded yet" }));
@@ -124,12 +127,73 @@ async function loadDesigns() {
     const label = el("label", { title: `${d.name} — ${d.filename}` }, cb, el("b", { class: "name", text: d.name, title: d.name }),
                      el("span", { class: "muted size", text: `${d.sheet.nx}×${d.sheet.ny} · ${d.validation.creases} creases` }),
                      el("span", { class: "desc", text: d.filename, title: d.filename }), del);
-    box.append(label);
+    const item = el("div", { class: "design-item", "data-item": d.id, "data-item-name": d.name }, label);
+    const warn = warningList((d.validation || {}).messages);
+    if (warn) item.append(warn);
+    item.append(motionRow(d));
+    box.append(item);
     api(`/api/designs/${d.id}`).then((full) => {
       label.insertBefore(creaseSVG(full.sheet.nx, full.sheet.ny, designCreases(full.design), mvColor, 34), label.children[1]);
     }).catch(() => {});
   }
   updatePlanButton();
+}
+
+// The upload's warnings (the design is accepted; a 45° crease, tiles that cross…), or null.
+function warningList(messages) {
+  if (!Array.isArray(messages) || !messages.length) return null;
+  return el("ul", { class: "warnings" }, ...messages.map((m) => el("li", { text: String(m) })));
+}
+
+// A design's user motion: what is attached (with its file), attach / replace / remove, and the
+// server's answer to the last attempt, word for word.
+function motionRow(d) {
+  const row = el("div", { class: "motion-row", "data-motion-for": d.name });
+  const m = d.motion;
+  if (m) {
+    row.append(el("span", { class: "motion-status" }, "motion: ",
+                  el("a", { href: m.source, download: m.filename, text: m.filename, title: `download ${m.filename}`,
+                            class: "motion-source" }),
+                  ` (${m.frames} frame${m.frames === 1 ? "" : "s"})`));
+    row.append(el("button", { type: "button", class: "motion-remove", text: "remove",
+                              title: "detach the motion: plans of this design plan their own again",
+                              onclick: () => removeMotion(d) }));
+  } else {
+    row.append(el("span", { class: "muted motion-status", text: "planned motion" }));
+  }
+  const input = el("input", { type: "file", accept: ".fold,.csv", class: "motion-input", "data-design": d.id,
+                              "aria-label": `motion file for ${d.name}`, hidden: "" });
+  input.addEventListener("change", () => { const f = input.files[0]; input.value = ""; if (f) attachMotion(d, f); });
+  row.append(el("label", { class: "link motion-attach", title: "a FOLD animation or a CSV of time and one column per crease",
+                           text: m ? "replace…" : "attach motion (.fold, .csv)…" }, input));
+  const note = state.motionNotes.get(d.id);
+  if (note) row.append(el("div", { class: `motion-msg ${note.cls}`, text: note.text }));
+  return row;
+}
+
+async function attachMotion(d, file) {
+  state.motionNotes.set(d.id, { cls: "muted", text: `${file.name}: checking the motion…` });
+  loadDesigns();
+  const form = new FormData();
+  form.append("file", file, file.name);
+  try {
+    const m = await api(`/api/designs/${encodeURIComponent(d.id)}/motion`, { method: "POST", body: form });
+    state.motionNotes.set(d.id, { cls: "ok", text: `✓ accepted: ${m.samples} samples, closes to ` +
+      `${Number(m.max_closure).toExponential(1)}, steps ≤ ${fmt(m.max_step_deg)}° — plans of ${d.name} use it` });
+  } catch (e) {
+    state.motionNotes.set(d.id, { cls: "err", text: e.message });
+  }
+  await loadDesigns();
+}
+
+async function removeMotion(d) {
+  try {
+    await api(`/api/designs/${encodeURIComponent(d.id)}/motion`, { method: "DELETE" });
+    state.motionNotes.set(d.id, { cls: "muted", text: "motion removed: plans of this design plan their own" });
+  } catch (e) {
+    state.motionNotes.set(d.id, { cls: "err", text: e.message });
+  }
+  await loadDesigns();
 }
 
 function toggle(ref, on) {
@@ -182,6 +246,8 @@ async function uploadFiles(files) {
         `(${d.validation.mountains} mountain, ${d.validation.valleys} valley), closes to ${d.validation.max_closure.toExponential(1)}`;
       if (autoSelect) { state.selected.add(d.id); li.textContent += " — added to Your designs and ticked"; }
       else li.textContent += " — added to Your designs (not ticked: your selection is unchanged)";
+      const warn = warningList(d.validation.messages);
+      if (warn) { li.classList.add("has-warnings"); li.append(warn); }
     } catch (e) {
       li.className = "err";
       const msg = e.message.startsWith(`${f.name}: `) ? e.message.slice(f.name.length + 2) : e.message;
@@ -243,6 +309,8 @@ async function runPlan(ev) {
 function watchPlan(id) {
   clearTimeout(state.poll);
   $("progress").hidden = false;
+  $("progress").classList.remove("failed");
+  $("plan-error").hidden = true;
   const tick = async () => {
     let p;
     try {
@@ -262,7 +330,8 @@ function watchPlan(id) {
       showPlan(id).catch(showError);
     } else if (p.status === "failed") {
       $("run").disabled = false;
-      $("plan-error").textContent = `Plan failed: ${p.error}`;
+      $("progress").classList.add("failed");
+      $("plan-error").replaceChildren(...failureParts(p, "Plan failed: "));
       $("plan-error").hidden = false;
       loadPlans();
     } else {
@@ -270,6 +339,35 @@ function watchPlan(id) {
     }
   };
   tick();
+}
+
+// A failed plan: its one-line cause, the full text behind a disclosure, and a re-run button.
+function failureParts(p, prefix = "failed: ") {
+  const parts = [el("span", { class: "error-line", text: `${prefix}${p.error || "unknown error"}` })];
+  if (p.error_detail) {
+    const det = el("details", { class: "error-detail" }, el("summary", { text: "details" }),
+                   el("pre", { text: p.error_detail }));
+    if (state.openDetails.has(p.id)) det.open = true;
+    det.addEventListener("toggle", () => { if (det.open) state.openDetails.add(p.id); else state.openDetails.delete(p.id); });
+    parts.push(det);
+  }
+  parts.push(el("button", { type: "button", class: "rerun", text: "re-run", title: "queue the same request again as a new plan",
+                            onclick: (ev) => rerunPlan(p.id, ev.target) }));
+  return parts;
+}
+
+async function rerunPlan(id, button) {
+  if (button) button.disabled = true;
+  try {
+    const r = await api(`/api/plans/${encodeURIComponent(id)}/rerun`, { method: "POST" });
+    $("plan-error").hidden = true;
+    $("run").disabled = true;
+    watchPlan(r.id);
+  } catch (e) {
+    $("plan-error").textContent = `Could not re-run plan ${id.slice(0, 8)}: ${e.message}`;
+    $("plan-error").hidden = false;
+  }
+  loadPlans();
 }
 
 function showError(e) {
@@ -322,7 +420,9 @@ async function loadPlans() {
     if (p.status === "done") li.append(el("a", { class: "names", text: names, title: names, onclick: () => showPlan(p.id).catch(showError) }));
     else li.append(el("span", { class: "names", text: names, title: names }));
     li.append(el("span", { class: "muted", text: ` · ${planLabel(p)}` }));
-    if (p.status === "failed") li.append(el("div", { class: "plan-failed", text: `failed: ${p.error || "unknown error"}` }));
+    const um = p.request.user_motions || [];
+    if (um.length) li.append(el("span", { class: "facts user-motions", text: `user motion: ${um.join(", ")}` }));
+    if (p.status === "failed") li.append(el("div", { class: "plan-failed" }, ...failureParts(p)));
     else if (p.status === "done") { const f = planFacts(p); if (f) li.append(el("span", { class: "facts", text: f })); }
     else {
       li.append(el("span", { class: "mini" }, el("div", { style: `width:${fmtPct(p.progress)}` })));
@@ -346,12 +446,17 @@ async function showPlan(id) {
   $("no-results").hidden = true;
   $("plan-id").textContent = id;
   $("plan-summary").textContent = `${(plan.request.names || []).join(" + ")} on a ${view.sheet.nx}×${view.sheet.ny} sheet · ${planLabel(plan)}`;
+  const um = userMotions(plan, planJson);
+  if (um.length) $("plan-summary").append(el("span", { class: "user-motions", text: ` · user motion: ${um.join(", ")}` }));
   renderMetrics(plan, planJson);
   renderDownloads(id, files, view);
+  renderWiring(id, planJson, files);
   const dd = $("draw-design");
   dd.replaceChildren(...view.designs.map((d, k) => el("option", { value: k, text: d.name })));
   renderDrawing();
   renderCreaseOptions();
+  const anyExec = view.designs.some((d) => d.execution && Array.isArray(d.execution.times));
+  $("plot-exec-label").hidden = !anyExec;
   renderPlot();
   renderSvgFiles(files);
   showViewer(id, viewer);
@@ -411,7 +516,8 @@ function renderMetrics(plan, pj) {
     t.append(el("tr", {}, el("th", { class: "name", text: d.name, title: d.name }), el("td", { class: "num", text: o }),
                 el("td", { class: "num", text: plural((d.phases || []).length, "phase") })));
     const ex = execution(k);
-    if (ex) t.append(el("tr", { class: "exec" }, el("td", { colspan: 3 }, executesCell(ex))));
+    if (ex) t.append(el("tr", { class: "exec", "data-design": d.name }, el("td", { colspan: 3 }, executesCell(ex, k, d.name))));
+    else if (d.user_motion) t.append(el("tr", { class: "exec" }, el("td", { colspan: 3, class: "note", text: "phases from a user motion" })));
   });
   section("totals");
   const thread = (pj.model || plan.request.model) === "thread";
@@ -466,15 +572,49 @@ function execution(k) {
   return v && v.execution ? v.execution : null;
 }
 
-function executesCell(ex) {
-  const phases = ex.phases || [];
-  const bad = phases.find((p) => p && p.reached === false);
-  const margin = ex.margin && typeof ex.margin === "object"
-    ? ` · margin ${fmt(ex.margin.held)}° held, ${fmt(ex.margin.compliant)}° compliant` : "";
-  const why = bad ? `stops in phase ${bad.phase}${bad.reason ? `: ${bad.reason}` : ""}` : "";
-  return el("span", { title: `${ex.model || "simulated"}${margin}` },
-            el("span", { class: ex.reached ? "yes" : "no", text: ex.reached ? "executes: yes" : "executes: no" }),
-            el("span", { class: "muted", text: ex.reached ? margin : ` — ${why}` }));
+// Which designs were planned from a user motion (the request's, else the report's).
+function userMotions(plan, pj) {
+  const a = (plan.request || {}).user_motions, b = (plan.report || {}).user_motions || ((pj || {}).report || {}).user_motions;
+  return (Array.isArray(a) && a.length ? a : Array.isArray(b) ? b : []).map(String);
+}
+
+// Design k's execution in one cell: executes yes/no, margins, what stopped it, its refinements,
+// each phase behind a disclosure, and the execution file.
+function executesCell(ex, k, name) {
+  const phases = (ex.phases || []).filter((p) => p && typeof p === "object");
+  const bad = phases.find((p) => p.reached === false);
+  const df = state.plan && state.plan.design_files ? state.plan.design_files[k] || {} : {};
+  const margin = (ex.margin && typeof ex.margin === "object") ? ex.margin : (df.margin && typeof df.margin === "object" ? df.margin : null);
+  const reached = ex.reached != null ? ex.reached : df.executable;
+  const box = el("div", { class: "execution" },
+                 el("span", { class: reached ? "yes" : "no", text: reached ? "executes: yes" : "executes: no",
+                              title: `${ex.model || "simulated"}: ${reached ? "the simulated execution reaches the design"
+                                : "the simulated execution does not reach the design"}` }));
+  if (margin) {
+    const deg = (x) => (typeof x === "number" ? `${fmt(x)}°` : "—");
+    box.append(el("span", { class: "margin", title: "largest actuator shortfall (degrees) with which the plan still folds, " +
+      "hinges not commanded held rigidly / compliant", text: ` · margin: held ${deg(margin.held)}, compliant ${deg(margin.compliant)}` }));
+  }
+  if (bad) box.append(el("span", { class: "why no", text: ` · stops in phase ${bad.phase}${bad.reason ? `: ${bad.reason}` : ""}` }));
+  const file = df.execution || ex.file;
+  const f = file ? (state.files || []).find((x) => x.name === file) : null;
+  if (f) box.append(" · ", el("a", { class: "execution-file", href: f.url, download: f.name, text: f.name }));
+  const refs = Array.isArray(ex.refinements) ? ex.refinements : [];
+  if (phases.length || refs.length) {
+    const det = el("details", { class: "phases" }, el("summary", { text: `${phases.length} phase${phases.length === 1 ? "" : "s"}` +
+      (refs.length ? `, ${refs.length} refinement${refs.length === 1 ? "" : "s"}` : "") }));
+    const ul = el("ul", {});
+    for (const p of phases) {
+      const bits = [`phase ${p.phase}: ${p.reached ? "reached" : "not reached"}`];
+      if (typeof p.max_error === "number") bits.push(`max error ${fmt(p.max_error)}°`);
+      if (typeof p.frames === "number") bits.push(`${p.frames} frames`);
+      ul.append(el("li", { class: p.reached ? null : "no", text: bits.join(", ") + (p.reason ? ` — ${p.reason}` : "") }));
+    }
+    for (const r of refs) ul.append(el("li", { class: "muted", text: `refined: ${r}` }));
+    det.append(ul);
+    box.append(det);
+  }
+  return box;
 }
 
 // A design's files by kind, as the server names them: the plan's own list when it gives one
@@ -540,6 +680,101 @@ function renderDownloads(id, files, view) {
          .map((c) => el("th", { class: "muted", text: c }))), ...rows));
 }
 
+// ------------------------------------------------------------------------- wiring
+const FAB_FILES = ["fabrication.svg", "fabrication.dxf", "bom.csv"];
+const isPoint = (q) => Array.isArray(q) && q.length >= 2 && Number.isFinite(+q[0]) && Number.isFinite(+q[1]);
+
+// plan.json's wiring drawn on the flat sheet (y up): traces coloured by group (the return net
+// dark grey), layer 2 and above dashed, vias as dots, pins as squares on the boundary. Anything
+// missing or malformed is skipped; without wiring and fabrication files nothing is shown.
+function renderWiring(id, pj, files) {
+  const sec = $("wiring-section");
+  const w = pj && typeof pj.wiring === "object" && pj.wiring !== null ? pj.wiring : null;
+  const fab = (files || []).filter((f) => FAB_FILES.includes(f.name) || /^fabrication[.-]/.test(f.name));
+  const nets = w && Array.isArray(w.nets) ? w.nets.filter((n) => n && typeof n === "object") : [];
+  const sheet = (pj && pj.sheet) || (state.view && state.view.sheet) || {};
+  const nx = +sheet.nx, ny = +sheet.ny;
+  sec.hidden = !(nets.length || fab.length);
+  if (sec.hidden) return;
+  const box = $("wiring"), lg = $("wiring-legend"), facts = $("wiring-facts"), probs = $("wiring-problems");
+  box.replaceChildren(); lg.replaceChildren(); facts.replaceChildren(); probs.replaceChildren();
+  $("wiring-drawing").hidden = !(nets.length && nx > 0 && ny > 0);
+  if (!$("wiring-drawing").hidden) {
+    const gids = (state.view && state.view.groups || []).map((g) => String(g.id));
+    const colorOf = (g) => (g == null ? "#333333" : PALETTE[Math.max(0, gids.indexOf(String(g))) % PALETTE.length]);
+    const pad = 0.35, sw = Math.max(nx, ny) / 160;  // hairline; traces, vias and pins in lattice units below
+    const svg = el("svg", { viewBox: `${-pad} ${-pad} ${nx + 2 * pad} ${ny + 2 * pad}`, class: "wiring", "data-nx": nx, "data-ny": ny });
+    const g = el("g", { transform: `translate(0 ${ny}) scale(1 -1)` });
+    svg.append(g);
+    const grid = [];
+    for (let i = 0; i <= nx; i++) grid.push(`M${i} 0V${ny}`);
+    for (let j = 0; j <= ny; j++) grid.push(`M0 ${j}H${nx}`);
+    if (nx <= 64 && ny <= 64) for (let i = 0; i < nx; i++) for (let j = 0; j < ny; j++)
+      grid.push((i + j) % 2 === 0 ? `M${i} ${j}L${i + 1} ${j + 1}` : `M${i + 1} ${j}L${i} ${j + 1}`);
+    g.append(el("path", { d: grid.join(""), stroke: "#e4e4e4", "stroke-width": 0.4 * sw, fill: "none" }));
+    g.append(el("rect", { x: 0, y: 0, width: nx, height: ny, fill: "none", stroke: "#222", "stroke-width": sw }));
+    const used = new Map();
+    let dashed = false, vias = 0;
+    for (const n of nets) {
+      const color = colorOf(n.group);
+      used.set(n.group == null ? "return" : String(n.group), color);
+      const net = el("g", { class: "net", "data-net": String(n.id), "data-group": n.group == null ? "" : String(n.group) });
+      net.append(el("title", { text: `net ${n.id}${n.group == null ? " (return)" : ` · group ${n.group}`}` +
+        (typeof n.length === "number" ? ` · ${fmt(n.length)} units` : "") }));
+      for (const sg of Array.isArray(n.segments) ? n.segments : []) {
+        if (!sg || !isPoint(sg.from) || !isPoint(sg.to)) continue;
+        const layer = +sg.layer || 1;
+        if (layer > 1) dashed = true;
+        net.append(el("line", { x1: +sg.from[0], y1: +sg.from[1], x2: +sg.to[0], y2: +sg.to[1], stroke: color,
+                                "stroke-width": 0.035, "stroke-linecap": "round", class: `trace layer-${layer}`,
+                                "stroke-dasharray": layer > 1 ? "0.09 0.06" : null }));
+      }
+      for (const v of Array.isArray(n.vias) ? n.vias : []) {
+        if (!isPoint(v)) continue;
+        vias++;
+        net.append(el("circle", { cx: +v[0], cy: +v[1], r: 0.045, fill: color, stroke: "#fff", "stroke-width": 0.012, class: "via" }));
+      }
+      g.append(net);
+    }
+    const pins = Array.isArray(w.pins) ? w.pins : [];
+    for (const pin of pins) {
+      if (!pin || !isPoint(pin.at)) continue;
+      // a tab outside the sheet's edge the pin sits on
+      const [px, py] = [+pin.at[0], +pin.at[1]], L = 0.22, T = 0.08;
+      const side = px <= 1e-6 ? "l" : px >= nx - 1e-6 ? "r" : py <= 1e-6 ? "b" : py >= ny - 1e-6 ? "t" : "c";
+      const [rx, ry, rw, rh] = { l: [px - L, py - T / 2, L, T], r: [px, py - T / 2, L, T], b: [px - T / 2, py - L, T, L],
+                                 t: [px - T / 2, py, T, L], c: [px - T / 2, py - T / 2, T, T] }[side];
+      const r = el("rect", { x: rx, y: ry, width: rw, height: rh, fill: colorOf(pin.group), stroke: "#000",
+                             "stroke-width": 0.01, class: "pin" });
+      r.append(el("title", { text: `pin · net ${pin.net}${pin.group == null ? " (return)" : ` · group ${pin.group}`}` }));
+      g.append(r);
+    }
+    box.append(svg);
+    const item = (color, text, style = "") => lg.append(el("span", {}, el("i", { style: `background:${color};${style}` }), text));
+    const keys = [...used.keys()].sort((a, b) => (a === "return") - (b === "return") || (+a - +b) || a.localeCompare(b));
+    for (const k of keys) item(used.get(k), k === "return" ? "return (ground)" : `group ${k}`);
+    lg.append(el("span", { class: "muted", text: `layer 1 solid${dashed ? ", layer 2 dashed" : ""}` +
+      `${vias ? ", ● via" : ""}, ■ pin` }));
+    const parts = [`${nets.length} net${nets.length === 1 ? "" : "s"}`];
+    if (pins.length) parts.push(`${pins.length} pin${pins.length === 1 ? "" : "s"}${typeof w.connector === "string" ? ` on the ${w.connector} edge` : ""}`);
+    if (w.layers != null) parts.push(`${w.layers} layer${+w.layers === 1 ? "" : "s"}`);
+    if (typeof w.total_length === "number") parts.push(`total trace length ${fmt(w.total_length)} units`);
+    if (vias) parts.push(`${vias} via${vias === 1 ? "" : "s"}`);
+    facts.append(el("span", { text: parts.join(" · ") }));
+    if (w.routed === true) facts.append(el("span", { class: "yes", text: " · routed" }));
+    else if (w.routed === false) facts.append(el("span", { class: "no", text: " · not fully routed" }));
+    for (const pr of Array.isArray(w.problems) ? w.problems : []) {
+      if (!pr) continue;
+      const text = typeof pr === "string" ? pr : `${pr.reason || "unroutable"}${pr.fix ? ` — fix: ${pr.fix}` : ""}`;
+      probs.append(el("li", { class: "err", text }));
+    }
+  }
+  const link = (f) => el("li", {}, el("a", { href: f.url, download: f.name, text: f.name, class: "fab-file" }),
+                         el("span", { class: "muted", text: ` ${sizeText(f.size)}` }));
+  $("fabrication").replaceChildren(...(fab.length ? [el("span", { class: "muted", text: "Fabrication files: " }),
+    el("ul", { class: "inline" }, ...fab.map(link))] : []));
+}
+
 function crossColor(mode, groupIndex) {
   return (c) => {
     if (mode === "mv") return mvColor(c);
@@ -591,6 +826,7 @@ function renderPlot() {
   const box = $("plot");
   box.replaceChildren();
   const pick = $("plot-crease").value;
+  const overlay = !$("plot-exec-label").hidden && $("plot-exec").checked;
   const W = 820, H = 230, L = 46, R = 12, T = 22, B = 26;
   const x = (t) => L + t * (W - L - R), y = (a) => T + (180 - a) / 360 * (H - T - B);
   for (const d of state.view.designs) {
@@ -628,9 +864,23 @@ function renderPlot() {
                                     class: "crease-line" });
       line.append(el("title", { text: `(${c.hinge[0]})–(${c.hinge[1]}) → ${fmt(c.final)}°` }));
       svg.append(line);
+      const ex = d.execution;
+      if (overlay && ex && Array.isArray(ex.times) && Array.isArray(c.executed) && c.executed.length === ex.times.length) {
+        const ep = c.executed.map((a, i) => `${x(ex.times[i]).toFixed(1)},${y(a).toFixed(1)}`).join(" ");
+        const el2 = el("polyline", { points: ep, fill: "none", stroke: c.final < 0 ? COLORS.mountain : COLORS.valley,
+                                     "stroke-width": pick === "all" ? 1.4 : 2.5, "stroke-dasharray": "5 3",
+                                     "stroke-opacity": pick === "all" ? 0.6 : 0.9, class: "executed-line" });
+        el2.append(el("title", { text: `(${c.hinge[0]})–(${c.hinge[1]}) as executed (simulated)` }));
+        svg.append(el2);
+      }
     }
+    if (overlay && d.execution && Array.isArray(d.execution.phase_times))
+      d.execution.phase_times.forEach((t) => svg.append(el("line", { x1: x(t), x2: x(t), y1: H - B - 6, y2: H - B, stroke: "#444",
+                                                                     "stroke-width": 2, class: "exec-phase-tick" })));
     box.append(svg);
   }
+  if (overlay) box.append(el("p", { class: "plot-note muted", text: "solid: the planned motion · dashed: the simulated execution " +
+    "(its phase boundaries as ticks on the time axis)" }));
 }
 
 async function renderSvgFiles(files) {
@@ -644,7 +894,11 @@ async function renderSvgFiles(files) {
     const doc = new DOMParser().parseFromString(text, "image/svg+xml");
     const root = doc.documentElement;
     if (root.nodeName !== "svg") { view.textContent = "not an SVG"; return; }
-    for (const s of root.querySelectorAll("script")) s.remove();  // plan files are ours, but stay safe
+    // Plan files are ours, but they carry design names: keep them inert all the same.
+    for (const s of root.querySelectorAll("script, foreignObject, iframe")) s.remove();
+    for (const n of root.querySelectorAll("*")) for (const a of [...n.attributes]) {
+      if (/^on/i.test(a.name) || (/href$/i.test(a.name) && /^\s*javascript:/i.test(a.value))) n.removeAttribute(a.name);
+    }
     view.replaceChildren(document.importNode(root, true));
   };
   sel.onchange = show;
@@ -660,6 +914,7 @@ function main() {
   $("draw-design").addEventListener("change", renderDrawing);
   $("draw-mode").addEventListener("change", renderDrawing);
   $("plot-crease").addEventListener("change", renderPlot);
+  $("plot-exec").addEventListener("change", renderPlot);
   loadSamples();
   loadDesigns();
   loadPlans();
