@@ -76,7 +76,7 @@ DEFAULT_CLEARANCE = 0.05
 #: Largest clearance the port layout leaves room for.
 MAX_CLEARANCE = 0.09
 #: Fractions along a tile edge where traces may cross it (the lanes of a hinge).
-LANES = (0.3, 0.5, 0.7)
+LANES = (0.26, 0.42, 0.58, 0.74)
 #: Thread holes (docs/design.md §3.6): at ``corner + HOLE_INSET · (centroid − corner)``.
 HOLE_INSET = 0.3
 HOLE_RADIUS = 0.045
@@ -264,7 +264,8 @@ def _routing_graph(nx: int, ny: int, c: float, holes: bool) -> RoutingGraph:
     intra_id = intra_id.reshape(F, P)
     cross_id = N + int(keep.sum()) + np.arange(int(c_ok.sum()))
     cross_local = np.full((F, 3 * nl), -1, dtype=np.int64)  # crossing element at local port slot
-    cross_other = np.zeros((F, 3 * nl, 2))
+    # The port across each edge (also where there is none, so that every tile has the same local geometry).
+    cross_other = (ports - 2 * c * inward[:, :, None, :]).reshape(F, 3 * nl, 2)
     for uu, vv, cid in zip((cu[c_ok], cv[c_ok]), (cv[c_ok], cu[c_ok]), (cross_id, cross_id)):
         cross_local[uu // _NL, uu % _NL] = cid
         cross_other[uu // _NL, uu % _NL] = flat_xy[vv]
@@ -274,9 +275,14 @@ def _routing_graph(nx: int, ny: int, c: float, holes: bool) -> RoutingGraph:
     ea = np.concatenate([xy, pa, xy[:, : 3 * nl]], axis=1)  # (F, E, 2) element start
     eb = np.concatenate([xy, pb, cross_other], axis=1)  # element end
     li, lj = np.triu_indices(E)
-    dist = segment_distance(ea[:, li], eb[:, li], ea[:, lj], eb[:, lj])  # (F, pairs)
+    # Tiles are congruent: those with the right angle at the same corner and the same lane
+    # direction on each edge have the same local pattern, computed once per class.
+    right = np.argmax(np.abs(np.einsum("fki,fki->fk", np.roll(A, -1, 1) - A, np.roll(A, 1, 1) - A)) < 1e-9, axis=1)
+    cls_key = right * 8 + (lo_first * [1, 2, 4]).sum(axis=1)
+    keys, rep, cls = np.unique(cls_key, return_index=True, return_inverse=True)
+    dist = segment_distance(ea[rep][:, li], eb[rep][:, li], ea[rep][:, lj], eb[rep][:, lj])  # (classes, pairs)
     gi, gj = ids[:, li], ids[:, lj]
-    hit = (dist < c - 1e-9) & (gi >= 0) & (gj >= 0)
+    hit = (dist < c - 1e-9)[cls.ravel()] & (gi >= 0) & (gj >= 0)
     rows, cols = gi[hit], gj[hit]
     M = sparse.coo_matrix((np.ones(len(rows), np.int8), (rows, cols)), shape=(N + S, N + S)).tocsr()
     M = ((M + M.T) > 0).astype(np.int8).tocsr()
@@ -420,7 +426,7 @@ def _check_params(layers, connector, clearance):
     if not 0 < clearance <= MAX_CLEARANCE:
         raise WiringError(
             f"clearance = {clearance:g} lattice units is outside (0, {MAX_CLEARANCE:g}]: the lanes of a hinge "
-            "are 0.2 apart", "clearance")
+            "are 0.16 apart", "clearance")
     return layers, connector, clearance
 
 
@@ -606,13 +612,17 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
     pres = PRESSURE[0]
     order = sorted(range(n_nets), key=lambda i: -len(nets[i]["terminals"]))
     todo = list(order)
+    rng = np.random.default_rng(0)
     conflicted: set = set()
     rounds = 0
+    occ = np.zeros(NEL)  # per element: other nets' elements in conflict with it, kept incrementally
+    els: dict[int, np.ndarray] = {}
+    C = lay.conflicts
     for rounds in range(1, max_rounds + 1):
         for i in todo:
-            use[:, i] = 0
-            other = use.sum(axis=1)
-            occ = lay.conflicts @ other
+            if i in els:
+                use[els[i], i] = 0
+                occ -= np.asarray(C[els[i]].sum(axis=0)).ravel()
             occ_e = np.where(lay.elem >= 0, occ[np.maximum(lay.elem, 0)], 0) + occ[lay.u_elem] + occ[lay.v_elem]
             h_e = np.where(lay.elem >= 0, hist[np.maximum(lay.elem, 0)], 0) + hist[lay.u_elem] + hist[lay.v_elem]
             cost = (lay.length + _DELTA) * (1.0 + h_e) * (1.0 + pres * occ_e)
@@ -625,8 +635,10 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
                 return _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, False, tuple(problems), rounds)
             routes[i] = r
             nodes, edges, _, _ = r
-            el = np.concatenate([lay.node_elem(nodes), lay.elem[edges][lay.elem[edges] >= 0]])
+            el = np.unique(np.concatenate([lay.node_elem(nodes), lay.elem[edges][lay.elem[edges] >= 0]]))
             use[el, i] = 1
+            els[i] = el
+            occ += np.asarray(C[el].sum(axis=0)).ravel()
         # Conflicts: elements used by one net and conflicting with another's.
         total = use.sum(axis=1)
         occ = lay.conflicts @ total
@@ -637,7 +649,9 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
             return _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, True, (), rounds)
         hist[bad.any(axis=1)] += HISTORY
         pres *= PRESSURE[1]
+        # Re-route the nets in conflict, in a new order each round (breaks oscillations).
         todo = [i for i in order if i in conflicted]
+        rng.shuffle(todo)
     names = sorted(nets[i]["id"] for i in conflicted)
     problems.append({
         "nets": names, "group": None,
