@@ -85,6 +85,10 @@ class Box:
     follows the corner going counter-clockwise round the base, "cw" against the other one.
     docs/design.md §3.2 (d): a flap tucked inside sweeps through the walls on the way when it is as tall as
     the base is wide; fold tall boxes with their flaps outside.
+
+    ``tuck``: a flap taller than the wall it lies against is wide reaches past that wall's far
+    edge (a fin); with ``tuck`` its part beyond the edge folds back over the flap (±180°, both
+    layers), so the flap lies within its wall. Only for flaps inside or outside.
     """
 
     base: tuple[int, int, int, int]
@@ -92,6 +96,7 @@ class Box:
     flaps: str = "inside"
     walls: str = "up"
     turn: str = "ccw"
+    tuck: bool = False
 
 
 Operation = Fold | Pleat | Box
@@ -369,6 +374,15 @@ def box_creases(op: Box, where: str = "box") -> list[tuple[tuple[int, int], tupl
         out.append((*quarter_side, 90.0 * w))
         out.append((*flat_side, 180.0 * w * s))
         out.append(((cx, cy), far, -180.0 * w * s))
+        # The wall the flap lies against runs from the corner edge away from the corner square,
+        # along -a (flat side b) or -b (flat side a); its width is the base's extent that way.
+        width = (x1 - x0 if a[1] == 0 else y1 - y0) if flat_side is side_b else (x1 - x0 if b[1] == 0 else y1 - y0)
+        if op.tuck and h > width:
+            # Each half of the flap creased at distance `width` from the corner edge (the half on
+            # side a measured along b and vice versa); the two creases meet on the diagonal.
+            knee = (cx + width * (a[0] + b[0]), cy + width * (a[1] + b[1]))
+            out.append((knee, (knee[0] + (h - width) * a[0], knee[1] + (h - width) * a[1]), 180.0 * w * s))
+            out.append((knee, (knee[0] + (h - width) * b[0], knee[1] + (h - width) * b[1]), -180.0 * w * s))
     return out
 
 

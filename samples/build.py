@@ -45,35 +45,36 @@ RECIPES = {
     "cup": (
         8,
         8,
-        [Box((3, 3, 5, 5), 3, flaps="outside")],
+        [Box((3, 3, 5, 5), 3, flaps="outside", tuck=True)],
         "A cup that holds water: a 2 × 2 base and four walls three units high, closed at every "
         "corner by the corner square folded into a two-layer flap. The flaps are taller than the "
         "base is wide, so they fold against the outside of the walls (diagonal +180°, hinge "
         "−180°); tucked inside they would sweep through the walls on the way (docs/design.md §3.2 (d)). "
-        "Each flap reaches one unit past its wall, like a small fin.",
-        (35, -50),
+        "A flap three units long would reach one unit past its two-unit wall, so that last unit "
+        "folds back over the flap (both layers, ±180°, along the wall's far edge): every flap "
+        "lies flat on the outside of its wall, and the cup is a clean 2 × 2 × 3 box.",
+        (30, -55),
     ),
     "table": (
         8,
         8,
         [
-            Fold((8, 1), (0, 1), -180.0),
-            Fold((0, 7), (8, 7), -180.0),
-            Fold((1, 0), (1, 8), -180.0),
-            Fold((7, 8), (7, 0), -180.0),
-            Fold((3, 1), (1, 3), -90.0),
-            Fold((7, 3), (5, 1), -90.0),
-            Fold((5, 7), (7, 5), -90.0),
-            Fold((1, 5), (3, 7), -90.0),
+            Fold((0, 4), (8, 4), -180.0),
+            Fold((2, 0), (2, 8), -180.0),
+            Fold((6, 8), (6, 0), -180.0),
+            Fold((4, 2), (2, 0), -90.0, only=(0, 0, 2, 8)),
+            Fold((2, 4), (4, 2), -90.0, only=(0, 0, 2, 8)),
+            Fold((6, 0), (4, 2), -90.0, only=(6, 0, 8, 8)),
+            Fold((4, 2), (6, 4), -90.0, only=(6, 0, 8, 8)),
         ],
-        "A four-legged table. The four edge strips of the sheet fold under (simple folds of the "
-        "whole stack, −180°), leaving a flat 6 × 6 top with doubled edges; then each corner of the "
-        "top folds straight down (−90°) along the 45° line that cuts two units off both edges, "
-        "through every layer there, into a triangular leg. The four legs stand apart at the corners, two units "
-        "of open edge between neighbours, and their tips — the four corners of the folded top — "
-        "reach one floor plane √2 below it. Nothing else hangs under the top: a low, four-legged "
-        "coffee table.",
-        (22, -60),
+        "A table on four legs. The sheet folds in half under itself (y = 4, −180°), then its "
+        "two ends fold under along x = 2 and x = 6: a flat 4 × 4 top, the two-layer end flaps "
+        "lying under it and joined to it only along those two lines. Each end flap's two free "
+        "corners (the sheet's corners, and the middles of its side edges, doubled) fold straight "
+        "down on their own (`only`, −90°) along the 45° lines from the top's corners to its "
+        "centre, into four triangular legs whose tips stand on one floor √2 below the top, one "
+        "unit in from both edges at every corner. Nothing else hangs under the top.",
+        (10, -60),
     ),
     "boat": (
         8,
@@ -150,24 +151,71 @@ RECIPES = {
 
 
 def build(name: str):
+    """The sample ``name`` from its recipe, with its root tile (planner.samples.SAMPLE_ROOTS)."""
+    import dataclasses
+
+    from planner.samples import SAMPLE_ROOTS, root_tile
+
     nx, ny, ops, description, _ = RECIPES[name]
-    return author(name, nx, ny, ops, description)
+    design = author(name, nx, ny, ops, description)
+    return dataclasses.replace(design, root=root_tile(design.sheet, SAMPLE_ROOTS[name]))
 
 
 def main(argv: list[str]) -> int:
+    """``python samples/build.py [--images] [NAME ...]``: write the named samples (default all)."""
     from planner.formats.design_json import write_design_json
 
     images = "--images" in argv
-    for name in RECIPES:
+    names = [a for a in argv if not a.startswith("--")] or list(RECIPES)
+    for name in names:
         design = build(name)
         (HERE / f"{name}.json").write_text(write_design_json(design), encoding="utf-8")
         print(f"samples/{name}.json: {len(design.creases)} creased hinges")
     if images:
-        write_images()
+        write_images(names)
     return 0
 
 
-def write_images() -> None:
+def measure(name: str) -> dict:
+    """Creases, phases, continuous plan time (s) and whether the phased plan executes
+    (docs/design.md §3.2, §3.3, §3.9) for one sample."""
+    import time
+
+    from planner.continuous import continuous_plan
+    from planner.discrete import phase_plan
+    from planner.execution import commands_of, simulate_execution
+    from planner.samples import load_sample
+
+    design = load_sample(name)
+    t = time.perf_counter()
+    motion = continuous_plan(design)
+    seconds = time.perf_counter() - t
+    phases = phase_plan(motion)
+    execution = simulate_execution(design, commands_of(phases))
+    return {"creases": len(design.creases), "phases": len(phases.phases), "seconds": seconds,
+            "reached": execution.reached}
+
+
+def measured_table() -> list[str]:
+    """docs/samples.md's table: one row per sample, as :func:`measure` finds it on this machine."""
+    rows = [
+        "Measured by `python samples/build.py --images` (2 shared cores): continuous plan time, the "
+        "phases of its discrete plan, and whether the execution simulator reaches the design when "
+        "it runs those phases (`simulate_execution(design, commands_of(phase_plan(motion)))`).",
+        "",
+        "| sample | creases | phases | continuous plan | executes |",
+        "|---|---|---|---|---|",
+    ]
+    for name in RECIPES:
+        m = measure(name)
+        rows.append(f"| `{name}` | {m['creases']} | {m['phases']} | {m['seconds']:.2f} s | "
+                    f"{'yes' if m['reached'] else 'no'} |")
+        print(rows[-1])
+    return rows
+
+
+def write_images(names: list[str] | None = None) -> None:
+    """Pictures of the named samples (default all) and docs/samples.md (always every sample)."""
     from planner.folded_state import folded_state
     from planner.render import render_png
     from planner.samples import load_sample
@@ -181,13 +229,17 @@ def write_images() -> None:
         "every crease at ±90° or ±180°, and folds to a closed state (residual ≤ 1e-9) with no two "
         "tiles crossing, and the project's continuous planner (`planner/continuous.py`) finds a rigid "
         "motion from flat to each. Pictures are rendered by `planner/render.py`: the sheet's top "
-        "side warm, its bottom side grey-blue, mountains red, valleys blue.",
+        "side paper white, its bottom side grey-green, mountains red, valleys blue.",
+        "",
+        *measured_table(),
         "",
     ]
     for name, (nx, ny, ops, description, view) in RECIPES.items():
         design = load_sample(name)
         state = folded_state(design)
-        render_png(state, ROOT / "docs" / "img" / f"{name}.png", title=f"{name} ({nx} × {ny})", view=view)
+        if names is None or name in names:
+            render_png(state, ROOT / "docs" / "img" / f"{name}.png", title=f"{name} ({nx} × {ny})", view=view)
+            print(f"docs/img/{name}.png")
         recipe = ", ".join(f"`{op!r}`" for op in ops)
         lines += [
             f"## {name}",
@@ -200,7 +252,6 @@ def write_images() -> None:
             f"{state.max_closure:.1e}. Recipe: {recipe}.",
             "",
         ]
-        print(f"docs/img/{name}.png")
     (ROOT / "docs" / "samples.md").write_text("\n".join(lines), encoding="utf-8")
     print("docs/samples.md")
 

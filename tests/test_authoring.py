@@ -204,6 +204,27 @@ def test_box_with_material_beyond_a_wall_continues_the_wall_like_a_trunk():
     assert np.allclose(trunk[..., 2], -1)  # lies on the floor, one unit below the top
 
 
+@pytest.mark.parametrize("turn", ["ccw", "cw"])
+def test_box_tuck_folds_a_flap_taller_than_its_wall_back_within_the_wall(turn):
+    # A 2 × 2 base with walls 3 high: each 3-unit flap reaches one unit past its 2-unit wall;
+    # tucked, that unit folds back over the flap (both layers, ±180° on the lines at distance
+    # 2 from the corner edge), and the box ends exactly at its walls.
+    plain = author("cup", 8, 8, [Box((3, 3, 5, 5), 3, flaps="outside", turn=turn)])
+    d = author("cup", 8, 8, [Box((3, 3, 5, 5), 3, flaps="outside", turn=turn, tuck=True)])
+    new = np.flatnonzero(d.fold_angles != plain.fold_angles)
+    assert len(new) == 8 and np.all(plain.fold_angles[new] == 0) and set(np.abs(d.fold_angles[new])) == {180.0}
+    assert abs(angle_at(d, (0, 1), (1, 1))) == abs(angle_at(d, (1, 0), (1, 1))) == 180  # corner (3, 3)
+    st = folded_state(d, root=2 * (3 * 8 + 3))
+    assert st.max_closure < 1e-12
+    V = st.vertices_coords
+    assert np.allclose(V.min(axis=0), [3, 3, 0]) and np.allclose(V.max(axis=0), [5, 5, 3])
+    V0 = folded_state(plain, root=2 * (3 * 8 + 3)).vertices_coords
+    assert np.ptp(V0[:, :2], axis=0).max() > 2 + 1e-9  # untucked, the flaps stick out as fins
+    # A flap no taller than its wall has nothing to tuck.
+    assert np.array_equal(author("t", 8, 8, [Box((2, 2, 6, 6), 2, tuck=True)]).fold_angles,
+                          author("t", 8, 8, [Box((2, 2, 6, 6), 2)]).fold_angles)
+
+
 def test_box_creases_count():
     cr = box_creases(Box((2, 2, 6, 6), 2))
     assert len(cr) == 4 + 4 * 3

@@ -92,6 +92,18 @@ def test_sample_names_and_files():
     assert set(SAMPLE_ROOTS) == set(NAMES)
 
 
+@pytest.mark.parametrize("name", [n for n in NAMES if n != "boat"])
+def test_sample_file_names_its_root_tile(name):
+    """samples/build.py writes the root into the file (docs/design.md §4), the tile SAMPLE_ROOTS names."""
+    import json
+
+    doc = json.loads((SAMPLES_DIR / f"{name}.json").read_text(encoding="utf-8"))
+    d = load_sample(name)
+    i, j, k = SAMPLE_ROOTS[name]
+    assert "root" in doc and d.root == 2 * (i * d.sheet.ny + j) + k
+    assert sorted(map(tuple, doc["root"])) == sorted(map(tuple, d.root_corners))
+
+
 def test_unknown_sample_is_a_format_error_listing_the_samples():
     with pytest.raises(FormatError) as e:
         load_sample("giraffe")
@@ -185,7 +197,7 @@ def test_tray8_is_the_tray_at_twice_the_scale():
     assert_holds_water(state_of("tray8"), 2, 2, 6, 6, 2)
 
 
-def test_cup_holds_water_with_walls_three_high_and_flaps_outside():
+def test_cup_holds_water_with_walls_three_high_and_flaps_flat_on_them():
     st = state_of("cup")
     assert_holds_water(st, 3, 3, 5, 5, 3)
     # Every wall is vertical: the tiles off the base stand in the planes x, y ∈ {3, 5}.
@@ -193,10 +205,20 @@ def test_cup_holds_water_with_walls_three_high_and_flaps_outside():
     off = np.abs(F[..., 2]).max(axis=1) > TOL
     planar = [np.abs(F[off][..., ax] - c).max(axis=1) < TOL for ax in (0, 1) for c in (3, 5)]
     assert np.logical_or.reduce(planar).all()
-    # Corner flaps (corner squares) lie outside the walls, never inside the cup.
+    # Nothing reaches past the walls: the cup is exactly the 2 × 2 × 3 box (no fins).
+    V = st.vertices_coords
+    assert np.allclose(V.min(axis=0), [3, 3, 0]) and np.allclose(V.max(axis=0), [5, 5, 3])
+    # Corner flaps (corner squares) lie flat in the plane of one wall each, outside the cup,
+    # never inside it; each wall carries the flap of one corner.
+    walls = []
     for sq in [(0, 0, 3, 3), (5, 0, 8, 3), (5, 5, 8, 8), (0, 5, 3, 8)]:
-        c = _tiles(st, *sq).mean(axis=1)
+        T = _tiles(st, *sq)
+        c = T.mean(axis=1)
         assert not ((c[:, 0] > 3) & (c[:, 0] < 5) & (c[:, 1] > 3) & (c[:, 1] < 5)).any()
+        plane = [(ax, v) for ax in (0, 1) for v in (3, 5) if np.abs(T[..., ax] - v).max() < TOL]
+        assert len(plane) == 1, f"corner flap {sq} is not flat against one wall"
+        walls.append(plane[0])
+    assert len(set(walls)) == 4
 
 
 def test_boat_is_a_hull_that_floats():
@@ -230,6 +252,29 @@ def _legs(state, z_below):
     return legs
 
 
+def _hanging_parts(state, z_below):
+    """Tiles reaching below ``z_below``, grouped by the 3-D points below ``z_below`` they share
+    (coincident layers count as one part; parts touching only higher up are apart)."""
+    F = state.faces_coords
+    low = np.flatnonzero(F[..., 2].min(axis=1) < z_below)
+    keys = {f: {tuple(p) for p in np.round(F[f], 6).tolist() if p[2] < z_below} for f in low}
+    parts, seen = [], set()
+    for f in low:
+        if f in seen:
+            continue
+        group, todo = [], [f]
+        seen.add(f)
+        while todo:
+            g = todo.pop()
+            group.append(g)
+            for h in low:
+                if h not in seen and keys[g] & keys[h]:
+                    seen.add(h)
+                    todo.append(h)
+        parts.append(np.array(sorted(group)))
+    return parts
+
+
 def _feet(state):
     """Distinct 3-D points at the lowest height (the feet), as (n, 3)."""
     V = state.vertices_coords
@@ -237,35 +282,41 @@ def _feet(state):
     return np.unique(np.round(low, 9), axis=0)
 
 
-def test_table_has_a_flat_top_and_four_separate_legs_on_one_floor():
+def test_table_stands_on_four_legs_under_a_flat_top():
     st = state_of("table")
+    s = st.design.sheet
     F, z = st.faces_coords, st.faces_coords[..., 2]
-    assert z.max() < TOL  # nothing rises above the top
-    assert np.abs(_tiles(st, 2, 2, 6, 6)[..., 2]).max() < TOL
-    assert covered(_grid((2, 2, 0), (4, 0, 0), (0, 4, 0)), F).all(), "the top has a hole"
-    # Four feet on one floor: a corner triangle with legs 2 hangs its altitude, √2, below its
-    # hinge, its tip under the hinge's midpoint — here the corners of the square [2, 6]².
-    feet = _feet(st)
-    assert abs(z.min() + np.sqrt(2)) < TOL
-    assert np.allclose(sorted(map(tuple, feet[:, :2])), [(2, 2), (2, 6), (6, 2), (6, 6)], atol=1e-9)
-    # Everything below the top belongs to one of four legs, each a vertical panel in a 45°
-    # plane through its corner; neighbouring legs are two units apart at the top edge.
-    legs = _legs(st, -1e-6)
+    n = st.tile_rotations[:, :, 2]
+    # The top: the sheet's [2, 6] × [0, 4] (never moved, the root among it), every tile at z = 0
+    # and horizontal; covered without holes; nothing rises above it.
+    top = _tiles(st, 2, 0, 6, 4)
+    c = s.vertices_coords[s.faces_vertices].mean(axis=1)
+    in_top = (c[:, 0] > 2) & (c[:, 0] < 6) & (c[:, 1] > 0) & (c[:, 1] < 4)
+    assert np.abs(top[..., 2]).max() < TOL and np.allclose(np.abs(n[in_top, 2]), 1)
+    assert z.max() < TOL
+    assert covered(_grid((2, 0, 0), (4, 0, 0), (0, 4, 0)), F).all(), "the top has a hole"
+    V = st.vertices_coords
+    assert np.allclose(V.min(axis=0)[:2], [2, 0]) and np.allclose(V.max(axis=0)[:2], [6, 4])
+    # Four legs: everything below the top is one of four vertical panels, one per quarter of
+    # the top, each reaching down to one floor √2 below it at a single foot.
+    legs = _hanging_parts(st, -1e-6)
     assert len(legs) == 4
-    boxes = []
+    feet = []
     for leg in legs:
         P = F[leg].reshape(-1, 3)
-        n = st.tile_rotations[leg][:, :, 2]
-        assert np.abs(n[:, 2]).max() < 1e-9  # vertical
-        foot = P[np.argmin(P[:, 2])]
-        assert abs(foot[2] + np.sqrt(2)) < TOL and np.abs(P[:, 2]).max() > -TOL
-        boxes.append((P[:, :2].min(axis=0), P[:, :2].max(axis=0)))
-    for (lo1, hi1), (lo2, hi2) in itertools.combinations(boxes, 2):
-        gap = np.maximum(lo2 - hi1, lo1 - hi2).max()
-        assert gap > 2 - TOL, "two legs closer than two units"
-    # No tile hangs under the middle of the top.
-    mid = (F[..., 0] > 3 + TOL) & (F[..., 0] < 5 - TOL) & (F[..., 1] > 3 + TOL) & (F[..., 1] < 5 - TOL)
-    assert not (mid & (z < -TOL)).any()
+        assert np.abs(n[leg][:, 2]).max() < 1e-9  # vertical
+        low = P[np.abs(P[:, 2] - P[:, 2].min()) < TOL]
+        assert np.ptp(low[:, :2], axis=0).max() < TOL, "a leg ends in more than one foot"
+        feet.append(low[0])
+    feet = np.array(feet)
+    assert np.allclose(feet[:, 2], -np.sqrt(2)) and abs(z.min() + np.sqrt(2)) < TOL  # one floor
+    assert np.allclose(sorted(map(tuple, feet[:, :2])), [(3, 1), (3, 3), (5, 1), (5, 3)], atol=1e-9)
+    # Each leg hangs from a top corner: its upper edge runs from that corner to the centre.
+    corners = {(2, 0), (2, 4), (6, 0), (6, 4)}
+    for leg in legs:
+        P = F[leg].reshape(-1, 3)
+        hinge = {tuple(np.round(p[:2], 9)) for p in P if abs(p[2]) < TOL}
+        assert (4, 2) in hinge and len(hinge & corners) == 1
 
 
 def test_bench_has_a_flat_seat_a_back_and_legs_on_one_floor():
@@ -283,6 +334,12 @@ def test_bench_has_a_flat_seat_a_back_and_legs_on_one_floor():
     seat_x = (seat[..., 0].min(), seat[..., 0].max())
     assert np.allclose(back[..., 0], seat_x[1]) and np.allclose(rear[..., 0], seat_x[1])
     assert np.allclose(front[..., 0], seat_x[0])
+    # Seat horizontal, back and legs vertical (tile normals).
+    s = st.design.sheet
+    c = s.vertices_coords[s.faces_vertices].mean(axis=1)
+    n = st.tile_rotations[:, :, 2]
+    assert np.allclose(np.abs(n[(c[:, 0] > 1) & (c[:, 0] < 3), 2]), 1)
+    assert np.abs(n[(c[:, 0] < 1) | (c[:, 0] > 3), 2]).max() < 1e-9
 
 
 def test_airplane_has_level_wings_on_both_sides_of_a_fuselage_below():
@@ -346,14 +403,21 @@ def test_elephant_stands_on_four_legs_and_has_a_trunk():
     assert head.size and np.allclose(head[..., 0], 6)
 
 
-@pytest.mark.parametrize("name", ["tray", "bench", "airplane", "table", "elephant"])
-def test_a_rigid_motion_from_flat_reaches_the_sample(name):
+@pytest.mark.parametrize("name", ["tray", "tray8", "cup", "table", "bench", "airplane", "elephant"])
+def test_sample_plans_and_its_phased_plan_executes(name):
     """Built from safe blocks, so the continuous planner finds a motion (with its penetration
-    checks). The others plan too (tests/test_continuous.py; boat takes longer, so not here)."""
+    checks), and the execution simulator reaches the design running the discrete plan's phases
+    (docs/design.md §3.2, §3.3, §3.9). The boat is not here: its phased plan does not execute
+    yet (docs/samples.md)."""
     continuous = pytest.importorskip("planner.continuous")
+    from planner.discrete import phase_plan
+    from planner.execution import commands_of, simulate_execution
+
     d = load_sample(name)
     m = continuous.continuous_plan(d)
     assert np.allclose(m.fold_angles[0], 0) and np.allclose(m.fold_angles[-1], d.fold_angles)
+    ex = simulate_execution(d, commands_of(phase_plan(m)))
+    assert ex.reached, ex.first_failure and ex.first_failure.reason
 
 
 def test_render_png_draws_both_sides_and_creases(tmp_path):
