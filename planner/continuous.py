@@ -49,6 +49,7 @@ from scipy.linalg.lapack import dgesv as _gesv
 
 from .design import Design
 from .errors import PlanningError
+from .families import simple_fold_design  # noqa: F401  (re-exported: test material used to live here)
 from .folded_state import folded_state, rotations, tile_transforms
 from .motion import Motion
 from .sheet import Sheet
@@ -542,6 +543,63 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     return groups
 
 
+def _crease_directions(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(n, 3) unit world directions of the directed creases ``u → v`` of ``edges`` at a state."""
+    sheet = design.sheet
+    R, t = tile_transforms(sheet, fold_angles_rad, design.root_tile)
+    ev = sheet.edges_vertices[edges]
+    f = sheet.edges_faces[edges, 0]
+    flat = np.zeros((sheet.num_vertices, 3))
+    flat[:, :2] = sheet.vertices_coords
+    d = np.einsum("nij,nj->ni", R[f], flat[ev[:, 1]] - flat[ev[:, 0]])
+    return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _edge_point(sheet: Sheet, fc: np.ndarray, e: int) -> np.ndarray:
+    """World position of edge ``e``'s first vertex, from its left tile's corners ``fc``."""
+    f = sheet.edges_faces[e, 0]
+    k = int(np.flatnonzero(sheet.faces_vertices[f] == sheet.edges_vertices[e, 0])[0])
+    return fc[f, k]
+
+
+@dataclass(frozen=True, eq=False)
+class Release:
+    """One release decision at a stuck state (docs/design.md §3.2 (c)).
+
+    ``creases`` are the held creases given back to the flow. With ``delta`` (E,) radians it is a
+    *rigid release* instead: the tiles ``moving`` turn as one rigid body about the folded line
+    the creases lie on, so the path is the straight segment ``rho + t · delta``, t ∈ [0, 1]
+    (every crease on the cut goes from ±180° to 0°, all others stay).
+    """
+
+    creases: np.ndarray
+    delta: np.ndarray | None = None
+    moving: np.ndarray | None = None
+    supporting: bool = False  # the flat image lies on one side of the line
+    largest: bool = False  # the largest set that can turn about the line
+
+    @property
+    def rigid(self) -> bool:
+        return self.delta is not None
+
+
+@dataclass
+class Decision:
+    """A stuck state of the unfolding where a release is chosen (one level of the depth-first
+    search of docs/design.md §3.2 (c)): the path length and state there, the layer order up to
+    it, the candidates in the order they are tried, the next one to try and why the others
+    were refused."""
+
+    start: int
+    rho: np.ndarray
+    free: np.ndarray
+    order: object  # collision.LayerOrder
+    candidates: list
+    next: int = 0
+    reasons: list = field(default_factory=list)
+    key: bytes = b""
+
+
 @dataclass
 class _Planner:
     design: Design
@@ -549,12 +607,17 @@ class _Planner:
     lookahead_steps: int
     max_steps: int
     progress: Callable[[float], None] | None
-    max_backtracks: int = 64
+    max_backtracks: int = 400
     segments: bool = True
     max_stalls: int = 20
     time_limit: float = 120.0
+    rigid: bool = True
     releases: list = field(default_factory=list)
     backtracks: int = 0
+    rigid_releases: int = 0
+    max_closure_unions: int = 8
+    reached: tuple | None = None  # (rho, free) of the least-energy stuck state seen
+    _best: float = 0.0
 
     def energy(self, rho):
         return float((rho[self.flow.creases] ** 2).sum())
@@ -584,21 +647,163 @@ class _Planner:
         ):
             return None, "no progress"
         fc = _faces(self.design, r)
-        sheet = self.design.sheet
+        bad = self._crossing(fc)
+        if bad is not None:
+            return None, bad
+        o = order.copy()
+        bad = self._layers(o, fc)
+        if bad is not None:
+            return None, bad
+        return (states, f, o), "ok"
+
+    def _crossing(self, fc):
         from .collision import penetrating_pairs, tile_label
 
+        sheet = self.design.sheet
         hit = penetrating_pairs(sheet, fc, facets=_walk(self.design).label)
         if len(hit):
             a, b = (int(x) for x in hit[0])
-            return None, f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
-        o = order.copy()
-        bad = o.update(fc)
-        if bad is not None:
-            return None, f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
-        return (states, f, o), "ok"
+            return f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
+        return None
 
-    def candidates(self, rho, held):
-        """Held creases to try releasing: folded lines, simplest cut first, then all of them.
+    def _layers(self, order, fc):
+        from .collision import tile_label
+
+        bad = order.update(fc)
+        if bad is not None:
+            sheet = self.design.sheet
+            return f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
+        return None
+
+    def try_rigid(self, rho, free, cand: Release, order):
+        """The rigid release ``cand`` from a flat state: sampled at the flow's step; checked for
+        crossing tiles and the layer order at its first and last samples.
+
+        From a flat state (every crease at 0 or ±180°) every tile lies in one plane; the moving
+        tiles leave it about a line of that plane and come back to it only at the end, so tiles
+        can meet each other's interiors only while they leave (the first samples) and when they
+        land (the last ones): the checks there decide the whole segment (docs/design.md §3.2 (c)).
+        """
+        n = max(int(math.ceil(_PI / self.flow.max_step)), 2)
+        t = np.arange(1, n + 1) / n
+        states = rho[None] + t[:, None] * cand.delta[None]
+        states[-1][cand.creases] = 0.0
+        if closure_error_batch(self.flow.system.compact, states[[0, n // 2, -1]]).max(initial=0.0) > 1e-9:
+            return None, "not a rigid motion"
+        o = order.copy()
+        k = min(self.lookahead_steps, n - 2)
+        check = list(range(k)) + [n - 2, n - 1]
+        for i in check:
+            fc = _faces(self.design, states[i])
+            if i in (k - 1, n - 2):
+                bad = self._crossing(fc)
+                if bad is not None:
+                    return None, bad
+            bad = self._layers(o, fc)
+            if bad is not None:
+                return None, bad
+        f = np.union1d(free, cand.creases)
+        return (list(states), f, o), "ok"
+
+    def rigid_candidates(self, rho, held) -> list[Release]:
+        """Rigid releases at a flat state: for each folded line of the held creases, the sets
+        of tiles that can turn about it as one rigid body (docs/design.md §3.2 (c)).
+
+        Cutting the held creases on a line splits the tiles into components; a union of
+        components not holding the root tile turns about the line when every cut crease on its
+        boundary goes from ±180° towards 0 (a crease turning the other way would pass 180°).
+        For each turning direction each cut crease says which of its two components must come
+        along when the other moves: the valid unions are the closed sets of these implications.
+        Candidates are the whole line (every crease on it unfolds: the reverse of one simple
+        fold of the whole stack, when that is a valid cut) and the unions of the closures of
+        single components (all of them up to ``max_closure_unions`` closures, else each closure
+        and their union). The stack's last fold is among them: its line has the whole flat image
+        on one side (a *supporting* line) and its moving layers are a closed set. Order:
+        supporting lines first, the whole line before part of it, more creases, more tiles.
+        """
+        from scipy.sparse.csgraph import breadth_first_order, connected_components
+
+        creases = self.flow.creases
+        a = np.abs(rho[creases])
+        if len(held) == 0 or not ((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all():
+            return []
+        sheet = self.design.sheet
+        h, ef = sheet.hinges, sheet.edges_faces
+        root = self.design.root_tile
+        out, seen = [], set()
+        fc = _faces(self.design, rho)
+        normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
+        normal /= np.linalg.norm(normal)
+        for g in folded_line_groups(self.design, rho, held):
+            keep = h[~np.isin(h, g)]
+            adj = sp.coo_matrix((np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(sheet.num_faces,) * 2)
+            ncomp, comp = connected_components(adj, directed=False)
+            cl, cr = comp[ef[g, 0]], comp[ef[g, 1]]
+            cut = cl != cr
+            if not cut.any():
+                continue
+            g, cl, cr = g[cut], cl[cut], cr[cut]
+            w = _crease_directions(self.design, rho, g)
+            # a line with the whole flat image on one side of it (the last fold of a stack)
+            foot = _edge_point(self.design.sheet, fc, g[0])
+            u = np.cross(normal, w[0])
+            side = (fc.reshape(-1, 3) - foot) @ u
+            supporting = bool(side.min() >= -1e-7 or side.max() <= 1e-7)
+            along = np.sign(w @ w[0])
+            # δ > 0 about w[0]: crease e changes by +along·δ when its left tile moves, −along·δ
+            # when its right tile does; towards 0 needs the change opposite to sign(ρ).
+            left_moves = along * np.sign(rho[g]) < 0
+            croot = comp[root]
+            for sgn in (1.0, -1.0):
+                lm = left_moves if sgn > 0 else ~left_moves
+                # a cut crease forbids its staying side to move without its moving side
+                src = np.where(lm, cr, cl)
+                dst = np.where(lm, cl, cr)
+                sets = []
+                # the whole line: every crease on it unfolds (a simple fold of the whole stack)
+                mv, st = np.where(lm, cl, cr), np.where(lm, cr, cl)
+                if not np.isin(mv, st).any() and croot not in mv:
+                    sets.append(np.unique(mv))
+                # closed sets of the implications: unions of the closures of single components
+                imp = sp.coo_matrix((np.ones(len(src)), (src, dst)), shape=(ncomp, ncomp)).tocsr()
+                closures = []
+                for c in np.unique(np.concatenate([cl, cr])):
+                    if c == croot:
+                        continue
+                    reach = breadth_first_order(imp, c, directed=True, return_predecessors=False)
+                    if croot not in reach:
+                        closures.append(frozenset(reach.tolist()))
+                closures = list(dict.fromkeys(closures))
+                if len(closures) <= self.max_closure_unions:
+                    unions = {frozenset()}
+                    for c in closures:
+                        unions |= {u | c for u in unions}
+                    unions.discard(frozenset())
+                else:
+                    unions = set(closures) | {frozenset().union(*closures)}
+                sets.extend(np.array(sorted(u)) for u in unions)
+                for s in sets:
+                    inb = np.isin(cl, s) != np.isin(cr, s)
+                    bound = g[inb]
+                    if len(bound) == 0:
+                        continue
+                    key = bound.tobytes()
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    delta = np.zeros_like(rho)
+                    delta[bound] = -np.sign(rho[bound]) * _PI
+                    moving = np.flatnonzero(np.isin(comp, s))
+                    out.append(Release(bound, delta, moving, supporting=supporting, largest=bool(inb.all())))
+        # Lines with the whole image on one side first (a stack's last fold is one), the whole
+        # line before part of it (the outermost fold creases every layer on its line), then
+        # more creases, then more tiles.
+        out.sort(key=lambda c: (not c.supporting, not c.largest, -len(c.creases), -len(c.moving), int(c.creases.min())))
+        return out
+
+    def candidates(self, rho, held) -> list[Release]:
+        """Held creases to try releasing: rigid releases first (at a flat state), then folded
+        lines given back to the flow, simplest cut first, then all of them.
 
         A line whose creases cut the tiles into two pieces (one simple fold of a stack) comes
         before one that cuts more pieces (images of several folds that happen to coincide);
@@ -606,6 +811,11 @@ class _Planner:
         """
         from scipy.sparse.csgraph import connected_components
 
+        out = self.rigid_candidates(rho, held) if self.rigid else []
+        if out:
+            # At a flat state the rigid releases are all the motions that unfold one folded
+            # line: giving creases back to the flow there only adds curved detours.
+            return out
         sheet = self.design.sheet
         groups = folded_line_groups(self.design, rho, held)
         h = sheet.hinges
@@ -619,7 +829,7 @@ class _Planner:
             ncomp = connected_components(adj, directed=False)[0]
             scored.append((ncomp, -len(g), int(g.min()), g))
         scored.sort(key=lambda x: x[:3])
-        out = [x[3] for x in scored]
+        flow = [x[3] for x in scored]
         if len(groups) > 1:
             # Box corners: the flap creases must move with the walls they meet, so release the
             # held creases that share a vertex with a crease at an intermediate angle …
@@ -629,11 +839,11 @@ class _Planner:
             touch = np.zeros(sheet.num_vertices, bool)
             touch[sheet.edges_vertices[mid].ravel()] = True
             near = held[touch[sheet.edges_vertices[held]].any(axis=1)]
-            if 0 < len(near) < len(held) and not any(len(g) == len(near) and np.array_equal(g, near) for g in out):
-                out.append(near)
+            if 0 < len(near) < len(held) and not any(len(g) == len(near) and np.array_equal(g, near) for g in flow):
+                flow.append(near)
             # … and, last, all of them.
-            out.append(held)
-        return out
+            flow.append(held)
+        return out + [Release(g) for g in flow]
 
     def run(self, rho: np.ndarray) -> list[np.ndarray]:
         """Unfold with depth-first backtracking over the release decisions at stuck states."""
@@ -651,12 +861,14 @@ class _Planner:
         tracked = 0  # index of the last path sample fed to ``order``
         e0 = max(self.energy(rho), 1e-30)
         best = 0.0
-        frames = []  # decision points: [path length, rho, free, order, candidates, next index, reasons]
+        stack: list[Decision] = []
+        dead: set[bytes] = set()  # held-crease sets searched without success
         first_failure = None
         backtracks = 0
         stalls, stall_free = 0, free
         seg_wait = 0
         t_start = time.perf_counter()
+        self.reached = (rho.copy(), free)
         while True:
             if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
                 # snap the last (nearly flat) sample to exactly flat
@@ -678,6 +890,7 @@ class _Planner:
                 states, free = seg
                 path.extend(states)
                 rho, stalls = path[-1], 0
+                self._report(rho, e0)
                 continue
             res = flow.step(rho, free) if stalls < self.max_stalls else None
             if res is not None:
@@ -691,11 +904,7 @@ class _Planner:
                     stalls = 0
                 rho, free = res
                 path.append(rho)
-                if self.progress is not None:
-                    frac = 1.0 - self.energy(rho) / e0
-                    if frac > best + 0.01:
-                        best = frac
-                        self.progress(min(best, 1.0))
+                self._report(rho, e0)
                 continue
             if stalls:
                 del path[len(path) - stalls :]  # drop the slivers
@@ -706,45 +915,64 @@ class _Planner:
             for k in range(max(tracked + 1, len(path) - 2), len(path)):
                 order.update(_faces(design, path[k]))
             tracked = len(path) - 1
-            cands = self.candidates(rho, held) if len(held) else []
-            frames.append([len(path), rho, free, order, cands, 0, []])
+            key = np.sort(held).tobytes()
+            # a state whose held creases were all tried from before (by another release order)
+            # is not searched again
+            cands = self.candidates(rho, held) if len(held) and key not in dead else []
+            stack.append(Decision(len(path), rho, free, order, cands, key=key))
             while True:
-                fr = frames[-1]
-                n0, r0, f0, o0, cands, i, why = fr
+                dec = stack[-1]
                 done = False
-                while i < len(cands):
-                    out, reason = self.try_release(r0, f0, cands[i], o0)
-                    i += 1
-                    fr[5] = i
+                while dec.next < len(dec.candidates):
+                    cand = dec.candidates[dec.next]
+                    dec.next += 1
+                    if cand.rigid:
+                        out, reason = self.try_rigid(dec.rho, dec.free, cand, dec.order)
+                    else:
+                        out, reason = self.try_release(dec.rho, dec.free, cand.creases, dec.order)
                     if out is not None:
                         states, free, order = out
-                        del path[n0:]
+                        del path[dec.start :]
                         path.extend(states)
                         tracked = len(path) - 1
                         rho, seg_wait = path[-1], 0
-                        self.releases.append(len(cands[i - 1]))
+                        self.releases.append(len(cand.creases))
+                        if cand.rigid:
+                            self.rigid_releases += 1
+                            flow.steps += len(states)
+                            self._report(rho, e0)
                         done = True
                         break
-                    why.append(reason)
+                    dec.reasons.append(reason)
                 if done:
                     break
                 if first_failure is None:
-                    if not cands:
+                    if not dec.candidates:
                         msg = "the flow is stuck with no crease held at ±180°"
                     else:
                         msg = (
                             "no folded line can be unfolded without a step beyond ±180° or crossing tiles "
-                            f"({len(cands)} tried: {', '.join(sorted(set(why)))})"
+                            f"({len(dec.candidates)} tried: {', '.join(sorted(set(dec.reasons)))})"
                         )
-                    first_failure = (r0, f0, msg, np.setdiff1d(creases, f0) if cands else None)
-                frames.pop()
+                    first_failure = (dec.rho, dec.free, msg, np.setdiff1d(creases, dec.free) if dec.candidates else None)
+                if self.energy(dec.rho) < self.energy(self.reached[0]):
+                    self.reached = (dec.rho, dec.free)
+                dead.add(dec.key)
+                stack.pop()
                 backtracks += 1
                 self.backtracks = backtracks
-                if not frames or backtracks > self.max_backtracks:
+                if not stack or backtracks > self.max_backtracks:
                     r, f, msg, blocking = first_failure
                     if backtracks > 1:
                         msg += f"; {backtracks - 1} other release orders tried"
                     self.fail(r, f, msg, blocking=blocking)
+
+    def _report(self, rho, e0):
+        if self.progress is not None:
+            frac = 1.0 - self.energy(rho) / e0
+            if frac > self._best + 0.01:
+                self._best = frac
+                self.progress(min(frac, 1.0))
 
     def fail(self, rho, free, reason, blocking=None):
         sheet = self.design.sheet
@@ -852,11 +1080,13 @@ def _continuous_plan(
     times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
     plan_time = time.perf_counter() - t0
     info = {
-        "strategy": "projected-gradient unfolding (Tachi), ±180° hold, line-by-line release with look-ahead",
+        "method": "unfolding",
+        "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
         "steps": int(flow.steps),
         "newton_iterations": int(flow.newton),
         "releases": list(planner.releases),
         "backtracks": int(planner.backtracks),
+        "rigid_releases": int(planner.rigid_releases),
         "samples": int(len(A)),
         "max_closure": float(closure.max(initial=0.0)),
         "max_step_deg": float(steps.max(initial=0.0)),
@@ -880,61 +1110,6 @@ def _continuous_plan(
     if progress is not None:
         progress(1.0)
     return motion
-
-
-# ----------------------------------------------------------------------------------------------
-# Simple-fold designs (test and benchmark material)
-# ----------------------------------------------------------------------------------------------
-_LINES = {"x": (1.0, 0.0), "y": (0.0, 1.0), "d": (1.0, -1.0), "a": (1.0, 1.0)}
-
-
-def simple_fold_design(name: str, nx: int, ny: int, folds, description: str = "") -> Design:
-    """The design made by folding the whole stack along lines of its folded image in turn.
-
-    ``folds`` is a list of ``(kind, c, angle)``: the line ``x = c`` ("x"), ``y = c`` ("y"),
-    ``x − y = c`` ("d") or ``x + y = c`` ("a") in the current folded image; every layer on the
-    side where the line's left-hand expression exceeds c turns by ``angle`` (+ towards the
-    top of the stack, i.e. a valley seen from a face-up layer). Only the last fold may be
-    other than ±180°. Raises ValueError when a line cuts a tile or folds nothing.
-    """
-    from .sheet import sheet_for
-
-    sheet = sheet_for(nx, ny)
-    fv = sheet.faces_vertices
-    xy = sheet.vertices_coords.astype(float)
-    # per-tile affine isometry of the image plane: p ↦ M p + b, and orientation (+1 face-up)
-    F = sheet.num_faces
-    M = np.broadcast_to(np.eye(2), (F, 2, 2)).copy()
-    b = np.zeros((F, 2))
-    angles = np.zeros(sheet.num_edges)
-    ef = sheet.edges_faces
-    hinge = sheet.edges_is_hinge
-    for n, (kind, c, angle) in enumerate(folds):
-        if n < len(folds) - 1 and abs(angle) != 180:
-            raise ValueError("only the last simple fold may be other than ±180°")
-        a = np.array(_LINES[kind])
-        img = np.einsum("fij,fkj->fki", M, xy[fv]) + b[:, None, :]
-        s = img @ a - c
-        pos, neg = (s > 1e-9).any(axis=1), (s < -1e-9).any(axis=1)
-        if (pos & neg).any():
-            raise ValueError(f"fold {n} ({kind} = {c}) cuts a tile")
-        side = pos  # tiles that move
-        if not side.any() or side.all():
-            raise ValueError(f"fold {n} ({kind} = {c}) folds nothing")
-        e = np.flatnonzero(hinge & (side[np.maximum(ef[:, 0], 0)] != side[np.maximum(ef[:, 1], 0)]))
-        stay = np.where(side[ef[e, 0]], ef[e, 1], ef[e, 0])
-        orient = np.sign(np.linalg.det(M[stay]))
-        angles[e] = angle * orient
-        if abs(angle) == 180:
-            u = a / np.linalg.norm(a)
-            Rf = np.eye(2) - 2 * np.outer(u, u)
-            shift = 2 * c * u / np.linalg.norm(a)
-            M[side] = Rf @ M[side]
-            b[side] = b[side] @ Rf.T + shift
-    return Design.from_creases(
-        name, nx, ny, [(tuple(p), tuple(q), angles[e]) for e in np.flatnonzero(angles) for p, q in [sheet.edge_name(e)]],
-        description,
-    )
 
 
 def sample_coordinates(motion: Motion, k: int) -> np.ndarray:
