@@ -5,6 +5,7 @@ plan.json, and check the embedded viewer rendered the folded sheet (a screenshot
 blank). Needs Debian's /usr/bin/chromium (never ``playwright install``); skipped without it.
 """
 
+import contextlib
 import io
 import json
 import socket
@@ -33,16 +34,15 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
-@pytest.fixture
-def live_app(tmp_path):
+@contextlib.contextmanager
+def _serve(data_dir, viewer):
+    """The app on ``data_dir`` served by uvicorn in a thread; yields its base URL."""
     import uvicorn
 
     from app.server import create_app
-    from app.viewer import Viewer
 
     pytest.importorskip("planner.pipeline")
-    viewer = Viewer(port=0)
-    app = create_app(tmp_path / "data", viewer, workers=1)
+    app = create_app(data_dir, viewer, workers=1)
     port = _free_port()
     server = uvicorn.Server(uvicorn.Config(app, host="127.0.0.1", port=port, log_level="warning"))
     t = threading.Thread(target=server.run, daemon=True)
@@ -51,9 +51,20 @@ def live_app(tmp_path):
     while not server.started:
         assert time.time() - t0 < 30 and t.is_alive(), "server did not start"
         time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}", viewer
-    server.should_exit = True
-    t.join(timeout=15)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        t.join(timeout=15)
+
+
+@pytest.fixture
+def live_app(tmp_path):
+    from app.viewer import Viewer
+
+    viewer = Viewer(port=0)
+    with _serve(tmp_path / "data", viewer) as url:
+        yield url, viewer
 
 
 def _sample_file(tmp_path) -> Path:
@@ -234,3 +245,256 @@ def test_selections_say_what_they_do_and_the_page_fits_every_width(live_app, tmp
             assert errors == []
         finally:
             browser.close()
+
+
+# ------------------------------------------------------------------ failed plans, user motions, execution, wiring
+SHOTS = Path("/tmp/selffold-shots")
+FOLD45 = {"schema": "selffold.design/1", "name": "fold45", "sheet": {"nx": 4, "ny": 4},
+          "creases": [{"from": [0, 2], "to": [4, 2], "angle": 45}]}
+
+
+def _get(url: str):
+    """(status, body) of a GET; 4xx/5xx as their status, not an exception."""
+    import urllib.error
+    import urllib.request
+
+    try:
+        with urllib.request.urlopen(url, timeout=30) as r:
+            return r.status, r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, e.read()
+
+
+def _post(url: str, body=None, files=None):
+    """(status, JSON) of a POST with a JSON body or one multipart file ``(name, bytes)``."""
+    import urllib.error
+    import urllib.request
+
+    headers = {}
+    if files is not None:
+        boundary = "selffoldtestboundary"
+        name, data = files
+        body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{name}\"\r\n"
+                "Content-Type: application/octet-stream\r\n\r\n").encode() + data + f"\r\n--{boundary}--\r\n".encode()
+        headers["content-type"] = f"multipart/form-data; boundary={boundary}"
+    elif body is not None:
+        body = json.dumps(body).encode()
+        headers["content-type"] = "application/json"
+    req = urllib.request.Request(url, data=body or b"", headers=headers, method="POST")
+    try:
+        with urllib.request.urlopen(req, timeout=60) as r:
+            return r.status, json.loads(r.read() or b"null")
+    except urllib.error.HTTPError as e:
+        return e.code, json.loads(e.read() or b"null")
+
+
+def _wait_plan(url: str, pid: str, timeout: float = 300) -> dict:
+    t0 = time.time()
+    while True:
+        status, body = _get(f"{url}/api/plans/{pid}")
+        p = json.loads(body)
+        if p["status"] in ("done", "failed"):
+            return p
+        assert time.time() - t0 < timeout, f"plan {pid} still {p['status']} ({p['stage']}) after {timeout:g} s"
+        time.sleep(0.5)
+
+
+@pytest.fixture(scope="module")
+def served(tmp_path_factory):
+    """One server (no 3-D viewer: the page without its iframe) with a finished plan of airplane +
+    boat + table, shared by the tests below (one real plan, not one per test)."""
+    data = tmp_path_factory.mktemp("served") / "data"
+    with _serve(data, None) as url:
+        status, r = _post(f"{url}/api/plans", {"designs": ["airplane", "boat", "table"]})
+        assert status == 202, r
+        plan = _wait_plan(url, r["id"])
+        assert plan["status"] == "done", plan
+        yield {"url": url, "db": data / "selffold.db", "plan": plan}
+
+
+@pytest.fixture
+def browser():
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        b = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            yield b
+        finally:
+            b.close()
+
+
+def _page(browser, width=1400, height=1000):
+    page = browser.new_page(viewport={"width": width, "height": height}, accept_downloads=True)
+    page.errors = []
+    page.on("pageerror", lambda e: page.errors.append(str(e)))
+    return page
+
+
+def test_failed_plan_is_red_with_its_detail_and_reruns(served, browser):
+    """A failed plan in the list: red, its one-line cause, the full text (escaped, not markup)
+    behind a disclosure, and a re-run button that queues the same request as a new plan."""
+    from app.routers.plans import resolve_design
+    from app.store import Store
+
+    url = served["url"]
+    store = Store(served["db"])
+    try:
+        rec = store.add_plan({"designs": ["tray"], "model": "edge", "objective": "none", "epsilon": 5.0,
+                              "resolved": [resolve_design(store, "tray")]})
+        line = "interrupted: the server stopped while the plan ran <b>re-run it</b>"
+        detail = ("Traceback (most recent call last):\n  File \"planner/pipeline.py\", line 1, in plan\n"
+                  "<img src=x onerror=\"window.__injected = 1\"><script>window.__injected = 2</script>\n"
+                  + "a long line of the traceback " * 40)
+        assert store.fail_plan(rec.id, line, detail)
+    finally:
+        store.close()
+    page = _page(browser)
+    page.goto(url + "/")
+    li = page.locator(f"#plans li[data-plan='{rec.id}'][data-status=failed]")
+    li.wait_for()
+    box = li.locator(".plan-failed")
+    assert box.locator(".error-line").inner_text() == f"failed: {line}"  # as text, tags and all
+    r, g, b = (int(x) for x in box.evaluate("e => getComputedStyle(e).color").strip("rgb()").split(",")[:3])
+    assert r > 100 and r > 2 * g and r > 2 * b, "a failed plan is shown in red"
+    assert not box.locator("pre").is_visible()  # the detail is folded away…
+    box.locator("details.error-detail summary").click()
+    assert box.locator("pre").is_visible()  # …and opens
+    assert box.locator("pre").text_content() == detail
+    assert box.locator("img, script, b").count() == 0 and page.evaluate("() => window.__injected") is None
+    n_before = len(json.loads(_get(f"{url}/api/plans")[1]))
+    box.locator("button.rerun").click()
+    page.wait_for_function("n => document.querySelectorAll('#plans li').length > n", arg=n_before)
+    plans = json.loads(_get(f"{url}/api/plans")[1])
+    new = [p for p in plans if p["id"] not in (rec.id, served["plan"]["id"])]
+    assert len(new) == 1 and new[0]["request"]["names"] == ["tray"]
+    # the re-run is watched like any plan: its live stage, then the finished plan is shown
+    page.wait_for_selector("#results:not([hidden])", timeout=120_000)
+    assert page.inner_text("#plan-id") == new[0]["id"]
+    assert page.locator(f"#plans li[data-plan='{new[0]['id']}'][data-status=done]").count() == 1
+    # the list redrew while the re-run ran; the opened disclosure stayed open
+    assert page.locator(f"#plans li[data-plan='{rec.id}'] details.error-detail").get_attribute("open") is not None
+    assert page.errors == []
+
+
+def test_upload_warnings_and_a_user_motion_attached_refused_and_removed(served, browser, tmp_path):
+    """An upload's warnings show next to the design; a bad motion shows the server's detail word for
+    word (422 and 400); a good one shows its file and frames with a download, plans of the design
+    say they used it, and remove detaches it."""
+    from planner.continuous import continuous_plan
+    from planner.formats import load_design
+    from planner.formats.fold import write_motion_fold
+
+    url = served["url"]
+    page = _page(browser)
+    page.goto(url + "/")
+    page.wait_for_selector("#samples input[value=tray]")
+    _upload(page, "fold45.json", json.dumps(FOLD45))
+    ok = page.locator("#upload-messages li.ok")
+    assert "45°" in ok.locator(".warnings li").first.inner_text()
+    item = page.locator("#designs .design-item[data-item-name=fold45]")
+    assert "45°" in item.locator(".warnings").inner_text()
+    (design,) = [d for d in json.loads(_get(f"{url}/api/designs")[1]) if d["name"] == "fold45"]
+    assert item.locator(".warnings li").all_inner_texts() == design["validation"]["messages"]
+    row = item.locator(".motion-row")
+    assert row.locator("input.motion-input").get_attribute("accept") == ".fold,.csv"
+    # refused: the detail as the API gives it, word for word
+    bad_csv = b"time,(0,2)-(1,2)\n0,0\n1,30\n"
+    for name, data, code in (("bad.csv", bad_csv, 422), ("bad.fold", b"{\n", 400)):
+        status, expect = _post(f"{url}/api/designs/{design['id']}/motion", files=(name, data))
+        assert status == code, expect
+        page.set_input_files(f"#designs .design-item[data-item-name=fold45] input.motion-input",
+                             files=[{"name": name, "mimeType": "text/plain", "buffer": data}])
+        page.wait_for_function("t => { const m = document.querySelector("
+                               "'#designs .design-item[data-item-name=fold45] .motion-msg.err'); "
+                               "return m && m.textContent === t; }", arg=expect["detail"])
+    assert "does not close" in _post(f"{url}/api/designs/{design['id']}/motion", files=("bad.csv", bad_csv))[1]["detail"]
+    assert json.loads(_get(f"{url}/api/designs/{design['id']}")[1])["motion"] is None  # nothing stored
+    # accepted
+    good = write_motion_fold(continuous_plan(load_design_from(FOLD45, tmp_path, load_design)))
+    page.set_input_files("#designs .design-item[data-item-name=fold45] input.motion-input",
+                         files=[{"name": "good.fold", "mimeType": "application/json", "buffer": good.encode()}])
+    page.wait_for_selector("#designs .design-item[data-item-name=fold45] .motion-msg.ok")
+    motion = json.loads(_get(f"{url}/api/designs/{design['id']}/motion")[1])
+    status_text = page.inner_text("#designs .design-item[data-item-name=fold45] .motion-status")
+    assert status_text == f"motion: good.fold ({motion['frames']} frames)"
+    link = page.locator("#designs .design-item[data-item-name=fold45] a.motion-source")
+    assert link.get_attribute("href") == motion["source"]
+    status, body = _get(url + link.get_attribute("href"))
+    assert status == 200 and body == good.encode()
+    # a plan of the design says it used the user motion
+    for cb in page.query_selector_all("#samples input:checked, #designs input:checked"):
+        cb.uncheck()
+    page.check("#designs input[data-name='fold45']")
+    page.select_option("#objective", "none")
+    page.click("#run")
+    page.wait_for_selector("#results:not([hidden])", timeout=120_000)
+    assert "user motion: fold45" in page.inner_text("#plan-summary")
+    pid = page.inner_text("#plan-id")
+    page.wait_for_selector(f"#plans li[data-plan='{pid}'] .user-motions")
+    assert page.inner_text(f"#plans li[data-plan='{pid}'] .user-motions") == "user motion: fold45"
+    # removed
+    page.click("#designs .design-item[data-item-name=fold45] button.motion-remove")
+    page.wait_for_function("() => document.querySelector('#designs .design-item[data-item-name=fold45] .motion-status')"
+                           ".textContent === 'planned motion'")
+    assert _get(f"{url}/api/designs/{design['id']}/motion")[0] == 404
+    assert page.errors == []
+
+
+def load_design_from(doc: dict, tmp_path: Path, load_design):
+    p = tmp_path / f"{doc['name']}.json"
+    p.write_text(json.dumps(doc))
+    return load_design(str(p))
+
+
+def test_finished_plan_executes_with_its_files_wiring_and_fits_420(served, browser):
+    """A finished plan of airplane + boat + table: every design says "executes: yes" with its margins
+    and an execution file that downloads; the Fig. 8 plot overlays the executed angles; the
+    wiring drawing has every trace of plan.json and the fabrication files download; screenshots at
+    1400 and 420 px, and nothing overflows sideways at 420."""
+    url, plan = served["url"], served["plan"]
+    pid = plan["id"]
+    pj = json.loads(_get(f"{url}/api/plans/{pid}/files/plan.json")[1])
+    SHOTS.mkdir(exist_ok=True)
+    for width, height in ((1400, 1000), (420, 860)):
+        page = _page(browser, width, height)
+        page.goto(url + "/")
+        page.click(f"#plans li[data-plan='{pid}'][data-status=done] a")
+        page.wait_for_selector("#results:not([hidden])")
+        page.wait_for_selector("#plot svg")
+        rows = page.locator("#metrics tr.exec")
+        assert rows.count() == 3
+        for k, d in enumerate(plan["design_files"]):
+            row = page.locator(f"#metrics tr.exec[data-design='{d['name']}']")
+            text = row.inner_text()
+            assert d["executable"] is True and "executes: yes" in text
+            m = pj["designs"][k]["execution"]["margin"]
+            assert f"margin: held {m['held']:g}°, compliant {m['compliant']:g}°" in text
+            a = row.locator("a.execution-file")
+            assert a.inner_text() == d["execution"] == pj["designs"][k]["execution"]["file"]
+            status, body = _get(url + a.get_attribute("href"))
+            assert status == 200 and json.loads(body)["file_spec"]
+        view = json.loads(_get(f"{url}/api/plans/{pid}/view?samples=240")[1])
+        n_exec = sum(len(d["creases"]) for d in view["designs"] if d.get("execution"))
+        assert page.locator("#plot polyline.executed-line").count() == n_exec > 0
+        page.uncheck("#plot-exec")
+        assert page.locator("#plot polyline.executed-line").count() == 0
+        page.check("#plot-exec")
+        w = pj.get("wiring")
+        if w:
+            assert page.is_visible("#wiring svg")
+            segs = sum(len(n["segments"]) for n in w["nets"])
+            assert page.locator("#wiring line.trace").count() == segs
+            layer2 = sum(1 for n in w["nets"] for sg in n["segments"] if sg["layer"] > 1)
+            assert page.locator("#wiring line.trace[stroke-dasharray]").count() == layer2
+            assert page.locator("#wiring circle.via").count() == sum(len(n["vias"]) for n in w["nets"])
+            assert page.locator("#wiring rect.pin").count() == len(w["pins"])
+        for name in ("fabrication.svg", "fabrication.dxf", "bom.csv"):
+            if name in plan["files"]:
+                href = page.get_attribute(f"#fabrication a[download='{name}']", "href")
+                assert _get(url + href)[0] == 200
+        sw, iw = page.evaluate("() => [document.documentElement.scrollWidth, innerWidth]")
+        assert sw <= iw, f"{width} px: the plan page is {sw} px wide"
+        page.screenshot(path=str(SHOTS / f"plan-{width}.png"), full_page=True)
+        assert page.errors == []
+        page.close()
