@@ -552,7 +552,12 @@ class _FacetMotion(FacetWalk):
         self.body = np.broadcast_to(np.arange(n), (T, n)).copy()
         if T > 1 and len(fold_h):
             ch = rad[1:, fold_h] != rad[:-1, fold_h]
-            pats, inv = np.unique(ch, axis=0, return_inverse=True)
+            # distinct rows of changed creases (as bytes: np.unique(axis=0) on rows of 10⁵
+            # booleans builds a structured dtype with a field per column)
+            packed = np.packbits(ch, axis=1)
+            seen: dict = {}
+            inv = np.array([seen.setdefault(r.tobytes(), len(seen)) for r in packed], np.int64)
+            pats = ch[np.unique(inv, return_index=True)[1]]  # first row of each pattern, in pattern order
             for p_, row in enumerate(pats):
                 keep = ~row
                 g = coo_matrix((np.ones(int(keep.sum())), (la[keep], lb[keep])), shape=(n, n))
@@ -616,7 +621,8 @@ def _reach(P: np.ndarray, n: np.ndarray, o: np.ndarray, tol: float, ctol: float)
 RIGID_TOL = 1e-9
 
 
-def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int | None = None) -> Penetration | None:
+def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int | None = None,
+                       max_pairs: int = MAX_BATCH_PAIRS) -> Penetration | None:
     """First ``(sample index, (tile a, tile b))`` where tiles cross along ``motion``, or None.
 
     The same test as :func:`motion_penetration_stepwise` — crossing interiors at every state
@@ -626,11 +632,17 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int |
     * tiles of one facet never meet, so only pairs of different facets are tested;
     * a facet pair is re-tested at a state only when its relative placement changed since the
       previous state (otherwise crossing and stacking status stay as they were);
+    * a state with every hinge at 0 (the flat sheet) has nothing crossing or stacked: it is
+      only the "before" of the next state;
     * broad phase on facets (boxes of their hulls, one sweep over all states of a chunk), then
       a plane test (one facet must reach the other's plane), then boxes of the tiles of the
       facets that remain, then the vectorised narrow phase of :func:`penetrating_pairs`;
     * layer order: every coplanar-overlapping pair that appears at a state records the side it
       had just before; when it disappears its side must be the same.
+
+    Every sweep and every expansion of facet pairs into tiles runs in batches of about
+    ``max_pairs`` candidates, so the memory is bounded whatever the sheet size and the depth of
+    its stacks; a chunk's layer-order leaves are matched once all its batches are done.
 
     ``substeps > 1`` also tests that many linear interpolations between consecutive samples
     (reported with the index of the later sample). O(T · (n log n + K)) for n facets and K
@@ -647,39 +659,28 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int |
     if n < 2:
         return None
     fv = sheet.faces_vertices
+    flat_state = ~(frames != 0).any(axis=1)  # (T,) the flat sheet: no crossing, no stack
     if chunk is None:
         chunk = max(1, 60_000 // max(F, n * fm.hull.shape[1]))
     enters = [np.zeros(0, np.int64)] * 3  # state, pair key, side
+    ttol = 4 * tol
+    ctol = ttol * 4 * (1 + max(sheet.nx, sheet.ny))
     for c0 in range(0, T, chunk):
         ts = np.arange(c0, min(T, c0 + chunk))
+        if flat_state[ts].all():
+            continue  # nothing to test (the flat sheet is only the next state's "before")
         ps = np.maximum(ts - 1, 0)
         Kc = len(ts)
         Hc, Hp = fm.hull_points(ts), fm.hull_points(ps)  # (Kc, n, H, 3)
         lo_c, hi_c = Hc.min(axis=2) - tol, Hc.max(axis=2) + tol
         lo_p, hi_p = Hp.min(axis=2) - tol, Hp.max(axis=2) + tol
         grp = np.repeat(np.arange(Kc), n)
-        i, j = _sweep(np.minimum(lo_c, lo_p).reshape(-1, 3), np.maximum(hi_c, hi_p).reshape(-1, 3), grp)
-        k, fa, fb = grp[i], i % n, j % n
-        fa, fb = np.minimum(fa, fb), np.maximum(fa, fb)
-        # Only facet pairs whose relative placement changed are tested (the first state: all):
-        # not joined by unchanged creases, and moved by more than RIGID_TOL (the closure
-        # residual alone makes placements through a long facet path drift by ~1e-10).
-        m = (fm.body[ts[k], fa] != fm.body[ts[k], fb]) | (ts[k] == 0)
-        k, fa, fb = k[m], fa[m], fb[m]
-        st, sp_ = ts[k], ps[k]
-        Ra, Ra0 = fm.R[st, fa], fm.R[sp_, fa]
-        rel = np.matmul(Ra.transpose(0, 2, 1), fm.R[st, fb]) - np.matmul(Ra0.transpose(0, 2, 1), fm.R[sp_, fb])
-        dt, dt0 = fm.t[st, fb] - fm.t[st, fa], fm.t[sp_, fb] - fm.t[sp_, fa]
-        trel = np.matmul(Ra.transpose(0, 2, 1), dt[:, :, None]) - np.matmul(Ra0.transpose(0, 2, 1), dt0[:, :, None])
-        changed = (np.abs(rel).reshape(-1, 9).max(axis=1) > RIGID_TOL) | (np.abs(trel).reshape(-1, 3).max(axis=1) > RIGID_TOL)
-        changed |= st == 0
-        k, fa, fb = k[changed], fa[changed], fb[changed]
-        # each facet must reach the other's plane (at this state or the previous one)
-        ttol = 4 * tol
+        live = ~flat_state[ts]
+        hits: list = []  # (state, a, b)
+        leaves: list = []  # (state, key, side)
+        new_enters: list = []
 
-        ctol = ttol * 4 * (1 + max(sheet.nx, sheet.ny))
-
-        def near(H, lo, hi, s, now):
+        def near(H, lo, hi, s, now, k, fa, fb):
             box = _all3(lo[k, fa] <= hi[k, fb]) & _all3(lo[k, fb] <= hi[k, fa])
             q = np.flatnonzero(box)
             st = s[k[q]]
@@ -688,43 +689,116 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int |
             box[q] = ((xa | fa_) & (xb | fb_)) if now else (fa_ & fb_)
             return box
 
-        keep = near(Hc, lo_c, hi_c, ts, True) | (near(Hp, lo_p, hi_p, ps, False) & (ts[k] > 0))
-        k, fa, fb = k[keep], fa[keep], fb[keep]
-        if len(k) == 0:
-            continue
-        # Tiles of each remaining facet pair that reach the other facet's plane (crossing it
-        # now, or lying in it now or just before); boxes over both states; one sweep.
-        q = np.arange(len(k))
-        cnt_a, cnt_b = fm.count[fa], fm.count[fb]
-        qi = np.concatenate([np.repeat(q, cnt_a), np.repeat(q, cnt_b)])
-        side = np.concatenate([np.zeros(cnt_a.sum(), np.int64), np.ones(cnt_b.sum(), np.int64)])
-        own = np.concatenate([fa, fb])
-        cnt = np.concatenate([cnt_a, cnt_b])
-        first = np.repeat(fm.start[own] - np.cumsum(cnt) + cnt, cnt)
-        tiles = fm.members[first + np.arange(len(qi))]
-        other = np.where(side == 0, fb[qi], fa[qi])
-        # corner distances as linear functions of the flat coordinates, per facet pair
-        def plane_fn(s, X, Y):
-            nY = fm.R[s, Y, :, 2]
-            alpha = np.einsum("kji,kj->ki", fm.R[s, X][:, :, :2], nY)
-            beta = np.einsum("ki,ki->k", fm.t[s, X] - fm.t[s, Y], nY)
-            return alpha, beta
+        for i, j in _sweep_batches(np.minimum(lo_c, lo_p).reshape(-1, 3), np.maximum(hi_c, hi_p).reshape(-1, 3), grp, max_pairs):
+            k, fa, fb = grp[i], i % n, j % n
+            fa, fb = np.minimum(fa, fb), np.maximum(fa, fb)
+            # Only facet pairs whose relative placement changed are tested (the first state: all):
+            # not joined by unchanged creases, and moved by more than RIGID_TOL (the closure
+            # residual alone makes placements through a long facet path drift by ~1e-10).
+            m = ((fm.body[ts[k], fa] != fm.body[ts[k], fb]) | (ts[k] == 0)) & live[k]
+            k, fa, fb = k[m], fa[m], fb[m]
+            st, sp_ = ts[k], ps[k]
+            Ra, Ra0 = fm.R[st, fa], fm.R[sp_, fa]
+            rel = np.matmul(Ra.transpose(0, 2, 1), fm.R[st, fb]) - np.matmul(Ra0.transpose(0, 2, 1), fm.R[sp_, fb])
+            dt, dt0 = fm.t[st, fb] - fm.t[st, fa], fm.t[sp_, fb] - fm.t[sp_, fa]
+            trel = np.matmul(Ra.transpose(0, 2, 1), dt[:, :, None]) - np.matmul(Ra0.transpose(0, 2, 1), dt0[:, :, None])
+            changed = (np.abs(rel).reshape(-1, 9).max(axis=1, initial=0.0) > RIGID_TOL) | (np.abs(trel).reshape(-1, 3).max(axis=1, initial=0.0) > RIGID_TOL)
+            changed |= st == 0
+            k, fa, fb = k[changed], fa[changed], fb[changed]
+            if not len(k):
+                continue
+            # each facet must reach the other's plane (at this state or the previous one)
+            keep = near(Hc, lo_c, hi_c, ts, True, k, fa, fb) | (near(Hp, lo_p, hi_p, ps, False, k, fa, fb) & (ts[k] > 0))
+            k, fa, fb = k[keep], fa[keep], fb[keep]
+            if not len(k):
+                continue
+            # facet pairs in batches of at most about max_pairs // 4 tiles
+            cnt = fm.count[fa] + fm.count[fb]
+            cum = np.cumsum(cnt)
+            step = max(1, max_pairs // 4)
+            cuts = np.unique(np.minimum(np.searchsorted(cum, np.arange(step, int(cum[-1]) + step, step)) + 1, len(k)))
+            p0 = 0
+            for p1 in cuts.tolist():
+                if p1 <= p0:
+                    continue
+                _motion_tiles(fm, k[p0:p1], fa[p0:p1], fb[p0:p1], ts, ps, tol, ttol, fv, F, max_pairs, hits, new_enters, leaves)
+                p0 = p1
+                if hits:
+                    break
+            if hits:
+                # Batches come in state order (a chunk's states are laid side by side along the
+                # sweep axis), so nothing left can cross, or break the layer order, earlier.
+                break
+        # resolve the chunk: the first crossing, then layer-order leaves against every enter so far
+        t_hit, pair_hit = T, None
+        for s_, a_, b_ in hits:
+            m_ = int(s_.min())
+            if m_ < t_hit:
+                h = int(np.flatnonzero(s_ == m_)[0])
+                t_hit, pair_hit = m_, (int(a_[h]), int(b_[h]))
+        if new_enters:
+            enters = [np.concatenate([enters[c]] + [e[c] for e in new_enters]) for c in range(3)]
+        best = None
+        if leaves and len(enters[0]):
+            lt = np.concatenate([x[0] for x in leaves])
+            lk = np.concatenate([x[1] for x in leaves])
+            side = np.concatenate([x[2] for x in leaves])
+            comp = enters[1] * T + enters[0]
+            order = np.argsort(comp)
+            pos = np.searchsorted(comp[order], lk * T + lt) - 1
+            ok = pos >= 0
+            e = order[np.maximum(pos, 0)]
+            ok &= enters[1][e] == lk
+            req = np.where(ok, enters[2][e], 0)
+            wrong = (req != 0) & (side != 0) & (side != req)
+            if wrong.any():
+                w = np.flatnonzero(wrong)
+                w = w[np.argmin(lt[w])]
+                best = (int(lt[w]), (int(lk[w] // F), int(lk[w] % F)))
+        if t_hit < T and (best is None or t_hit <= best[0]):
+            return Penetration(int(index[t_hit]), pair_hit)
+        if best is not None:
+            return Penetration(int(index[best[0]]), best[1])
+    return None
 
-        own_q = np.where(side == 0, fa[qi], fb[qi])
-        xy = fm.tile_flat[tiles]  # (items, 3, 2)
-        al_c, be_c = plane_fn(np.concatenate([ts[k], ts[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
-        al_p, be_p = plane_fn(np.concatenate([ps[k], ps[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
-        r = qi + side * len(k)
-        dc = xy[..., 0] * al_c[r, None, 0] + xy[..., 1] * al_c[r, None, 1] + be_c[r, None]
-        dp = xy[..., 0] * al_p[r, None, 0] + xy[..., 1] * al_p[r, None, 1] + be_p[r, None]
-        sc = ts[k[qi]]
-        reach = (_any3(dc > tol) & _any3(dc < -tol)) | _all3(np.abs(dc) <= ttol)
-        reach |= _all3(np.abs(dp) <= ttol) & (sc > 0)
-        qi, side, tiles = qi[reach], side[reach], tiles[reach]
-        Tc, Tp = fm.tiles(ts[k[qi]], tiles), fm.tiles(ps[k[qi]], tiles)
-        lo = np.minimum(_min3(Tc), _min3(Tp)) - tol
-        hi = np.maximum(_max3(Tc), _max3(Tp)) + tol
-        i, j = _sweep(lo, hi, qi)
+
+def _motion_tiles(fm, k, fa, fb, ts, ps, tol, ttol, fv, F, max_pairs, hits, enters, leaves):
+    """Tile stage of :func:`motion_penetration` for facet pairs ``(fa, fb)`` at chunk states
+    ``k``: the tiles of each facet that reach the other's plane, their boxes over both states
+    (batched sweeps), the narrow phase; appends to ``hits``, ``enters`` and ``leaves``."""
+    q = np.arange(len(k))
+    cnt_a, cnt_b = fm.count[fa], fm.count[fb]
+    qi = np.concatenate([np.repeat(q, cnt_a), np.repeat(q, cnt_b)])
+    side = np.concatenate([np.zeros(cnt_a.sum(), np.int64), np.ones(cnt_b.sum(), np.int64)])
+    own = np.concatenate([fa, fb])
+    cnt = np.concatenate([cnt_a, cnt_b])
+    first = np.repeat(fm.start[own] - np.cumsum(cnt) + cnt, cnt)
+    tiles = fm.members[first + np.arange(len(qi))]
+
+    # corner distances as linear functions of the flat coordinates, per facet pair
+    def plane_fn(s, X, Y):
+        nY = fm.R[s, Y, :, 2]
+        alpha = np.einsum("kji,kj->ki", fm.R[s, X][:, :, :2], nY)
+        beta = np.einsum("ki,ki->k", fm.t[s, X] - fm.t[s, Y], nY)
+        return alpha, beta
+
+    xy = fm.tile_flat[tiles]  # (items, 3, 2)
+    al_c, be_c = plane_fn(np.concatenate([ts[k], ts[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
+    al_p, be_p = plane_fn(np.concatenate([ps[k], ps[k]]), np.concatenate([fa, fb]), np.concatenate([fb, fa]))
+    r = qi + side * len(k)
+    dc = xy[..., 0] * al_c[r, None, 0] + xy[..., 1] * al_c[r, None, 1] + be_c[r, None]
+    dp = xy[..., 0] * al_p[r, None, 0] + xy[..., 1] * al_p[r, None, 1] + be_p[r, None]
+    sc = ts[k[qi]]
+    reach = (_any3(dc > tol) & _any3(dc < -tol)) | _all3(np.abs(dc) <= ttol)
+    reach |= _all3(np.abs(dp) <= ttol) & (sc > 0)
+    qi, side, tiles = qi[reach], side[reach], tiles[reach]
+    if not len(qi):
+        return
+    Tc, Tp = fm.tiles(ts[k[qi]], tiles), fm.tiles(ps[k[qi]], tiles)
+    lo = np.minimum(_min3(Tc), _min3(Tp)) - tol
+    hi = np.maximum(_max3(Tc), _max3(Tp)) + tol
+    Nc, Np = _normals(Tc), _normals(Tp)
+    for i, j in _sweep_batches(lo, hi, qi, max_pairs):
         sel = side[i] != side[j]
         i, j = i[sel], j[sel]
         swap = tiles[i] > tiles[j]
@@ -733,13 +807,12 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int |
         if len(kk) == 0:
             continue
         shared = (fv[a][:, :, None] == fv[b][:, None, :]).any(axis=2).sum(axis=1)
-        Nc, Np = _normals(Tc), _normals(Tp)
         cur = _Pairs(Tc[i], Tc[j], Nc[i], Nc[j], shared, tol)
         hit = cur.crossing()
-        t_hit = int(ts[kk[hit]].min()) if hit.any() else T
+        if hit.any():
+            hits.append((ts[kk[hit]], a[hit], b[hit]))
         # layer order of coplanar stacked tiles between consecutive states
         later = ts[kk] > 0
-        best = None
         if later.any():
             kl, al, bl = kk[later], a[later], b[later]
             il, jl = i[later], j[later]
@@ -750,32 +823,11 @@ def motion_penetration(motion, tol: float = TOL, substeps: int = 1, chunk: int |
             leave = ov_p & ~ov_c
             key = al * F + bl
             if enter.any():
-                enters = [
-                    np.concatenate([enters[0], ts[kl[enter]]]),
-                    np.concatenate([enters[1], key[enter]]),
-                    np.concatenate([enters[2], prev.sides(enter)]),
-                ]
-            if leave.any() and len(enters[0]):
-                lt, lk = ts[kl[leave]], key[leave]
-                side = cur.sides(np.flatnonzero(later)[leave])
-                comp = enters[1] * T + enters[0]
-                order = np.argsort(comp)
-                pos = np.searchsorted(comp[order], lk * T + lt) - 1
-                ok = pos >= 0
-                e = order[np.maximum(pos, 0)]
-                ok &= enters[1][e] == lk
-                req = np.where(ok, enters[2][e], 0)
-                wrong = (req != 0) & (side != 0) & (side != req)
-                if wrong.any():
-                    w = np.flatnonzero(wrong)
-                    w = w[np.argmin(lt[w])]
-                    best = (int(lt[w]), (int(lk[w] // F), int(lk[w] % F)))
-        if t_hit < T and (best is None or t_hit <= best[0]):
-            h = np.flatnonzero(hit & (ts[kk] == t_hit))[0]
-            return Penetration(int(index[t_hit]), (int(a[h]), int(b[h])))
-        if best is not None:
-            return Penetration(int(index[best[0]]), best[1])
-    return None
+                enters.append((ts[kl[enter]], key[enter], prev.sides(enter)))
+            if leave.any():
+                leaves.append((ts[kl[leave]], key[leave], cur.sides(np.flatnonzero(later)[leave])))
+        if hit.any():
+            return  # later batches are at the same or later states (see motion_penetration)
 
 
 def describe_penetration(sheet: Sheet, pen: Penetration) -> str:

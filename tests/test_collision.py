@@ -332,3 +332,17 @@ def test_state_penetration_of_the_samples_and_a_crossing():
     st = folded_state(d)
     assert len(penetrating_pairs(d.sheet, st.faces_coords)) > 0
     assert set(map(tuple, folded_state_penetration(st).tolist())) == set(map(tuple, np.sort(penetrating_pairs(d.sheet, st.faces_coords), axis=1).tolist()))
+
+
+def test_motion_check_in_small_batches_equals_the_reference():
+    """Batched sweeps and tile stages (a few candidates at a time), the flat-state skip and the
+    early exit give the stepwise reference's first sample."""
+    rng = np.random.default_rng(5)
+    for trial in range(30):
+        m = _random_strip_motion(rng, n=int(rng.integers(4, 7)))
+        want = motion_penetration_stepwise(m)
+        for chunk, max_pairs in ((None, 5), (1, 3), (4, 50)):
+            got = motion_penetration(m, chunk=chunk, max_pairs=max_pairs)
+            assert (got is None) == (want is None), (trial, chunk, got, want)
+            if want is not None:
+                assert got.sample == want.sample, (trial, chunk, got, want)
