@@ -90,6 +90,9 @@ GROUND = 0
 #: PathFinder: initial pressure and its growth per round; history added per round in conflict.
 PRESSURE = (2.0, 2.0)
 HISTORY = 1.0
+#: With BATCH > 0 a search joins 1 + remaining // BATCH terminals (faster, longer trees: +16 %
+#: length for −30 % time at 8 on the samples); 0 joins one, the plain heuristic.
+BATCH = 0
 _DELTA = 0.02  # per-element cost on top of length: fewer bends at equal length
 _TINY = 1e-9
 
@@ -549,22 +552,27 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
     remaining = np.ones(T, dtype=bool)
     pins_used: list[int] = []
     while remaining.any():
+        added: list[np.ndarray] = []
+        # The nearest terminal, then (once the pin is fixed) a few more of the nearest along their
+        # paths of the same search: still paths to the tree, which only grew meanwhile.
         dv = np.where(remaining, dist[virt], np.inf)
-        t = int(np.argmin(dv))
-        if not np.isfinite(dv[t]):
-            return None
-        path = [int(pred[virt[t]])]  # back from the terminal's pad to the tree
-        while not in_tree[path[-1]]:
-            path.append(int(pred[path[-1]]))
-        if path[-1] == src:
-            path.pop()
-            pins_used.append(path[-1])
-        path_arr = np.array(path, dtype=np.int64)
-        pads[t] = path[0]
-        remaining[t] = False
-        if len(path) > 1:
-            tree_edges.append(lay.edge_ids(path_arr[1:], path_arr[:-1]))
-        in_tree[path_arr] = True
+        batch = 1 if BATCH <= 0 or in_tree[src] and not multi_pin else 1 + int(remaining.sum()) // BATCH
+        for t in np.argsort(dv, kind="stable")[:batch].tolist():
+            if not np.isfinite(dv[t]):
+                return None
+            path = [int(pred[virt[t]])]  # back from the terminal's pad to the tree
+            while not in_tree[path[-1]]:
+                path.append(int(pred[path[-1]]))
+            if path[-1] == src:
+                path.pop()
+                pins_used.append(path[-1])
+            path_arr = np.array(path, dtype=np.int64)
+            pads[t] = path[0]
+            remaining[t] = False
+            if len(path) > 1:
+                tree_edges.append(lay.edge_ids(path_arr[1:], path_arr[:-1]))
+            in_tree[path_arr] = True
+            added.append(path_arr)
         if not remaining.any():
             break
         if in_tree[src] and not multi_pin:
@@ -574,7 +582,7 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
             pred = np.full(n0 + T + 1, -9999, dtype=np.int64)
             limit = np.inf
         else:
-            new = path_arr
+            new = np.concatenate(added)
             rem = dist[virt][remaining]
             limit = float(rem.max()) if np.isfinite(rem).all() else np.inf
         d2, p2, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True, limit=limit)
