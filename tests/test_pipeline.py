@@ -16,7 +16,8 @@ from planner.groups import scaled_phase_plans
 from planner.motion import Motion
 from planner.orientation import METRIC, OBJECTIVES, brute_force_orientations
 from planner.pipeline import DEFAULT_EPSILON, plan, write_outputs
-from planner.sheet import ORIENTATIONS, compose_orientations
+from planner.sheet import ORIENTATIONS
+from planner.user_motion import validate_motion
 from tests.helpers import tray4
 from tests.test_groups import check_groups
 
@@ -48,17 +49,27 @@ def staged_motion(design, lines, windows, n, T=241):
 
 
 def instance(seed, k=3, n=4):
+    """k designs of parallel straight folds on their own time windows. Draws whose motion passes
+    tiles through each other (two flaps folded onto each other at once) are drawn again: plans
+    accept only motions the project's own validator accepts."""
     rng = np.random.default_rng(seed)
     designs, motions = [], []
     for d in range(k):
-        kind = rng.choice(["h", "v", "d"])
-        cs = rng.choice([1, 2, 3] if kind != "d" else [-2, 0, 2], size=rng.integers(1, 3), replace=False)
-        lines = [(kind, int(c), float(rng.choice([-180, -90, 90, 180]))) for c in sorted(cs)]
-        design = lines_design(f"d{d}", n, lines)
-        starts = rng.uniform(0, 0.6, len(lines))
-        windows = [(s, s + rng.uniform(0.1, 0.4)) for s in starts]
+        while True:
+            kind = rng.choice(["h", "v", "d"])
+            cs = rng.choice([1, 2, 3] if kind != "d" else [-2, 0, 2], size=rng.integers(1, 3), replace=False)
+            lines = [(kind, int(c), float(rng.choice([-180, -90, 90, 180]))) for c in sorted(cs)]
+            design = lines_design(f"d{d}", n, lines)
+            starts = rng.uniform(0, 0.6, len(lines))
+            windows = [(s, s + rng.uniform(0.1, 0.4)) for s in starts]
+            m = staged_motion(design, lines, windows, n)
+            try:
+                validate_motion(design, m.times, m.fold_angles)
+            except PlanningError:
+                continue
+            break
         designs.append(design)
-        motions.append(staged_motion(design, lines, windows, n))
+        motions.append(m)
     return designs, motions
 
 
@@ -116,9 +127,13 @@ def test_global_rotation_of_every_design_leaves_metrics_unchanged():
     base = plan(designs, motions=motions)
     for g in ORIENTATIONS[1:]:
         turned = plan([d.oriented(g) for d in designs], motions=[m.oriented(g) for m in motions])
-        assert turned.metrics == base.metrics
-        assert {o: (r["best"], r["worst"]) for o, r in turned.report.items()} == {
-            o: (r["best"], r["worst"]) for o, r in base.report.items()
+        # (wiring runs to a connector on one fixed side of the sheet, so its length may change)
+        wiring = {"wire_length", "pins"}
+        assert {k: v for k, v in turned.metrics.items() if k not in wiring} == {
+            k: v for k, v in base.metrics.items() if k not in wiring
+        }
+        assert {o: (turned.report[o]["best"], turned.report[o]["worst"]) for o in OBJECTIVES} == {
+            o: (base.report[o]["best"], base.report[o]["worst"]) for o in OBJECTIVES
         }
 
 
@@ -132,8 +147,9 @@ def test_objective_none_keeps_designs_as_given():
 def test_mixed_resolutions_4x4_tray_scaled_into_an_8x8_plan():
     """The 4 × 4 tray (its real continuous plan) beside an 8 × 8 simple fold."""
     tray = tray4()
-    big = lines_design("big", 8, [("v", 4, -90.0), ("h", 2, 180.0)])
-    big_motion = staged_motion(big, [("v", 4, -90.0), ("h", 2, 180.0)], [(0.0, 0.4), (0.5, 0.9)], 8)
+    folds = [("v", 2, 180.0), ("v", 4, -90.0)]  # the strip x < 2 over, then x < 4 (with it) up
+    big = lines_design("big", 8, folds)
+    big_motion = staged_motion(big, folds, [(0.0, 0.4), (0.5, 0.9)], 8)
     p = plan([tray, big], motions=[None, big_motion], objective="actuators")
     assert (p.sheet.nx, p.sheet.ny) == (8, 8) and p.scales == (2, 1)
     doc = p.plan_json
@@ -159,7 +175,7 @@ def test_incompatible_aspect_ratios_and_bad_arguments_are_refused():
     with pytest.raises(PlanningError, match="objective"):
         plan([a], motions=[ma], objective="fastest")
     wrong = Motion(a, [0, 1], np.zeros((2, a.sheet.num_edges)), [0, 0])
-    with pytest.raises(DesignError, match="motion 0.*ends at"):
+    with pytest.raises(PlanningError, match="motion 0.*does not end at the design"):
         plan([a], motions=[wrong])
 
 
@@ -171,7 +187,7 @@ def test_files_and_write_outputs(tmp_path):
     files = p.files()
     names = [d.name for d in p.designs]
     assert names == ["d0", "d0-2"]
-    expected = {"plan.json", "phases.csv", "groups.svg", "actuators.svg"}
+    expected = {"plan.json", "phases.csv", "groups.svg", "actuators.svg", "fabrication.svg", "fabrication.dxf", "bom.csv"}
     for n in names:
         expected |= {f"crease-{n}.svg", f"motion-{n}.fold", f"execution-{n}.fold", f"{n}.stl", f"{n}.glb"}
     assert set(files) == expected
@@ -269,4 +285,4 @@ def test_samples_tray_4x4_with_bench_8x8_every_objective():
             assert np.array_equal(apply_plan_json(doc, k, p.sheet), oriented.fold_angles)
         check_groups(list(p.phases))
         assert p.metrics[METRIC[objective]] == brute[objective][0]
-        assert {o: (r["best"], r["worst"]) for o, r in p.report.items()} == brute
+        assert {o: (p.report[o]["best"], p.report[o]["worst"]) for o in OBJECTIVES} == brute
