@@ -114,7 +114,8 @@ def test_upload_plan_metrics_download_and_viewer(live_app, tmp_path):
             page.wait_for_selector("#results:not([hidden])", timeout=90_000)
             metrics = page.inner_text("#metrics")
             assert "actuators" in metrics and "groups" in metrics and "20" in metrics  # the tray's 20 edge actuators
-            assert page.locator("#plot svg polyline").count() == 20  # one line per crease (Fig. 8)
+            assert page.locator("#plot svg polyline.crease-line").count() == 20  # one line per crease (Fig. 8)
+            assert page.locator("#plot svg polyline.executed-line").count() == 20  # and as executed, overlaid
             assert page.locator("#drawing line.crease").count() > 0
             with page.expect_download() as dl:
                 page.click("#downloads a[download='plan.json']")
