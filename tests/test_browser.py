@@ -352,6 +352,10 @@ def test_failed_plan_is_red_with_its_detail_and_reruns(served, browser):
         store.close()
     page = _page(browser)
     page.goto(url + "/")
+    # the worker's stages are the live status, by name
+    for stage in ("planned", "writing files", "viewer data", "storing"):
+        live = page.evaluate("s => progressText({status: 'running', stage: s, progress: 0.93})", stage)
+        assert live == f"Running: {stage} — 93%"
     li = page.locator(f"#plans li[data-plan='{rec.id}'][data-status=failed]")
     li.wait_for()
     box = li.locator(".plan-failed")
