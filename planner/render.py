@@ -54,12 +54,14 @@ def render_png(
     colours = np.where(towards_camera, TOP_COLOUR, BOTTOM_COLOUR)
 
     # Layers folded flat onto each other occupy the same triangle; draw one of each so mplot3d's
-    # per-polygon depth sort does not flicker between them.
+    # per-polygon depth sort does not flicker between them — one showing its top side to the
+    # camera if there is one (a sheet folded over shows the same side on both outer faces).
     r = np.round(faces, 6) + 0.0  # + 0.0 turns -0.0 into 0.0
     order = np.lexsort((r[..., 2], r[..., 1], r[..., 0]), axis=-1)
     key = np.take_along_axis(r, order[..., None], axis=1).reshape(len(faces), -1)
-    _, first = np.unique(key, axis=0, return_index=True)
-    keep = np.sort(first)
+    prefer = np.argsort(~towards_camera, kind="stable")
+    _, first = np.unique(key[prefer], axis=0, return_index=True)
+    keep = np.sort(prefer[first])
     polys, fills, edges = list(faces[keep]), list(colours[keep]), ["#6b5a3a"] * len(keep)
     angles = state.design.fold_angles
     creases = np.flatnonzero(angles != 0)
