@@ -25,6 +25,15 @@ Robustness through singular (flat-folded) states follows docs/design.md §3.2 (a
   (a penetration look-ahead: no crossing tiles, and no layer order of coplanar stacked tiles
   that contradicts the order the already planned part of the motion needs); if no single line
   works, all held creases are released together;
+* at a *flat* stuck state (every crease at 0 or ±180°) the releases are rigid instead: a union
+  of the components cut off by the held creases of one folded line turns about that line as
+  one body, every cut crease from ±180° to 0 (:meth:`_Planner.rigid_candidates`). Lines with
+  the whole image on one side come first, the whole line before part of it. The last fold of a
+  stack of simple folds is always such a release, so the depth-first search over them (held
+  crease sets that failed once are not searched again) is complete on that family
+  (:mod:`planner.families`, docs/design.md §3.2 (c));
+* when the unfolding fails, the sampling planner of :mod:`planner.rrt` (RRT-Connect on the
+  constraint manifold) searches under a time limit (docs/design.md §3.2 (e));
 * failure raises :class:`PlanningError` naming the configuration reached and the vertices
   that block.
 
@@ -612,6 +621,7 @@ class _Planner:
     max_stalls: int = 20
     time_limit: float = 120.0
     rigid: bool = True
+    release: bool = True
     releases: list = field(default_factory=list)
     backtracks: int = 0
     rigid_releases: int = 0
@@ -918,7 +928,7 @@ class _Planner:
             key = np.sort(held).tobytes()
             # a state whose held creases were all tried from before (by another release order)
             # is not searched again
-            cands = self.candidates(rho, held) if len(held) and key not in dead else []
+            cands = self.candidates(rho, held) if self.release and len(held) and key not in dead else []
             stack.append(Decision(len(path), rho, free, order, cands, key=key))
             while True:
                 dec = stack[-1]
@@ -947,7 +957,9 @@ class _Planner:
                 if done:
                     break
                 if first_failure is None:
-                    if not dec.candidates:
+                    if not dec.candidates and len(np.setdiff1d(creases, dec.free)) and not self.release:
+                        msg = "the flow is stuck and held creases are not released (release=False)"
+                    elif not dec.candidates:
                         msg = "the flow is stuck with no crease held at ±180°"
                     else:
                         msg = (
@@ -1017,7 +1029,12 @@ def continuous_plan(
     weights: np.ndarray | None = None,
     check_penetration: bool = True,
     segments: bool = True,
-    time_limit: float = 120.0,
+    time_limit: float = 30.0,
+    unfold_time_limit: float = 120.0,
+    release: bool = True,
+    rigid: bool = True,
+    fallback: bool = True,
+    seed: int = 0,
 ) -> Motion:
     """A rigid folding motion from flat to ``design`` (paper §3.2, docs/design.md §3.2).
 
@@ -1030,25 +1047,76 @@ def continuous_plan(
     samples onto exact 0 / ±180° events leaves ~1e-9 at worst). With ``check_penetration`` the whole motion is checked for
     crossing tiles (:func:`planner.collision.motion_penetration`).
 
+    When the unfolding finds no motion (stuck, or its motion passes tiles through each
+    other) and ``fallback`` is set, the sampling planner of :mod:`planner.rrt` (RRT-Connect on
+    the constraint manifold, docs/design.md §3.2 (e)) searches for ``time_limit`` seconds.
+    ``motion.info["method"]`` says which produced the motion: ``"unfolding"`` or ``"sampling"``.
+
     ``weights`` (E,) weighs each crease in ``E = ½ Σ w ρ²``. ``segments`` takes exact straight
-    stretches of the flow (rigid rotations about one line) in one batched step. ``time_limit``
-    (seconds) bounds the search; beyond it the planner reports where it got stuck. ``progress`` gets fractions in
-    [0, 1]. Raises :class:`PlanningError` when no motion is found (stuck, a ±180° sign no motion
-    reaches, or penetration), naming the configuration reached and the blocking vertices.
+    stretches of the flow (rigid rotations about one line) in one batched step.
+    ``unfold_time_limit`` (seconds) bounds the unfolding search. ``release=False`` never
+    releases a crease held at ±180° and ``rigid=False`` releases only into the flow (no rigid
+    releases): weaker unfoldings, for tests and comparisons. ``seed`` seeds the sampler.
+    ``progress`` gets fractions in [0, 1]. Raises :class:`PlanningError` when no motion is
+    found, naming the configuration reached, the blocking vertices and what the fallback
+    reached, and suggesting a user-supplied motion.
     Cost: O(steps × (vertices + solve)); a 1.5° cap gives ~120 steps per flat fold.
     """
+    args = (
+        design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
+        time_limit, unfold_time_limit, release, rigid, fallback, seed,
+    )
     if _threadpool_limits is not None:
         with _threadpool_limits(limits=1, user_api="blas"):
-            return _continuous_plan(
-                design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
-            )
-    return _continuous_plan(
-        design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
+            return _continuous_plan(*args)
+    return _continuous_plan(*args)
+
+
+#: What a failed plan suggests to the user.
+SUPPLY_MOTION = (
+    "supply a folding motion instead (a FOLD animation or a CSV of time and angle per hinge, "
+    "e.g. selffold validate DESIGN --motion FILE)"
+)
+
+
+def _as_motion(design: Design, path, flow: _Flow, info: dict, check_penetration: bool, what: str) -> Motion:
+    """The motion flat → design of an unfolding ``path`` (design → flat, radians), checked."""
+    sheet = design.sheet
+    creases = design.creases
+    A = np.rad2deg(np.array(path[::-1]))
+    A[0] = 0.0
+    A[-1] = design.fold_angles
+    A[:, np.setdiff1d(np.arange(sheet.num_edges), creases)] = 0.0
+    # Every other hinge is exactly 0 in A, so the compact crease stars give the full residual.
+    closure = _closure_per_sample(flow.system.compact, np.deg2rad(A))
+    steps = np.abs(np.diff(A, axis=0)).max(axis=1) if len(A) > 1 else np.zeros(0)
+    times = np.concatenate([[0.0], np.cumsum(steps)])
+    times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
+    info.update(
+        samples=int(len(A)),
+        max_closure=float(closure.max(initial=0.0)),
+        max_step_deg=float(steps.max(initial=0.0)),
     )
+    motion = Motion(design, times, A, closure, info)
+    if check_penetration:
+        from .collision import describe_penetration, motion_penetration
+
+        t1 = time.perf_counter()
+        pen = motion_penetration(motion)
+        info["penetration_check_s"] = time.perf_counter() - t1
+        if pen is not None:
+            e = PlanningError(
+                f"the {what} found passes tiles through each other: {describe_penetration(sheet, pen)}",
+                design.name or "design",
+            )
+            e.configuration = A[pen.sample]
+            raise e
+    return motion
 
 
 def _continuous_plan(
-    design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments, time_limit
+    design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
+    time_limit, unfold_time_limit, release, rigid, fallback, seed,
 ) -> Motion:
     t0 = time.perf_counter()
     sheet = design.sheet
@@ -1066,46 +1134,59 @@ def _continuous_plan(
     w = np.ones(sheet.num_edges) if weights is None else np.asarray(weights, float)
     flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
     planner = _Planner(
-        design, flow, lookahead_steps, max_steps, progress, segments=segments, time_limit=time_limit
+        design, flow, lookahead_steps, max_steps, progress, segments=segments, time_limit=unfold_time_limit,
+        rigid=rigid, release=release,
     )
-    path = planner.run(rho0)
-    A = np.rad2deg(np.array(path[::-1]))
-    A[0] = 0.0
-    A[-1] = design.fold_angles
-    A[:, np.setdiff1d(np.arange(sheet.num_edges), creases)] = 0.0
-    # Every other hinge is exactly 0 in A, so the compact crease stars give the full residual.
-    closure = _closure_per_sample(flow.system.compact, np.deg2rad(A))
-    steps = np.abs(np.diff(A, axis=0)).max(axis=1) if len(A) > 1 else np.zeros(0)
-    times = np.concatenate([[0.0], np.cumsum(steps)])
-    times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
-    plan_time = time.perf_counter() - t0
-    info = {
-        "method": "unfolding",
-        "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
-        "steps": int(flow.steps),
-        "newton_iterations": int(flow.newton),
-        "releases": list(planner.releases),
-        "backtracks": int(planner.backtracks),
-        "rigid_releases": int(planner.rigid_releases),
-        "samples": int(len(A)),
-        "max_closure": float(closure.max(initial=0.0)),
-        "max_step_deg": float(steps.max(initial=0.0)),
-        "plan_time_s": plan_time,
-    }
-    motion = Motion(design, times, A, closure, info)
-    if check_penetration:
-        from .collision import describe_penetration, motion_penetration
+    try:
+        path = planner.run(rho0)
+        info = {
+            "method": "unfolding",
+            "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
+            "steps": int(flow.steps),
+            "newton_iterations": int(flow.newton),
+            "releases": list(planner.releases),
+            "backtracks": int(planner.backtracks),
+            "rigid_releases": int(planner.rigid_releases),
+            "plan_time_s": time.perf_counter() - t0,
+        }
+        motion = _as_motion(design, path, flow, info, check_penetration, "unfolding")
+    except PlanningError as e:
+        if not fallback:
+            raise
+        unfolding_error = e
+    else:
+        info["wall_time_s"] = time.perf_counter() - t0
+        if progress is not None:
+            progress(1.0)
+        return motion
+    from .rrt import sampling_plan
 
-        t1 = time.perf_counter()
-        pen = motion_penetration(motion)
-        info["penetration_check_s"] = time.perf_counter() - t1
-        if pen is not None:
-            e = PlanningError(
-                f"the unfolding found passes tiles through each other: {describe_penetration(sheet, pen)}",
-                design.name or "design",
-            )
-            e.configuration = A[pen.sample]
-            raise e
+    t1 = time.perf_counter()
+    try:
+        res = sampling_plan(design, flow, time_limit=time_limit, seed=seed)
+        info = {
+            "method": "sampling",
+            "strategy": "RRT-Connect on the constraint manifold (tangent step, Newton projection, ±180° bounds, "
+            "penetration check on every edge)",
+            "unfolding_failure": unfolding_error.message,
+            "steps": int(flow.steps),
+            "newton_iterations": int(flow.newton),
+            "releases": list(planner.releases),
+            "backtracks": int(planner.backtracks),
+            "rigid_releases": int(planner.rigid_releases),
+            **res.info,
+            "plan_time_s": time.perf_counter() - t0,
+        }
+        motion = _as_motion(design, res.path, flow, info, check_penetration, "sampling planner")
+    except PlanningError as e:
+        out = PlanningError(
+            f"{unfolding_error.message}; {e.message}; {SUPPLY_MOTION}", design.name or "design"
+        )
+        out.configuration = getattr(unfolding_error, "configuration", None)
+        out.blocking_vertices = getattr(unfolding_error, "blocking_vertices", [])
+        out.sampling_configuration = getattr(e, "configuration", None)
+        out.sampling_time_s = time.perf_counter() - t1
+        raise out from None
     info["wall_time_s"] = time.perf_counter() - t0
     if progress is not None:
         progress(1.0)

@@ -164,8 +164,8 @@ def _tall_box(flaps):
 def test_tall_box_flaps_inside_are_refused_outside_fold():
     inside, outside = _tall_box("inside"), _tall_box("outside")
     assert folded_state(inside).max_closure < 1e-12 and folded_state(outside).max_closure < 1e-12
-    with pytest.raises(PlanningError, match="cannot unfold.*would cross tile"):
-        continuous_plan(inside)
+    with pytest.raises(PlanningError, match="cannot unfold.*would cross tile.*sampling fallback.*supply a folding motion"):
+        continuous_plan(inside, time_limit=2.0)
     m = continuous_plan(outside)
     assert np.array_equal(m.fold_angles[-1], outside.fold_angles)
 
@@ -221,7 +221,7 @@ def test_flipped_180_sign_is_reported_unreachable():
     bad = d.with_angles(a)
     assert folded_state(bad).max_closure < 1e-9
     with pytest.raises(PlanningError) as err:
-        continuous_plan(bad)
+        continuous_plan(bad, time_limit=2.0)
     msg = str(err.value)
     assert "cannot unfold" in msg and "(2,2)" in msg
     assert err.value.configuration.shape == (s.num_edges,)
@@ -236,7 +236,7 @@ def test_flipped_sign_on_one_straight_crease_is_caught():
     bad = d.with_angles(a)
     assert folded_state(bad).max_closure < 1e-9
     with pytest.raises(PlanningError, match=r"cannot unfold.*\(2,1\)"):
-        continuous_plan(bad)
+        continuous_plan(bad, time_limit=2.0)
 
 
 def _random_stack(rng, n):
@@ -302,3 +302,35 @@ def test_min_norm_solve_matches_the_pseudoinverse():
             got = _System.min_norm(M, b)
             assert np.abs(got - want).max() <= 1e-8 * (1 + np.abs(want).max())
     assert _System.min_norm(np.zeros((0, 4)), np.zeros(0)).shape == (4,)
+
+
+# ------------------------------------------------------------------ the sampling fallback
+def test_sampling_fallback_solves_what_the_unfolding_cannot():
+    """With releases disabled the unfolding holds the ±180° fold for ever and fails; the
+    RRT-Connect fallback finds a motion that the project's validator accepts."""
+    from planner.user_motion import validate_motion
+
+    d = simple_fold_design("half", 4, 4, [("x", 2, 180)])
+    with pytest.raises(PlanningError, match="not released"):
+        continuous_plan(d, release=False, fallback=False)
+    m = continuous_plan(d, release=False, time_limit=20.0)
+    assert m.info["method"] == "sampling" and "not released" in m.info["unfolding_failure"]
+    assert np.all(m.fold_angles[0] == 0) and np.array_equal(m.fold_angles[-1], d.fold_angles)
+    assert m.closure.max() <= 1e-8 and np.abs(m.fold_angles).max() <= 180.0
+    assert np.abs(np.diff(m.fold_angles, axis=0)).max() <= 3.0 + 1e-9
+    validate_motion(d, m.times, m.fold_angles)
+    assert continuous_plan(d).info["method"] == "unfolding"
+
+
+def test_both_failing_says_what_was_reached_and_suggests_a_motion():
+    d = simple_fold_design("quarter", 4, 4, [("x", 2, 180), ("y", 2, 180)])
+    s = d.sheet
+    a = d.fold_angles.copy()
+    for i in range(4):
+        a[s.edge_at((i, 2), (i + 1, 2))] = 180.0
+    with pytest.raises(PlanningError) as err:
+        continuous_plan(d.with_angles(a), time_limit=1.0)
+    msg = str(err.value)
+    assert "cannot unfold" in msg and "reached" in msg and "blocking vertices" in msg
+    assert "sampling fallback (RRT-Connect" in msg and "supply a folding motion" in msg
+    assert err.value.configuration.shape == (s.num_edges,)
