@@ -374,13 +374,77 @@ def plan(
 
 
 def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
-    """Best and worst thread counts by threading every reduced orientation combination.
+    """Best and worst thread counts over every reduced orientation combination.
 
     Thread counts have no monotone bound (adding a design can merge runs of one group), so the
-    reduced space (first design fixed, own symmetries skipped) is enumerated; combinations that
-    cannot be threaded are counted and skipped. Raises the first combination's conflict when no
+    reduced space (first design fixed, own symmetries skipped) is searched depth first in the
+    order of :func:`reduced_combinations`. Unthreadability *is* monotone: adding a design only
+    adds folds and splits groups, so every clause of the threading formula of the first d designs
+    is a clause of any completion's formula — when the first d designs cannot be threaded, no
+    completion can, and the whole subtree is counted unthreadable without threading it (a 2-SAT
+    check per node). Complete combinations are threaded as before; combinations that cannot be
+    threaded are counted and skipped. Raises the first combination's conflict when no
     combination can be threaded.
     """
+    from .orientation import _search_space
+    from .threads import threading_formula
+    from .twosat import solve_2sat
+
+    choices, options = _search_space(scaled)
+    k = len(scaled)
+    sizes = [len(o) for o in options]
+    below = [int(np.prod(sizes[d + 1 :], dtype=np.int64)) for d in range(k)]  # leaves under a node at depth d
+    best = worst = None
+    count = int(np.prod(sizes, dtype=np.int64))
+    unthreadable = 0
+
+    def threadable(plans) -> bool:
+        gp = group_plan(plans)
+        formula = threading_formula(sheet, _thread_groups(gp.groups))
+        return solve_2sat(formula.num_vars, formula.clauses).satisfiable
+
+    def visit(depth: int, combo: list):
+        nonlocal best, worst, unthreadable
+        for o in options[depth]:
+            combo.append(o)
+            plans = tuple(choices[d].plans[c] for d, c in enumerate(combo))
+            if depth + 1 < k:
+                if depth >= 1 and not threadable(plans):
+                    unthreadable += below[depth]
+                else:
+                    visit(depth + 1, combo)
+            else:
+                names = tuple(choices[d].names[c] for d, c in enumerate(combo))
+                gp = group_plan(plans)
+                groups = _thread_groups(gp.groups)
+                formula = threading_formula(sheet, groups)
+                if not solve_2sat(formula.num_vars, formula.clauses).satisfiable:
+                    unthreadable += 1  # (no explanation built: only the first one is raised)
+                else:
+                    n = threading_plan(sheet, groups, group_ids=[g.id for g in gp.groups]).num_threads
+                    if best is None or n < best[1]:
+                        best = (names, n)
+                    if worst is None or n > worst[1]:
+                        worst = (names, n)
+            combo.pop()
+
+    visit(0, [])
+    if best is None:
+        names, plans = next(iter(reduced_combinations(scaled)))
+        gp = group_plan(plans)
+        threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])  # raises its conflict
+    return {
+        "best": int(best[1]),
+        "worst": int(worst[1]),
+        "best_orientations": best[0],
+        "worst_orientations": worst[0],
+        "combinations": count,
+        "unthreadable": unthreadable,
+    }
+
+
+def _thread_orientation_search_enumerated(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
+    """:func:`_thread_orientation_search` by threading every combination (the reference)."""
     failures: list[NoThreadingError] = []
     best = worst = None
     count = 0
