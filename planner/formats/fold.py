@@ -758,8 +758,9 @@ def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
         succ = order[pos]
         m = len(hu)
         _, loop = sp_connected_components(sp.coo_matrix((np.ones(m), (np.arange(m), succ)), shape=(m, m)), directed=True, connection="weak")
-        pair = np.unique(np.c_[hface, loop], axis=0)
-        bad[pair[np.flatnonzero(pair[1:, 0] == pair[:-1, 0]), 0]] = True  # more than one loop: a hole
+        pair = np.unique(hface * (m + 1) + loop)  # (face, loop) pairs
+        pf = pair // (m + 1)
+        bad[pf[np.flatnonzero(pf[1:] == pf[:-1])]] = True  # more than one loop: a hole
         if not bad.any():
             break
         split = hinge & ~kept & bad[label[np.maximum(ef[:, 0], 0)]]
@@ -823,18 +824,27 @@ def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
         key = hface * V + hu
         order = np.argsort(key, kind="stable")
         succ = order[np.searchsorted(key[order], hface * V + hv)]
-        start = np.flatnonzero(np.r_[True, hface[order][1:] != hface[order][:-1]])
-        keep_v = ~removable[hu]
-        hu_l, succ_l, idx_l, keep_l = hu.tolist(), succ.tolist(), index[hu].tolist(), keep_v.tolist()
-        for s0 in order[start].tolist():
-            out, h = [], s0
-            while True:
-                if keep_l[h]:
-                    out.append(idx_l[h])
-                h = succ_l[h]
-                if h == s0:
-                    break
-            faces[int(hface[s0])] = out
+        # Each region has one boundary loop: its position along the loop from the region's
+        # first half-edge, by pointer doubling (distance to that start), then one sort.
+        m = len(hu)
+        first_of = np.full(n, -1, np.int64)
+        first_of[hface[order[::-1]]] = order[::-1]  # the smallest-key half-edge of each region
+        start_h = first_of[hface]
+        nxt = np.where(np.arange(m) == start_h, np.arange(m), succ)
+        dist = (np.arange(m) != start_h).astype(np.int64)
+        for _ in range(int(np.ceil(np.log2(max(2, m)))) + 1):
+            dist = dist + dist[nxt]
+            nxt = nxt[nxt]
+        length = np.bincount(hface, minlength=n)
+        position = (length[hface] - dist) % length[hface]
+        seq = np.lexsort((position, hface))
+        seq = seq[~removable[hu[seq]]]
+        fid = hface[seq]
+        cuts = np.flatnonzero(np.r_[True, fid[1:] != fid[:-1]])
+        vals = index[hu[seq]].tolist()
+        bounds = cuts.tolist() + [len(vals)]
+        for f, a, b in zip(fid[cuts].tolist(), bounds[:-1], bounds[1:]):
+            faces[f] = vals[a:b]
     return FilePattern(sheet, verts, index[run_ends], rep, ~hinge[rep], faces, False)
 
 
