@@ -14,8 +14,6 @@ work in O(depth) numpy calls, no Python loop over tiles).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from .design import Design
@@ -35,7 +33,6 @@ from .kinematics import (  # noqa: F401  (re-exported: the kernel used to live h
 CLOSURE_TOL = 1e-9
 
 
-@dataclass(frozen=True, eq=False)
 class FoldedState:
     """A placement of every tile in 3-D, and how well it closes.
 
@@ -43,15 +40,49 @@ class FoldedState:
     into space; ``faces_coords`` (F, 3, 3) are the tiles' corners; ``vertices_coords`` (V, 3)
     takes each vertex from one incident tile; ``closure`` (Vi,) is the per-interior-vertex
     residual and ``vertex_spread`` (V,) the largest disagreement among a vertex's tiles.
+
+    Built from the facet placements (``walk``, ``facet_rotations`` (n, 3, 3),
+    ``facet_translations`` (n, 3)): the per-tile arrays are formed on first use, so a caller
+    that needs only vertices and closure (``selffold fold``) never pays for them.
     """
 
-    design: Design
-    tile_rotations: np.ndarray
-    tile_translations: np.ndarray
-    faces_coords: np.ndarray
-    vertices_coords: np.ndarray
-    closure: np.ndarray
-    vertex_spread: np.ndarray
+    __slots__ = ("design", "vertices_coords", "closure", "vertex_spread", "walk", "facet_rotations",
+                 "facet_translations", "_tile_rotations", "_tile_translations", "_faces_coords")
+
+    def __init__(self, design: Design, vertices_coords, closure, vertex_spread, walk=None, facet_rotations=None,
+                 facet_translations=None, tile_rotations=None, tile_translations=None, faces_coords=None):
+        set_ = object.__setattr__
+        set_(self, "design", design)
+        set_(self, "vertices_coords", vertices_coords)
+        set_(self, "closure", closure)
+        set_(self, "vertex_spread", vertex_spread)
+        set_(self, "walk", walk)
+        set_(self, "facet_rotations", facet_rotations)
+        set_(self, "facet_translations", facet_translations)
+        set_(self, "_tile_rotations", tile_rotations)
+        set_(self, "_tile_translations", tile_translations)
+        set_(self, "_faces_coords", faces_coords)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"FoldedState is immutable ({name})")
+
+    @property
+    def tile_rotations(self) -> np.ndarray:
+        if self._tile_rotations is None:
+            object.__setattr__(self, "_tile_rotations", self.facet_rotations[self.walk.label])
+        return self._tile_rotations
+
+    @property
+    def tile_translations(self) -> np.ndarray:
+        if self._tile_translations is None:
+            object.__setattr__(self, "_tile_translations", self.facet_translations[self.walk.label])
+        return self._tile_translations
+
+    @property
+    def faces_coords(self) -> np.ndarray:
+        if self._faces_coords is None:
+            object.__setattr__(self, "_faces_coords", self.walk.corners(self.facet_rotations, self.facet_translations))
+        return self._faces_coords
 
     @property
     def max_closure(self) -> float:
@@ -82,18 +113,28 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     walk = facet_walk(sheet, rad != 0, root)
     Rf, tf = walk.place(rad[None])
     Rf, tf = Rf[0], tf[0]
-    R, t = Rf[walk.label], tf[walk.label]
-    faces_coords = walk.corners(Rf, tf)
-    corners = faces_coords.reshape(-1, 3)
-    verts = corners[sheet.vertices_corners[:, 0]]
-    # Only corners on another facet than their vertex's first corner can disagree with it.
+    # Each vertex from its first tile corner, placed by that tile's facet; only corners on
+    # another facet than that can disagree with it (the spread), and only those are placed.
+    first = sheet.vertices_corners[:, 0]
+    xy = walk.tile_flat.reshape(-1, 2)
+    verts = _place(xy[first], Rf, tf, walk.label[first // 3])
     corner, vertex, starts = walk.spread_plan
     spread = np.zeros(sheet.num_vertices)
     if len(corner):
-        D = corners[corner] - verts[vertex]
+        D = _place(xy[corner], Rf, tf, walk.label[corner // 3]) - verts[vertex]
         spread[vertex[starts]] = np.sqrt(np.maximum.reduceat(np.einsum("ij,ij->i", D, D), starts))
     closure = vertex_closure(sheet, rad)
-    return FoldedState(design, R, t, faces_coords, verts, closure, spread)
+    return FoldedState(design, verts, closure, spread, walk, Rf, tf)
+
+
+def _place(xy: np.ndarray, R: np.ndarray, t: np.ndarray, facet: np.ndarray) -> np.ndarray:
+    """Flat points ``xy`` (K, 2) through their facets' ``x ↦ R x + t`` (the arithmetic of
+    :meth:`FacetWalk.corners`, so a vertex gets exactly its tile corner's coordinates)."""
+    G = np.concatenate([R[:, :, 0], R[:, :, 1], t], axis=1)[facet]
+    out = np.empty((len(xy), 3))
+    for k in range(3):
+        out[:, k] = xy[:, 0] * G[:, k] + xy[:, 1] * G[:, 3 + k] + G[:, 6 + k]
+    return out
 
 
 def folded_state_reference(design: Design, fold_angles: np.ndarray | None = None, root: int | None = None) -> FoldedState:
@@ -115,7 +156,7 @@ def folded_state_reference(design: Design, fold_angles: np.ndarray | None = None
     dist = np.append(np.linalg.norm(corners - verts[fv.ravel()], axis=1), 0.0)
     spread = dist[sheet.vertices_corners].max(axis=1)
     closure = vertex_closure_matrix(sheet, rad)
-    return FoldedState(design, R, t, faces_coords, verts, closure, spread)
+    return FoldedState(design, verts, closure, spread, walk, tile_rotations=R, tile_translations=t, faces_coords=faces_coords)
 
 
 def validate_closure(design: Design, tol: float = CLOSURE_TOL) -> FoldedState:
