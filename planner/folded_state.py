@@ -117,20 +117,22 @@ def folded_state(design: Design, fold_angles: np.ndarray | None = None, root: in
     # another facet than that can disagree with it (the spread), and only those are placed.
     first = sheet.vertices_corners[:, 0]
     xy = walk.tile_flat.reshape(-1, 2)
-    verts = _place(xy[first], Rf, tf, walk.label[first // 3])
+    G = np.concatenate([Rf[:, :, 0], Rf[:, :, 1], tf], axis=1)
+    verts = _place(xy[first], G, walk.label[first // 3])
     corner, vertex, starts = walk.spread_plan
     spread = np.zeros(sheet.num_vertices)
     if len(corner):
-        D = _place(xy[corner], Rf, tf, walk.label[corner // 3]) - verts[vertex]
+        D = _place(xy[corner], G, walk.label[corner // 3]) - verts[vertex]
         spread[vertex[starts]] = np.sqrt(np.maximum.reduceat(np.einsum("ij,ij->i", D, D), starts))
     closure = vertex_closure(sheet, rad)
     return FoldedState(design, verts, closure, spread, walk, Rf, tf)
 
 
-def _place(xy: np.ndarray, R: np.ndarray, t: np.ndarray, facet: np.ndarray) -> np.ndarray:
-    """Flat points ``xy`` (K, 2) through their facets' ``x ↦ R x + t`` (the arithmetic of
-    :meth:`FacetWalk.corners`, so a vertex gets exactly its tile corner's coordinates)."""
-    G = np.concatenate([R[:, :, 0], R[:, :, 1], t], axis=1)[facet]
+def _place(xy: np.ndarray, G: np.ndarray, facet: np.ndarray) -> np.ndarray:
+    """Flat points ``xy`` (K, 2) through their facets' ``x ↦ R x + t``, ``G`` (n, 9) holding
+    columns 0 and 1 of R and t (the arithmetic of :meth:`FacetWalk.corners`, so a vertex gets
+    exactly its tile corner's coordinates)."""
+    G = G[facet]
     out = np.empty((len(xy), 3))
     for k in range(3):
         out[:, k] = xy[:, 0] * G[:, k] + xy[:, 1] * G[:, 3 + k] + G[:, 6 + k]

@@ -30,6 +30,7 @@ onto a coarser grid, keeps its root; the key is optional (absent: the centre til
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 from dataclasses import dataclass, field
@@ -202,6 +203,16 @@ def _crease_pattern_frame(frames: list[dict], where: str):
 def _check_faces(faces, nv: int, where: str):
     if not isinstance(faces, list):
         raise FormatError("faces_vertices must be a list", where)
+    if faces and all(type(f) is list for f in faces):
+        # Fast path (vectorised): every entry an int (no bool) in range, every face ≥ 3 long.
+        flat = list(itertools.chain.from_iterable(faces))
+        if set(map(type, flat)) <= {int} and min(map(len, faces)) >= 3:
+            try:
+                a = np.array(flat, dtype=np.int64)
+            except OverflowError:
+                a = None
+            if a is not None and a.min() >= 0 and a.max() < nv:
+                return faces
     for k, f in enumerate(faces):
         if (
             not isinstance(f, list)
