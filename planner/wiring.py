@@ -479,6 +479,11 @@ def _nets(g: RoutingGraph, actuators: Sequence[Actuator]) -> list[dict]:
     return out + [groups[k] for k in sorted(groups)]
 
 
+@lru_cache(maxsize=8)
+def _layered(g: RoutingGraph, L: int) -> "_Layered":
+    return _Layered(g, L)
+
+
 class _Layered:
     """The routing graph on L layers with vias, as arrays for cost evaluation."""
 
@@ -515,6 +520,27 @@ class _Layered:
         order = np.argsort(key)
         self._keys = key[order]
         self._eids = np.concatenate([np.arange(len(self.u))] * 2)[order]
+        # CSR structure of the directed search graph (each edge both ways) and one more row, the
+        # virtual source of the pins: built once, so a search graph only permutes its costs.
+        n = self.num_nodes
+        E2 = 2 * len(self.u)
+        probe = sparse.csr_matrix((np.arange(1, E2 + 1, dtype=np.float64),
+                                   (np.concatenate([self.u, self.v]), np.concatenate([self.v, self.u]))),
+                                  shape=(n, n))
+        assert probe.nnz == E2, "parallel edges in the routing graph"
+        probe.sort_indices()
+        self._perm = probe.data.astype(np.int64) - 1  # csr slot -> directed edge (u→v first, then v→u)
+        self._indices = probe.indices.astype(np.int32)
+        self._indptr = probe.indptr.astype(np.int32)
+
+    def search_graph(self, cost: np.ndarray, pins: np.ndarray, pin_cost: np.ndarray) -> sparse.csr_matrix:
+        """The layers with edge costs ``cost`` (both ways) and a virtual source (node
+        ``num_nodes``) joined to ``pins`` at ``pin_cost``."""
+        n = self.num_nodes
+        data = np.concatenate([np.concatenate([cost, cost])[self._perm], pin_cost])
+        indices = np.concatenate([self._indices, np.asarray(pins, np.int32)])
+        indptr = np.concatenate([self._indptr, [len(self._indices) + len(pins)]]).astype(np.int32)
+        return sparse.csr_matrix((data, indices, indptr), shape=(n + 1, n + 1))
 
     def node_elem(self, n):
         n = np.asarray(n)
@@ -528,67 +554,87 @@ class _Layered:
 def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.ndarray, terminals, multi_pin: bool):
     """Iterated shortest paths from the pin candidates to every terminal (module docstring).
 
-    A virtual source joins the pin candidates and each terminal is a virtual sink joined from its
-    candidate ports, both at the cost of the port they use. Returns (tree nodes, tree edges, pad
-    node per terminal, pin nodes used) or None when some terminal cannot be reached at all.
+    A virtual source joins the pin candidates, and a terminal is reached at a candidate port
+    ``c`` at the distance of ``c`` plus the cost of ``c`` (the port it uses as its pad): the
+    terminal is a sink, no route passes through it. Returns (tree nodes, tree edges, pad node per
+    terminal, pin nodes used) or None when some terminal cannot be reached at all.
+
+    Distances to the tree are kept as upper bounds. The first search (from the pins) and the one
+    after the pin is fixed are complete; afterwards each new path is searched from only as far
+    as the nearest remaining terminal's bound: whatever the path brings closer than that is
+    found, so the next pick is exact (the same trees as complete searches, far fewer nodes
+    visited). Ties go to the first terminal and the first candidate port: deterministic.
     """
     T = len(terminals)
     n0 = lay.num_nodes
-    src = n0 + T
-    rows = [lay.u, lay.v, np.full(len(pins), src)]
-    cols = [lay.v, lay.u, pins]
-    data = [cost, cost, node_cost[pins] + _TINY]
-    for k, (_, cand) in enumerate(terminals):
-        rows.append(cand)
-        cols.append(np.full(len(cand), n0 + k))
-        data.append(node_cost[cand] + _TINY)
-    G = sparse.csr_matrix((np.concatenate(data), (np.concatenate(rows), np.concatenate(cols))), shape=(n0 + T + 1,) * 2)
-    virt = n0 + np.arange(T)
-    in_tree = np.zeros(n0 + T + 1, dtype=bool)
+    src = n0
+    G = lay.search_graph(cost, pins, node_cost[pins] + _TINY)
+    cand = np.concatenate([np.asarray(c, np.int64) for _, c in terminals]) if T else np.zeros(0, np.int64)
+    sizes = np.array([len(c) for _, c in terminals], dtype=np.int64)
+    starts = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    owner = np.repeat(np.arange(T), sizes)
+    cand_cost = node_cost[cand] + _TINY
+    in_tree = np.zeros(n0 + 1, dtype=bool)
     in_tree[src] = True
-    dist, pred, _ = dijkstra(G, directed=True, indices=[src], min_only=True, return_predecessors=True)
+    dist, pred = dijkstra(G, directed=True, indices=src, return_predecessors=True)
+    horizon = np.inf
     tree_edges: list[np.ndarray] = []
     pads = np.full(T, -1, dtype=np.int64)
     remaining = np.ones(T, dtype=bool)
     pins_used: list[int] = []
-    while remaining.any():
-        added: list[np.ndarray] = []
-        # The nearest terminal, then (once the pin is fixed) a few more of the nearest along their
-        # paths of the same search: still paths to the tree, which only grew meanwhile.
-        dv = np.where(remaining, dist[virt], np.inf)
-        batch = 1 if BATCH <= 0 or in_tree[src] and not multi_pin else 1 + int(remaining.sum()) // BATCH
-        for t in np.argsort(dv, kind="stable")[:batch].tolist():
+    for _ in range(T):
+        via = dist[cand] + cand_cost
+        via[~remaining[owner]] = np.inf
+        dv = np.minimum.reduceat(via, starts)
+        t = int(np.argmin(dv))  # the nearest terminal, the first of equals
+        if not np.isfinite(dv[t]) or dv[t] > horizon:
+            if not np.isfinite(horizon):
+                return None  # complete distances, and still out of reach
+            horizon = np.inf  # (not reached: the horizon is the nearest bound) search completely
+            new = np.flatnonzero(in_tree)
+            d2, p2, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True)
+            better = d2 < dist
+            dist[better] = d2[better]
+            pred[better] = p2[better]
+            dist[new] = 0.0
+            via = dist[cand] + cand_cost
+            via[~remaining[owner]] = np.inf
+            dv = np.minimum.reduceat(via, starts)
+            t = int(np.argmin(dv))
             if not np.isfinite(dv[t]):
                 return None
-            path = [int(pred[virt[t]])]  # back from the terminal's pad to the tree
-            while not in_tree[path[-1]]:
-                path.append(int(pred[path[-1]]))
-            if path[-1] == src:
-                path.pop()
-                pins_used.append(path[-1])
-            path_arr = np.array(path, dtype=np.int64)
-            pads[t] = path[0]
-            remaining[t] = False
-            if len(path) > 1:
-                tree_edges.append(lay.edge_ids(path_arr[1:], path_arr[:-1]))
-            in_tree[path_arr] = True
-            added.append(path_arr)
+        k = starts[t] + int(np.argmin(via[starts[t]:starts[t] + sizes[t]]))
+        path = [int(cand[k])]  # back from the terminal's pad to the tree
+        while not in_tree[path[-1]]:
+            path.append(int(pred[path[-1]]))
+        first = path[-1] == src
+        if first:
+            path.pop()
+            pins_used.append(path[-1])
+        path_arr = np.array(path, dtype=np.int64)
+        pads[t] = path[0]
+        remaining[t] = False
+        if len(path) > 1:
+            tree_edges.append(lay.edge_ids(path_arr[1:], path_arr[:-1]))
+        in_tree[path_arr] = True
         if not remaining.any():
             break
-        if in_tree[src] and not multi_pin:
+        if first and not multi_pin:
             in_tree[src] = False  # the pin is fixed: grow from the tree only
             new = np.flatnonzero(in_tree)
-            dist = np.full(n0 + T + 1, np.inf)
-            pred = np.full(n0 + T + 1, -9999, dtype=np.int64)
-            limit = np.inf
+            dist = np.full(n0 + 1, np.inf)
+            pred = np.full(n0 + 1, -9999, dtype=np.int32)
+            horizon = np.inf
         else:
-            new = np.concatenate(added)
-            rem = dist[virt][remaining]
-            limit = float(rem.max()) if np.isfinite(rem).all() else np.inf
-        d2, p2, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True, limit=limit)
+            # Search the new path as far as the nearest remaining bound (docstring).
+            via = dist[cand] + cand_cost
+            via[~remaining[owner]] = np.inf
+            horizon = float(via.min()) * (1.0 + 1e-9)
+            new = path_arr
+        d2, p2, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True, limit=horizon)
         better = d2 < dist
-        dist = np.where(better, d2, dist)
-        pred = np.where(better, p2, pred)
+        dist[better] = d2[better]
+        pred[better] = p2[better]
         dist[new] = 0.0
     nodes = np.flatnonzero(in_tree[:n0])
     edges = np.concatenate(tree_edges) if tree_edges else np.zeros(0, np.int64)
@@ -596,7 +642,7 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
 
 
 def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins) -> Wiring:
-    lay = _Layered(g, L)
+    lay = _layered(g, L)
     NEL = L * lay.NE
     n_nets = len(nets)
     problems: list[dict] = []
