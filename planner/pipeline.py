@@ -274,7 +274,9 @@ def plan(
         t0 = time.perf_counter()
         for i, (pp, m) in enumerate(zip(own, planned)):
             report_progress(f"simulating execution {pp.design.name}", 0.72 + 0.05 * i / k)
-            refined[i] = executable_phase_plan(pp, m, time_limit=refine_time_limit)
+            # with margins, among refinements that execute prefer the most robust one
+            refined[i] = executable_phase_plan(pp, m, time_limit=refine_time_limit,
+                                               margin_budget=2.0 if margins else 0.0)
             own[i] = refined[i].phase_plan
         timings["execution"] = time.perf_counter() - t0
     margin_of: list[dict | None] = [None] * k
@@ -282,7 +284,9 @@ def plan(
         t0 = time.perf_counter()
         for i, r in enumerate(refined):
             report_progress(f"execution margin {r.phase_plan.design.name}", 0.77 + 0.01 * i / k)
-            if r.executable:
+            if r.executable and r.margins:
+                margin_of[i] = dict(r.margins)  # measured while choosing among refinements
+            elif r.executable:
                 margin_of[i] = execution_margin(r.phase_plan.design, commands_of(r.phase_plan),
                                                 exact={"held": r.execution}, time_limit=margin_time_limit)
             else:
