@@ -284,11 +284,13 @@ def plan(
         t0 = time.perf_counter()
         for i, r in enumerate(refined):
             report_progress(f"execution margin {r.phase_plan.design.name}", 0.77 + 0.01 * i / k)
-            if r.executable and r.margins:
-                margin_of[i] = dict(r.margins)  # measured while choosing among refinements
-            elif r.executable:
-                margin_of[i] = execution_margin(r.phase_plan.design, commands_of(r.phase_plan),
-                                                exact={"held": r.execution}, time_limit=margin_time_limit)
+            if r.executable:
+                known = dict(r.margins)  # those measured while choosing among refinements
+                missing = [h for h in ("held", "compliant") if h not in known]
+                if missing:
+                    known.update(execution_margin(r.phase_plan.design, commands_of(r.phase_plan), holdings=missing,
+                                                  exact={"held": r.execution}, time_limit=margin_time_limit))
+                margin_of[i] = {h: known[h] for h in ("held", "compliant")}
             else:
                 margin_of[i] = {"held": 0.0, "compliant": 0.0}
         timings["margin"] = time.perf_counter() - t0
