@@ -99,10 +99,11 @@ def cmd_validate(args) -> int:
     from planner.collision import folded_state_penetration
 
     if state.is_valid:
-        pairs = folded_state_penetration(state)  # facet by facet, bounded memory (docs/design.md §3.10)
+        pairs = folded_state_penetration(state, limit=10_000)  # facet by facet (docs/design.md §3.10)
         if len(pairs):
             f, g = pairs[0]
-            print(f"  penetration: FAILS, {len(pairs)} tile pairs cross, e.g. tiles {_tile(d, f)} and {_tile(d, g)}")
+            many = "at least " if len(pairs) >= 10_000 else ""
+            print(f"  penetration: FAILS, {many}{len(pairs)} tile pairs cross, e.g. tiles {_tile(d, f)} and {_tile(d, g)}")
             ok = False
         else:
             print("  penetration: ok (no two tiles cross in the folded state)")

@@ -139,8 +139,9 @@ def bench_sheet(kind: str, n: int, repeats: int):
     s, p, imp = measure(lambda: import_fold(text, "x.fold"), max(1, repeats // 2))
     assert np.array_equal(imp.design.fold_angles, d.fold_angles)
     row("import FOLD", case, s, 0.060 * hinges(n) / HINGES_108, p, "lin. from 60 ms (import + fold) at 108×108")
-    s, p, pairs = measure(lambda: folded_state_penetration(st), max(1, repeats // 2))
-    row("penetration, one state", case, s, 0.5 * hinges(n) / HINGES_108, p, f"{len(pairs)} crossing pairs; lin. from validate 0.5 s")
+    s, p, pairs = measure(lambda: folded_state_penetration(st, limit=10_000), max(1, repeats // 2))
+    found = f"≥ {len(pairs)}" if len(pairs) >= 10_000 else f"{len(pairs)}"
+    row("penetration, one state", case, s, 0.5 * hinges(n) / HINGES_108, p, f"{found} crossing pairs (validate's limit 10,000); lin. from 0.5 s")
 
 
 def bench_motion_penetration(kind: str, n: int):

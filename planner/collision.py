@@ -377,7 +377,7 @@ def _facet_boxes(faces_coords: np.ndarray, label: np.ndarray, n: int, tol: float
 
 
 def state_penetration(sheet: Sheet, faces_coords: np.ndarray, facets: np.ndarray, tol: float = TOL,
-                      max_pairs: int = MAX_BATCH_PAIRS) -> np.ndarray:
+                      max_pairs: int = MAX_BATCH_PAIRS, limit: int | None = None) -> np.ndarray:
     """(K, 2) tile pairs whose interiors cross in one state — :func:`penetrating_pairs`'s answer
     (sorted), found facet by facet: ``facets`` (F,) labels of flat rigid facets (tiles of one
     facet lie in one plane, e.g. :attr:`FacetWalk.label`).
@@ -388,6 +388,9 @@ def state_penetration(sheet: Sheet, faces_coords: np.ndarray, facets: np.ndarray
     tiles of each remaining facet pair that straddle the other facet's plane, their boxes (one
     grouped sweep), and the exact narrow phase of :func:`penetrating_pairs`. The filters use
     half the tolerance of the narrow phase, so they never drop a pair it would report.
+
+    ``limit``: stop once that many crossing pairs are found and return those (a state crumpled
+    into a ball crosses itself in O(F²) pairs; a check needs only to know that it does).
     """
     facets = np.asarray(facets, np.int64)
     n = int(facets.max()) + 1 if len(facets) else 0
@@ -446,17 +449,19 @@ def state_penetration(sheet: Sheet, faces_coords: np.ndarray, facets: np.ndarray
                 hit = _Pairs(A, B, _normals(A), _normals(B), shared, tol).crossing()
                 if hit.any():
                     out.append(pairs[hit])
+                    if limit is not None and sum(len(o) for o in out) >= limit:
+                        return np.unique(np.concatenate(out), axis=0)
     if not out:
         return empty
     return np.unique(np.concatenate(out), axis=0)
 
 
-def folded_state_penetration(state, tol: float = TOL) -> np.ndarray:
+def folded_state_penetration(state, tol: float = TOL, limit: int | None = None) -> np.ndarray:
     """:func:`state_penetration` of a :class:`~planner.folded_state.FoldedState` on the facets of
-    its creased hinges (what ``selffold validate`` checks)."""
+    its creased hinges (what ``selffold validate`` checks, with a ``limit``)."""
     d = state.design
     walk = kinematics.facet_walk(d.sheet, d.fold_angles != 0, d.root_tile)
-    return state_penetration(d.sheet, state.faces_coords, walk.label, tol)
+    return state_penetration(d.sheet, state.faces_coords, walk.label, tol, limit=limit)
 
 
 def faces_coords(design, fold_angles_deg: np.ndarray) -> np.ndarray:

@@ -346,3 +346,19 @@ def test_motion_check_in_small_batches_equals_the_reference():
             assert (got is None) == (want is None), (trial, chunk, got, want)
             if want is not None:
                 assert got.sample == want.sample, (trial, chunk, got, want)
+
+
+def test_state_penetration_limit_returns_a_subset():
+    from planner.collision import state_penetration
+    from planner.kinematics import facet_walk
+
+    rng = np.random.default_rng(2)
+    s = sheet_for(8, 8)
+    a = np.zeros(s.num_edges)
+    a[s.hinges] = rng.choice([-180.0, 180.0, 120.0, -120.0], len(s.hinges))
+    d = Design("ball", s, a)
+    st = folded_state(d)
+    labels = facet_walk(s, a != 0, d.root_tile).label
+    every = {tuple(p) for p in state_penetration(s, st.faces_coords, labels).tolist()}
+    some = {tuple(p) for p in state_penetration(s, st.faces_coords, labels, max_pairs=50, limit=20).tolist()}
+    assert len(every) > 20 and 20 <= len(some) and some <= every
