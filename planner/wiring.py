@@ -90,6 +90,8 @@ GROUND = 0
 #: PathFinder: initial pressure and its growth per round; history added per round in conflict.
 PRESSURE = (2.0, 2.0)
 HISTORY = 1.0
+#: Seed of the re-routing order's shuffles: the same wiring in every run and process.
+SEED = 0
 #: With BATCH > 0 a search joins 1 + remaining // BATCH terminals (faster, longer trees: +16 %
 #: length for −30 % time at 8 on the samples); 0 joins one, the plain heuristic.
 BATCH = 0
@@ -476,7 +478,11 @@ def _nets(g: RoutingGraph, actuators: Sequence[Actuator]) -> list[dict]:
         for gid in a.groups:
             groups.setdefault(gid, {"id": int(gid), "group": int(gid), "terminals": []})["terminals"].append((k, cand))
     out = [ground] if actuators else []
-    return out + [groups[k] for k in sorted(groups)]
+    out += [groups[k] for k in sorted(groups)]
+    # Terminals in an order of the sheet, not of the list: the same routes for any actuator order.
+    for n in out:
+        n["terminals"].sort(key=lambda t: (t[1].tolist(), t[0]))
+    return out
 
 
 @lru_cache(maxsize=8)
@@ -666,7 +672,7 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
     pres = PRESSURE[0]
     order = sorted(range(n_nets), key=lambda i: -len(nets[i]["terminals"]))
     todo = list(order)
-    rng = np.random.default_rng(0)
+    rng = np.random.default_rng(SEED)
     conflicted: set = set()
     rounds = 0
     occ = np.zeros(NEL)  # per element: other nets' elements in conflict with it, kept incrementally
@@ -765,8 +771,9 @@ def _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, routed, probl
                 entry["segments"].append({"layer": a // lay.N + 1, "from": _xy(g.node_xy[a % lay.N]),
                                           "to": _xy(g.node_xy[b % lay.N])})
                 length += float(lay.length[e])
-            entry["pads"] = [{"actuator": k, "at": _xy(g.node_xy[int(p) % lay.N]), "layer": 1}
-                             for (k, _), p in zip(net["terminals"], pads.tolist())]
+            entry["pads"] = sorted(({"actuator": k, "at": _xy(g.node_xy[int(p) % lay.N]), "layer": 1}
+                                    for (k, _), p in zip(net["terminals"], pads.tolist())),
+                                   key=lambda d: d["actuator"])
             entry["length"] = length
         out.append(entry)
     return Wiring(g.sheet, L, connector, g.clearance, tuple(out), routed, tuple(problems), rounds,

@@ -333,3 +333,77 @@ def test_routing_graph_invariants():
         for a, b in itertools.combinations(np.flatnonzero(~cross)[:60], 2):
             d = seg_dist(g.node_xy[g.seg_u[a]], g.node_xy[g.seg_v[a]], g.node_xy[g.seg_u[b]], g.node_xy[g.seg_v[b]])
             assert bool(C[g.num_nodes + a, g.num_nodes + b]) == bool(d < g.clearance - 1e-9)
+
+
+# ------------------------------------------------------------- planner instances, determinism
+DATA = __import__("pathlib").Path(__file__).parent / "data" / "wiring"
+
+
+def plan_instance(name):
+    """Sheet and actuators of a plan written by ``selffold plan`` (tests/data/wiring), as the
+    pipeline hands them to the router (hinges and tiles by their lattice corners)."""
+    import json
+
+    doc = json.loads((DATA / f"{name}.json").read_text())
+    sheet = sheet_for(doc["sheet"]["nx"], doc["sheet"]["ny"])
+    X = sheet.vertices_coords
+    acts = []
+    for a in doc["actuators"]:
+        if doc["model"] == "thread":
+            e = sheet.edge_at(tuple(a["edge"][0]), tuple(a["edge"][1]))
+            tile = next(f for f in range(sheet.num_faces)
+                        if sorted(X[sheet.faces_vertices[f]].tolist()) == sorted(a["tile"]))
+            acts.append(Actuator("thread", e, tuple(a["groups"]), tile))
+        else:
+            e = sheet.edge_at(tuple(a["hinge"][0]), tuple(a["hinge"][1]))
+            acts.append(Actuator("edge", e, tuple(a["groups"])))
+    return sheet, acts, doc["model"] == "thread"
+
+
+@pytest.mark.parametrize("name,connector,axis", [("airplane-boat-table", "left", (0, 0)),
+                                                 ("tray-boat-thread", "left", (0, 0)),
+                                                 ("tray-boat-thread", "bottom", (1, 0))])
+def test_planner_instances_route_every_net_on_two_layers(name, connector, axis):
+    """The planner's own groups (18 for airplane + boat + table) route with no conflict."""
+    sheet, acts, holes = plan_instance(name)
+    w = route_wiring(sheet, acts, holes=holes, connector=connector, find_fix=False)
+    assert w.routed and not w.problems and w.iterations < 20, (w.iterations, w.problems)
+    check_wiring(w.to_json(), sheet, expected_nets(acts), holes=wiring.hole_centres(sheet) if holes else None,
+                 boundary_value=axis)
+
+
+def _wiring_json(name):
+    import json
+
+    sheet, acts, holes = plan_instance(name)
+    return json.dumps(route_wiring(sheet, acts, holes=holes).to_json(), sort_keys=True)
+
+
+def test_wiring_is_deterministic_across_runs_and_processes():
+    import subprocess
+    import sys
+
+    first = _wiring_json("airplane-boat-table")
+    wiring._routing_graph.cache_clear()
+    wiring._layered.cache_clear()
+    assert _wiring_json("airplane-boat-table") == first
+    code = ("import sys; sys.path.insert(0, sys.argv[1]); import test_wiring as t; "
+            "sys.stdout.write(t._wiring_json('airplane-boat-table'))")
+    import os
+    from pathlib import Path
+
+    here = Path(__file__).parent
+    env = dict(os.environ, PYTHONHASHSEED="12345", PYTHONPATH=os.pathsep.join([str(here.parent), os.environ.get("PYTHONPATH", "")]))
+    out = subprocess.run([sys.executable, "-c", code, str(here)], capture_output=True, text=True, env=env, check=True)
+    assert out.stdout == first
+
+
+def test_routes_do_not_depend_on_the_order_of_the_actuators():
+    sheet, acts, _ = plan_instance("tray-boat-thread")
+    perm = np.random.default_rng(5).permutation(len(acts))
+    a = route_wiring(sheet, acts, holes=True).to_json()
+    b = route_wiring(sheet, [acts[k] for k in perm], holes=True).to_json()
+    assert a["total_length"] == b["total_length"] and a["pins"] == b["pins"]
+    for na, nb in zip(a["nets"], b["nets"]):
+        assert na["segments"] == nb["segments"] and na["vias"] == nb["vias"]
+        assert sorted((p["at"], p["actuator"]) for p in na["pads"]) == sorted((p["at"], int(perm[p["actuator"]])) for p in nb["pads"])
