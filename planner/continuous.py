@@ -54,13 +54,17 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import breadth_first_order, connected_components
 from scipy.linalg.lapack import dgesv as _gesv
 
 from .design import Design
 from .errors import PlanningError
+from .collision import LayerOrder, describe_penetration, motion_penetration, penetrating_pairs, tile_label
 from .families import simple_fold_design  # noqa: F401  (re-exported: test material used to live here)
-from .folded_state import folded_state, rotations, tile_transforms
+from .folded_state import folded_state
+from .kinematics import closure_product, closure_residual, facet_walk, flat_to_world, rotations, tile_transforms
 from .motion import Motion
+from .rrt import sampling_plan
 from .sheet import Sheet
 
 try:  # optional: multithreaded BLAS on these small systems is 10–20× slower on a busy machine
@@ -168,7 +172,9 @@ def closure_terms(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | None = N
     ``F[v] = Π_k Rot(d_k, ρ_k)`` (counter-clockwise product, docs/design.md §2) and ``W[v, k]`` the 3-D
     direction of the vertex's k-th crease in the frame of its first sector,
     ``R_0 … R_k d_k``: at a closed vertex ``Σ_k ρ̇_k W[v, k]`` is the angular velocity of the
-    closure product, so these are the columns of Tachi's constraint matrix.
+    closure product, so these are the columns of Tachi's constraint matrix. (The product is
+    :func:`planner.kinematics.closure_product`'s, formed here step by step because W needs
+    every partial product.)
     """
     edges = linkage.edges if rows is None else linkage.edges[rows]
     dirs = linkage.directions if rows is None else linkage.directions[rows]
@@ -187,13 +193,8 @@ def closure_error_batch(linkage: Linkage, rho: np.ndarray, rows: np.ndarray | No
     """(T,) largest ``‖Π Rot − I‖_F`` over the vertices ``rows`` for each row of ``rho`` (T, E)."""
     edges = linkage.edges if rows is None else linkage.edges[rows]
     dirs = linkage.directions if rows is None else linkage.directions[rows]
-    T = len(rho)
     ang = np.where(edges[None] >= 0, rho[:, np.maximum(edges, 0)], 0.0)  # (T, n, D)
-    R = rotations(np.broadcast_to(dirs, (T,) + dirs.shape), ang)
-    P = R[:, :, 0]
-    for k in range(1, edges.shape[1]):
-        P = P @ R[:, :, k]
-    return np.linalg.norm(P - np.eye(3), axis=(2, 3)).max(axis=1, initial=0.0)
+    return closure_residual(closure_product(dirs, ang)).max(axis=1, initial=0.0)
 
 
 def log_vee(F: np.ndarray) -> np.ndarray:
@@ -224,8 +225,8 @@ def log_vee(F: np.ndarray) -> np.ndarray:
 
 def closure_error(linkage: Linkage, rho: np.ndarray) -> np.ndarray:
     """Full closure residual ``‖Π_k Rot(d_k, ρ_k) − I‖_F`` per interior vertex."""
-    F, _ = closure_terms(linkage, rho)
-    return np.linalg.norm(F - np.eye(3), axis=(1, 2))
+    ang = np.where(linkage.edges >= 0, rho[np.maximum(linkage.edges, 0)], 0.0)
+    return closure_residual(closure_product(linkage.directions, ang))
 
 
 class _System:
@@ -503,17 +504,11 @@ def rigid_unfold(
 # ----------------------------------------------------------------------------------------------
 # The planner on a box-pleat design
 # ----------------------------------------------------------------------------------------------
-@lru_cache(maxsize=16)
-def _facet_walk(sheet: Sheet, creases: bytes, root: int):
-    from .collision import FacetWalk
-
-    moving = np.zeros(sheet.num_edges, bool)
-    moving[np.frombuffer(creases, dtype=np.int64)] = True
-    return FacetWalk(sheet, moving, root)
-
-
 def _walk(design: Design):
-    return _facet_walk(design.sheet, np.asarray(design.creases, np.int64).tobytes(), design.root_tile)
+    """The design's facet walk (only its creases move), cached by :func:`planner.kinematics.facet_walk`."""
+    moving = np.zeros(design.sheet.num_edges, bool)
+    moving[design.creases] = True
+    return facet_walk(design.sheet, moving, design.root_tile)
 
 
 def _faces(design: Design, rho: np.ndarray) -> np.ndarray:
@@ -532,13 +527,7 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     edges = np.asarray(edges, int)
     if len(edges) == 0:
         return []
-    R, t = tile_transforms(sheet, fold_angles_rad, design.root_tile)
-    ev = sheet.edges_vertices[edges]
-    f = sheet.edges_faces[edges, 0]
-    flat = np.zeros((sheet.num_vertices, 3))
-    flat[:, :2] = sheet.vertices_coords
-    P = np.einsum("nij,nj->ni", R[f], flat[ev[:, 0]]) + t[f]
-    Q = np.einsum("nij,nj->ni", R[f], flat[ev[:, 1]]) + t[f]
+    P, Q = _crease_ends(design, fold_angles_rad, edges)
     d = Q - P
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     lead = np.argmax(np.abs(d) > 1e-6, axis=1)
@@ -552,15 +541,20 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     return groups
 
 
-def _crease_directions(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> np.ndarray:
-    """(n, 3) unit world directions of the directed creases ``u → v`` of ``edges`` at a state."""
+def _crease_ends(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray):
+    """World positions (n, 3), (n, 3) of the ends ``u``, ``v`` of ``edges`` at a state, placed
+    with their left tile's transform."""
     sheet = design.sheet
     R, t = tile_transforms(sheet, fold_angles_rad, design.root_tile)
-    ev = sheet.edges_vertices[edges]
     f = sheet.edges_faces[edges, 0]
-    flat = np.zeros((sheet.num_vertices, 3))
-    flat[:, :2] = sheet.vertices_coords
-    d = np.einsum("nij,nj->ni", R[f], flat[ev[:, 1]] - flat[ev[:, 0]])
+    ends = flat_to_world(sheet.vertices_coords[sheet.edges_vertices[edges]].astype(float), R[f], t[f])
+    return ends[:, 0], ends[:, 1]
+
+
+def _crease_directions(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray) -> np.ndarray:
+    """(n, 3) unit world directions of the directed creases ``u → v`` of ``edges`` at a state."""
+    P, Q = _crease_ends(design, fold_angles_rad, edges)
+    d = Q - P
     return d / np.linalg.norm(d, axis=1, keepdims=True)
 
 
@@ -667,8 +661,6 @@ class _Planner:
         return (states, f, o), "ok"
 
     def _crossing(self, fc):
-        from .collision import penetrating_pairs, tile_label
-
         sheet = self.design.sheet
         hit = penetrating_pairs(sheet, fc, facets=_walk(self.design).label)
         if len(hit):
@@ -677,8 +669,6 @@ class _Planner:
         return None
 
     def _layers(self, order, fc):
-        from .collision import tile_label
-
         bad = order.update(fc)
         if bad is not None:
             sheet = self.design.sheet
@@ -731,8 +721,6 @@ class _Planner:
         on one side (a *supporting* line) and its moving layers are a closed set. Order:
         supporting lines first, the whole line before part of it, more creases, more tiles.
         """
-        from scipy.sparse.csgraph import breadth_first_order, connected_components
-
         creases = self.flow.creases
         a = np.abs(rho[creases])
         if len(held) == 0 or not ((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all():
@@ -819,8 +807,6 @@ class _Planner:
         before one that cuts more pieces (images of several folds that happen to coincide);
         ties go to the larger group (the outer fold creases every layer).
         """
-        from scipy.sparse.csgraph import connected_components
-
         out = self.rigid_candidates(rho, held) if self.rigid else []
         if out:
             # At a flat state the rigid releases are all the motions that unfold one folded
@@ -857,8 +843,6 @@ class _Planner:
 
     def run(self, rho: np.ndarray) -> list[np.ndarray]:
         """Unfold with depth-first backtracking over the release decisions at stuck states."""
-        from .collision import LayerOrder
-
         design, flow = self.design, self.flow
         creases = flow.creases
         free = creases[np.abs(rho[creases]) < _PI - FLAT_TOL]
@@ -1099,8 +1083,6 @@ def _as_motion(design: Design, path, flow: _Flow, info: dict, check_penetration:
     )
     motion = Motion(design, times, A, closure, info)
     if check_penetration:
-        from .collision import describe_penetration, motion_penetration
-
         t1 = time.perf_counter()
         pen = motion_penetration(motion)
         info["penetration_check_s"] = time.perf_counter() - t1
@@ -1159,8 +1141,6 @@ def _continuous_plan(
         if progress is not None:
             progress(1.0)
         return motion
-    from .rrt import sampling_plan
-
     t1 = time.perf_counter()
     try:
         res = sampling_plan(design, flow, time_limit=time_limit, seed=seed)

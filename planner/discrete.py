@@ -443,7 +443,7 @@ class PhasePlan:
         if orientation == "id":
             return self
         d = self.design
-        o = sheet_orientation(d.sheet, orientation)
+        o = d.sheet.orientation(orientation)  # computed once per sheet and element
         a, root = orient_angles(d.sheet, orientation, d.fold_angles, d.root)
         design = Design(d.name, d.sheet, a, d.description, root)
         return self._mapped(design, lambda e, ang: (o.edges[e], ang))
@@ -454,12 +454,6 @@ class PhasePlan:
             return self
         fine = self.design.sheet.refinement_edges(s)
         return self._mapped(self.design.refined(s), lambda e, a: (fine[e].ravel(), np.repeat(a, s)))
-
-
-@lru_cache(maxsize=256)
-def sheet_orientation(sheet, name: str):
-    """``sheet.orientation(name)``, cached: orientation search applies each element many times."""
-    return sheet.orientation(name)
 
 
 def phase_plan(motion: Motion, epsilon: float = DEFAULT_EPSILON) -> PhasePlan:

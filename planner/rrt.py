@@ -31,8 +31,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .collision import LayerOrder, penetrating_pairs
 from .design import Design
 from .errors import PlanningError
+from .kinematics import facet_walk
 
 _PI = math.pi
 #: Angles within this of ±π count as held at ±180° (radians).
@@ -80,16 +82,17 @@ class SamplingResult:
 
 class _Sampler:
     def __init__(self, design: Design, flow, step_deg: float, rng: np.random.Generator):
-        from .continuous import _faces, _walk
-
         self.design = design
         self.flow = flow
         self.creases = np.asarray(flow.creases, int)
         self.E = design.sheet.num_edges
         self.eta = math.radians(step_deg)
         self.rng = rng
-        self.faces = lambda rho: _faces(design, rho)
-        self.facets = _walk(design).label
+        moving = np.zeros(self.E, bool)
+        moving[self.creases] = True
+        walk = facet_walk(design.sheet, moving, design.root_tile)  # the unfolding's walk (cached)
+        self.faces = walk.faces_coords
+        self.facets = walk.label
         self.col_of = np.full(self.E, -1)
         self.reasons: dict[str, int] = {}
         self.snap = math.radians(SNAP_DEG)
@@ -105,9 +108,6 @@ class _Sampler:
 
     def step(self, q0: np.ndarray, target: np.ndarray, order):
         """One projected step from ``q0`` towards ``target``: (q, layer order) or None."""
-        from .continuous import _System
-        from .collision import penetrating_pairs
-
         d = target - q0
         at_pi = np.abs(np.abs(q0) - _PI) <= _FLAT
         d[at_pi & (d * np.sign(q0) >= 0)] = 0.0  # a crease at ±180° may only turn back
@@ -124,7 +124,7 @@ class _Sampler:
         _, W = self.flow.system.terms(rho0)
         C = self.flow.system.matrix(W, col_of, len(free))
         dd = d[free_idx]
-        dt = dd - _System.min_norm(C, C @ dd)
+        dt = dd - self.flow.system.min_norm(C, C @ dd)
         ts = np.abs(dt).max(initial=0.0)
         if ts < 1e-9 or len(movable) == 0:
             return self.refuse("no tangent direction")
@@ -183,8 +183,6 @@ def sampling_plan(
     saying how far the trees got, where they came closest and which vertices block, and
     suggesting that a motion be supplied.
     """
-    from .collision import LayerOrder
-
     t0 = time.perf_counter()
     s = _Sampler(design, flow, step_deg, np.random.default_rng(seed))
     n = len(s.creases)
