@@ -250,3 +250,37 @@ def test_commands_from_json_names_the_place():
     doc["designs"][0]["phases"][0]["folds"][3]["angle"] = "ninety"
     with pytest.raises(DesignError, match=r"phase 0 fold 3"):
         read_plan(doc)
+
+
+# ------------------------------------------------------------------------ the simple-fold family
+def _family_case(folds, n):
+    d = simple_fold_design("stack", n, n, folds)
+    m = continuous_plan(d)
+    return d, m, phase_plan(m)
+
+
+def test_simple_fold_stack_that_crosses_as_planned_is_refined():
+    # Found by bench/bench_execution.py (seed 7): the first phase, driven straight to its
+    # targets, passes tiles through each other; cutting it where the motion needs is what folds.
+    from planner.refinement import executable_phase_plan
+
+    d, m, pp = _family_case([("a", 4, 180), ("y", 1, -180), ("x", 1, -180), ("d", 0, 180), ("a", 0, -180)], 4)
+    ex = simulate_execution(d, commands_of(pp))
+    assert not ex.reached and ex.first_failure.status == "crossing"
+    r = executable_phase_plan(pp, m)
+    assert r.executable and r.changes
+    cmds = commands_of(r.phase_plan)
+    _rules(r.execution, cmds)
+    assert all(np.isin(c.angles, [-180, -90, 0, 90, 180]).all() for c in cmds)
+    np.testing.assert_allclose(r.execution.fold_angles[-1], d.fold_angles, atol=REACH_TOL_DEG)
+
+
+@pytest.mark.parametrize("n, seed", [(4, 1), (6, 2), (8, 3), (12, 4), (16, 5), (32, 6)])
+def test_random_simple_fold_plans_execute(n, seed):
+    from planner.families import random_simple_fold_design
+
+    d, _ = random_simple_fold_design(np.random.default_rng(seed), n)
+    result = plan([d], objective="none")
+    (ex,) = result.executions
+    assert ex.reached, [(r.phase, r.status, r.reason) for r in ex.phases]
+    _rules(ex, [PhaseCommand(ph.edges, ph.angles) for ph in result.phases[0].phases])
