@@ -5,7 +5,9 @@ every crease and a group per design and fold direction (the shape of the planner
 running the continuous planner), and the thread model of tray + boat. With arguments: the
 actuators and groups of plan.json files written by ``selffold plan``. Prints one row per instance
 and layer count: nets, actuators, rounds of negotiation, total trace length, pins, vias, the
-routing graph's build time (once per sheet, cached after) and the routing time.
+routing graph's build time (once per sheet, cached after), the routing time, and the nets in
+conflict after the first round (before negotiation) and at the end. ``--data`` adds the planner
+instances kept for the tests (tests/data/wiring: the actuators and groups of real plans).
 """
 
 from __future__ import annotations
@@ -69,8 +71,27 @@ def from_plan(path):
     return s, [Actuator("edge", edge(a["hinge"]), tuple(sorted(by.get(edge(a["hinge"]), ())))) for a in doc["actuators"]], False
 
 
+def from_data(path):
+    """A planner instance of tests/data/wiring (sheet, hinges or tiles by corners, groups)."""
+    doc = json.loads(Path(path).read_text())
+    s = sheet_for(doc["sheet"]["nx"], doc["sheet"]["ny"])
+    X = s.vertices_coords
+    acts = []
+    for a in doc["actuators"]:
+        if doc["model"] == "thread":
+            tile = next(f for f in range(s.num_faces) if sorted(X[s.faces_vertices[f]].tolist()) == sorted(a["tile"]))
+            acts.append(Actuator("thread", s.edge_at(*map(tuple, a["edge"])), tuple(a["groups"]), tile))
+        else:
+            acts.append(Actuator("edge", s.edge_at(*map(tuple, a["hinge"])), tuple(a["groups"])))
+    return s, acts, doc["model"] == "thread"
+
+
 def main(argv):
+    data = "--data" in argv
+    argv = [a for a in argv if a != "--data"]
     cases = [(Path(p).parent.name or p, lambda p=p: from_plan(p)) for p in argv]
+    if data:
+        cases += [(f"plan {p.stem}", lambda p=p: from_data(p)) for p in sorted((ROOT / "tests/data/wiring").glob("*.json"))]
     if not cases:
         cases = [
             ("airplane+boat+table", lambda: samples(("airplane", "boat", "table"))),
@@ -79,7 +100,7 @@ def main(argv):
             ("tray+boat thread", lambda: threaded(("tray", "boat"))),
         ]
     print(f"{'instance':24} {'L':>2} {'nets':>5} {'acts':>5} {'rounds':>6} {'length':>8} {'pins':>5} {'vias':>5} "
-          f"{'graph ms':>9} {'route ms':>9} routed")
+          f"{'graph ms':>9} {'route ms':>9} {'conf1':>5} {'conf':>4} routed")
     for name, make in cases:
         s, acts, holes = make()
         wiring._routing_graph.cache_clear()
@@ -92,7 +113,8 @@ def main(argv):
             route = time.perf_counter() - t0
             vias = sum(len(n["vias"]) for n in w.nets)
             print(f"{name:24} {layers:>2} {len(w.nets):>5} {len(acts):>5} {w.iterations:>6} {w.total_length:>8.2f} "
-                  f"{len(w.pins):>5} {vias:>5} {graph * 1e3:>9.1f} {route * 1e3:>9.1f} {w.routed}")
+                  f"{len(w.pins):>5} {vias:>5} {graph * 1e3:>9.1f} {route * 1e3:>9.1f} "
+                  f"{w.info.get('first_conflicts', 0):>5} {len(w.info.get('conflicted', ())):>4} {w.routed}")
             graph = 0.0
 
 

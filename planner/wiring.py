@@ -25,8 +25,10 @@ group … a standard wire-routing problem" (paper §4, step 5). This module rout
 * **Steiner trees.** Each net is routed by iterated shortest paths (Takahashi–Matsuyama): start
   from the pin candidates, repeatedly join the terminal nearest to the tree by a shortest path
   (scipy's Dijkstra); the first join fixes the pin. Distances to the tree are updated
-  incrementally from each new path (Dijkstra from the path, limited by the farthest remaining
-  terminal), so a net of T terminals costs T bounded searches, not T full ones.
+  incrementally from each new path (Dijkstra from the path, limited by the nearest remaining
+  terminal's bound, which keeps every pick exact), so a net of T terminals costs two complete
+  searches and T small ones. Terminals are taken in an order of the sheet and the re-routing
+  order is shuffled with a fixed seed: the same wiring in every run and process.
 * **Negotiated congestion** (PathFinder, McMurchie & Ebeling 1995). Nets are routed one after the
   other with element costs ``(length + δ) · (1 + history) · (1 + pressure · conflicts)`` where
   *conflicts* counts other nets' elements conflicting with the element; after each round the
@@ -675,6 +677,7 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
     rng = np.random.default_rng(SEED)
     conflicted: set = set()
     rounds = 0
+    first_conflicts = 0  # nets in conflict after the first round (before negotiation)
     occ = np.zeros(NEL)  # per element: other nets' elements in conflict with it, kept incrementally
     els: dict[int, np.ndarray] = {}
     C = lay.conflicts
@@ -705,8 +708,11 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
         own = lay.conflicts @ use  # (NEL, nets)
         bad = (use > 0) & ((occ[:, None] - own) > 0)
         conflicted = set(np.flatnonzero(bad.any(axis=0)).tolist())
+        if rounds == 1:
+            first_conflicts = len(conflicted)
         if not conflicted:
-            return _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, True, (), rounds)
+            return _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, True, (), rounds,
+                           first_conflicts=first_conflicts)
         hist[bad.any(axis=1)] += HISTORY
         pres *= PRESSURE[1]
         # Re-route the nets in conflict, in a new order each round (breaks oscillations).
@@ -720,7 +726,7 @@ def _negotiate(g, nets, pin_nodes, pin_at, L, connector, max_rounds, extra_pins)
         "fix": None,
     })
     return _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, False, tuple(problems), rounds,
-                   conflicted={nets[i]["id"] for i in conflicted})
+                   conflicted={nets[i]["id"] for i in conflicted}, first_conflicts=first_conflicts)
 
 
 def _with_fix(w: Wiring, sheet, actuators, layers, connector, clearance, holes, max_rounds) -> Wiring:
@@ -747,7 +753,8 @@ def _xy(p) -> list:
     return [round(float(p[0]), 6), round(float(p[1]), 6)]
 
 
-def _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, routed, problems, rounds, conflicted=()) -> Wiring:
+def _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, routed, problems, rounds, conflicted=(),
+            first_conflicts=0) -> Wiring:
     out = []
     at_of = {int(n): a for n, a in zip(pin_nodes.tolist(), pin_at)}
     for i, net in enumerate(nets):
@@ -777,7 +784,7 @@ def _result(g, lay, nets, routes, pin_nodes, pin_at, L, connector, routed, probl
             entry["length"] = length
         out.append(entry)
     return Wiring(g.sheet, L, connector, g.clearance, tuple(out), routed, tuple(problems), rounds,
-                  {"conflicted": set(conflicted)})
+                  {"conflicted": set(conflicted), "first_conflicts": int(first_conflicts)})
 
 
 def wiring_for_plan(p, *, layers: int = DEFAULT_LAYERS, connector: str = "left",
