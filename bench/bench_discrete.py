@@ -10,8 +10,11 @@ Run by hand: ``python bench/bench_discrete.py [--repeat N] [--synthetic]``. Prin
   (≤ 1 s), with the paper's brute force over 8^k for comparison.
 * Table V (airplane + boat + table: 76–92 edge actuators, 5–7 groups, 10–26 bidirectional edges
   over best/worst orientations): best and worst of each objective.
-* Scaling: the same staged pleat designs on 8 × 8 … 64 × 64 (target: 64 × 64 within 80× of 8 × 8,
-  i.e. linear in hinges — 64 × 64 has 64× the hinges).
+* Scaling: the same staged pleat designs on 8 × 8 … 64 × 64 (target: 64 × 64 within 70× of 8 × 8,
+  i.e. linear in hinges — 64 × 64 has 64× the hinges), and 128 × 128 with fewer samples.
+
+Every table has a target column and ``ratio`` = here / target (≤ 1 meets it); the machine is
+shared, so ratios of one run matter more than single times.
 """
 
 from __future__ import annotations
@@ -125,7 +128,7 @@ def table_discrete(motions, repeat):
     print("  (sweep: greedy_segments as the planner calls it; scalar: the same with the sample-by-sample")
     print("   sweep, method='rows', the reference the fast paths must equal — they do, checked here)")
     print(f"{'design':<16s} {'sheet':>7s} {'samples':>7s} {'creases':>7s} {'steps':>6s} {'phases':>6s} "
-          f"{'sweep ms':>9s} {'scalar ms':>9s} {'ms':>8s}")
+          f"{'sweep ms':>9s} {'scalar ms':>9s} {'ms':>8s} {'target':>7s} {'ratio':>6s}")
     plans = []
     for m in motions:
         ms, pp = timed(lambda: phase_plan(m), repeat)
@@ -135,8 +138,9 @@ def table_discrete(motions, repeat):
         scalar_ms, ref = timed(lambda: greedy_segments(x, pp.epsilon, "rows"), max(1, repeat // 4))
         assert np.array_equal(fast, ref), m.design.name
         s = m.design.sheet
+        target = 2.0 * len(s.hinges) / 176  # 2 ms per 8 × 8 design, linear in hinges
         print(f"{m.design.name:<16s} {f'{s.nx}×{s.ny}':>7s} {m.num_samples:7d} {len(pp.steps.edges):7d} "
-              f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {sweep_ms:9.3f} {scalar_ms:9.3f} {ms:8.3f}")
+              f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {sweep_ms:9.3f} {scalar_ms:9.3f} {ms:8.3f} {target:7.2f} {ms / target:6.2f}")
     return plans
 
 
@@ -144,8 +148,8 @@ def table_multi(plans, repeat, names, triple):
     print("\nTable III — multi-design planner (paper: 1.6 ms; 45–73 ms with orientation optimisation)")
     _, _, scaled = scaled_phase_plans([plans[i] for i in triple])
     ms, gp = timed(lambda: group_plan(scaled), repeat)
-    print(f"groups of {' + '.join(names[i] for i in triple)}: {ms:.3f} ms (target ≤ 1 ms), metrics {gp.metrics}")
-    print(f"\n{'k':>2s} {'objective':<10s} {'best':>5s} {'worst':>6s} {'nodes':>7s} {'space':>7s} {'ms':>9s}  best orientations")
+    print(f"groups of {' + '.join(names[i] for i in triple)}: {ms:.3f} ms, target 1 ms, ratio {ms / 1.0:.2f}; metrics {gp.metrics}")
+    print(f"\n{'k':>2s} {'objective':<10s} {'best':>5s} {'worst':>6s} {'nodes':>7s} {'space':>7s} {'ms':>9s} {'target':>7s} {'ratio':>6s}  best orientations")
     for k in (3, 6):
         idx = (list(triple) + [i for i in range(len(plans)) if i not in triple])[:k]
         if len(idx) < k:
@@ -155,8 +159,10 @@ def table_multi(plans, repeat, names, triple):
         for obj in OBJECTIVES:
             ms, r = timed(lambda: orientation_search(sc, obj), max(1, repeat // 4))
             total += ms
-            print(f"{k:2d} {obj:<10s} {r.best_value:5d} {r.worst_value:6d} {r.nodes:7d} {r.combinations:7d} {ms:9.2f}  {' '.join(r.best)}")
-        print(f"   all three objectives, best and worst: {total:.1f} ms (target k=3 ≤ 10 ms, k=6 ≤ 1 s per objective)")
+            target = 10.0 / 3 if k == 3 else 1000.0
+            print(f"{k:2d} {obj:<10s} {r.best_value:5d} {r.worst_value:6d} {r.nodes:7d} {r.combinations:7d} {ms:9.2f} {target:7.1f} {ms / target:6.2f}  {' '.join(r.best)}")
+        target = 10.0 if k == 3 else 3000.0
+        print(f"   all three objectives, best and worst: {total:.1f} ms, target {target:.0f} ms, ratio {total / target:.2f}")
     _, _, sc = scaled_phase_plans([plans[i] for i in triple])
     t0 = time.perf_counter()
     brute = brute_force_orientations(sc)
@@ -168,21 +174,26 @@ def table_multi(plans, repeat, names, triple):
 
 
 def table_scaling(repeat):
-    print("\nScaling — staged pleat designs, three per sheet (target: 64 × 64 within 80× of 8 × 8)")
-    print(f"{'sheet':>7s} {'hinges':>7s} {'creases':>8s} {'discrete ms':>12s} {'groups ms':>10s} {'search ms':>10s} {'total':>9s} {'× 8×8':>7s}")
+    print("\nScaling — staged pleat designs, three per sheet (target: 64 × 64 within 70× of 8 × 8)")
+    print(f"{'sheet':>7s} {'samples':>7s} {'hinges':>7s} {'creases':>8s} {'discrete ms':>12s} {'groups ms':>10s} {'search ms':>10s} "
+          f"{'total':>9s} {'× 8×8':>7s} {'target ×':>9s} {'ratio':>6s}")
     base = None
-    for n in (8, 16, 32, 64):
+    for n, T in ((8, 360), (16, 360), (32, 360), (64, 360), (128, 90)):
         rng = np.random.default_rng(n)
         motions = synthetic_set(n, rng, k=3)
+        if T != 360:  # fewer samples on the largest sheet (memory); scaled back to 360 below
+            motions = [Motion(m.design, m.times[:: 360 // T], m.fold_angles[:: 360 // T], m.closure[:: 360 // T]) for m in motions]
         hinges = len(motions[0].design.sheet.hinges)
         creases = sum(len(m.design.creases) for m in motions)
         r = max(3, repeat // (n // 8))
         d_ms, plans = timed(lambda: [phase_plan(m) for m in motions], r)
         g_ms, _ = timed(lambda: group_plan(plans), r)
         s_ms, _ = timed(lambda: orientation_search(plans, "actuators"), max(1, r // 2))
-        total = d_ms + g_ms + s_ms
+        total = d_ms * 360 / T + g_ms + s_ms
         base = base or total
-        print(f"{f'{n}×{n}':>7s} {hinges:7d} {creases:8d} {d_ms:12.2f} {g_ms:10.2f} {s_ms:10.2f} {total:9.2f} {total / base:7.1f}")
+        target = 70.0 * hinges / 12160  # 70× at 64 × 64 (12,160 hinges), linear in hinges
+        print(f"{f'{n}×{n}':>7s} {T:7d} {hinges:7d} {creases:8d} {d_ms:12.2f} {g_ms:10.2f} {s_ms:10.2f} {total:9.2f} "
+              f"{total / base:7.1f} {target:9.1f} {total / base / target:6.2f}")
 
 
 def main(argv=None):

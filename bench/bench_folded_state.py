@@ -1,7 +1,11 @@
 """Folded-state benchmark: median time to fold n × n designs, one core.
 
 Run by hand: ``python bench/bench_folded_state.py``. Target: a 108 × 108 design (~35k hinges)
-folds in ≤ 20 ms (median). ``pleat`` designs are a pleat every 4 rows plus a 90° fold, so every
+folds in ≤ 10 ms (median), other sizes scaled linearly in hinges; ``ratio`` is here / target
+(≤ 1 meets it); ``+corners`` the time with every tile's 3-D corners formed too (they are
+formed on first use) and ``ref ×`` how many times faster that is than the first implementation
+(:func:`~planner.folded_state.folded_state_reference`, measured in the same run, so the
+factor does not depend on the machine's load). ``pleat`` designs are a pleat every 4 rows plus a 90° fold, so every
 tile moves; ``full`` designs crease every hinge (one facet per tile: 131,072 at 256 × 256, where
 facet-pair keys pass 2³¹). Each row also shows peak traced memory (tracemalloc).
 """
@@ -18,7 +22,7 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 import numpy as np  # noqa: E402
 
 from planner.design import Crease, Design  # noqa: E402
-from planner.folded_state import folded_state  # noqa: E402
+from planner.folded_state import folded_state, folded_state_reference  # noqa: E402
 from planner.kinematics import _facet_walk, facet_walk  # noqa: E402
 from planner.sheet import sheet_for  # noqa: E402
 
@@ -62,14 +66,14 @@ def _peak_mib(fn) -> float:
         tracemalloc.stop()
 
 
-ROWS = [("pleat", pleated, n) for n in (16, 64, 108, 128, 256)] + [("full", fully_creased, n) for n in (128, 256)]
+ROWS = [("pleat", pleated, n) for n in (16, 64, 108, 128, 256)] + [("full", fully_creased, n) for n in (108, 128, 256)]
 
 
 def main(rows=ROWS, repeats=15):
-    """Median warm time (walk cached per crease pattern), one cold fold (walk built), and the
-    peak traced memory (tracemalloc) of a warm and a cold fold."""
-    print(f"{'design':>6s} {'sheet':>9s} {'hinges':>7s} {'creased':>8s} {'facets':>7s} {'median ms':>10s} {'min ms':>8s} "
-          f"{'cold ms':>8s} {'peak MiB':>9s} {'cold MiB':>9s} {'closure':>9s}")
+    """Median warm time (walk cached per crease pattern), one cold fold (walk built), the peak
+    traced memory (tracemalloc) of a warm and a cold fold, the target and the reference."""
+    print(f"{'design':>6s} {'sheet':>9s} {'hinges':>7s} {'creased':>8s} {'facets':>7s} {'median ms':>10s} {'target':>7s} "
+          f"{'ratio':>6s} {'+corners':>9s} {'ref ×':>6s} {'cold ms':>8s} {'peak MiB':>9s} {'cold MiB':>9s} {'closure':>9s}")
     for kind, build, n in rows:
         d = build(n)
         folded_state(d)  # the sheet's topology (stars, corners) is built once per sheet
@@ -77,15 +81,24 @@ def main(rows=ROWS, repeats=15):
         state = _cold(d)
         cold = time.perf_counter() - t
         reps = repeats if n <= 128 else max(3, repeats // 3)
-        times = []
+        times, corners, ref = [], [], []
         for _ in range(reps):
             t = time.perf_counter()
             state = folded_state(d)
             times.append(time.perf_counter() - t)
-        peak, cold_peak = _peak_mib(lambda: folded_state(d)), _peak_mib(lambda: _cold(d))
+            state.faces_coords  # the per-tile corners (formed on first use)
+            corners.append(time.perf_counter() - t)
+        for _ in range(max(3, reps // 3)):
+            t = time.perf_counter()
+            folded_state_reference(d)
+            ref.append(time.perf_counter() - t)
+        peak, cold_peak = _peak_mib(lambda: folded_state(d).faces_coords), _peak_mib(lambda: _cold(d).faces_coords)
         facets = facet_walk(d.sheet, d.fold_angles != 0, d.root_tile).num
+        med = statistics.median(times)
+        target = 0.010 * len(d.sheet.hinges) / 34_776
         print(f"{kind:>6s} {n:>4d} × {n:<3d} {len(d.sheet.hinges):>7d} {len(d.creases):>8d} {facets:>7d} "
-              f"{1e3 * statistics.median(times):>10.2f} {1e3 * min(times):>8.2f} {1e3 * cold:>8.1f} "
+              f"{1e3 * med:>10.2f} {1e3 * target:>7.1f} {med / target:>6.2f} {1e3 * statistics.median(corners):>9.2f} "
+              f"{statistics.median(ref) / statistics.median(corners):>6.1f} {1e3 * cold:>8.1f} "
               f"{peak:>9.1f} {cold_peak:>9.1f} {state.max_closure:>9.1e}")
 
 

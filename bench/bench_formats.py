@@ -2,15 +2,22 @@
 
     python bench/bench_formats.py
 
-Random designs (a third of the hinges creased at actuator angles) on 16 × 16, 64 × 64 and
-128 × 128 sheets, plus the external files of tests/data/external. Prints a table of median
-wall times (5 runs) and file sizes; every read is checked to give back the design exactly.
+Random designs (a third of the hinges creased at actuator angles) on 16 × 16, 64 × 64,
+128 × 128 and 256 × 256 sheets, plus the external files of tests/data/external. Prints a table
+of median wall times (3 runs), file sizes and peak traced memory (tracemalloc) of one write and
+one read; every read is checked to give back the design exactly. FOLD is written both ways:
+``fold`` the design's own crease pattern (the default above 16 × 16), ``fold-full`` every hinge.
+
+Targets (``here / target``, ≤ 1 meets it): a read within 60 ms and a write within 340 ms per
+34,776 hinges (the maze-8x8's 108 × 108 grid: import + fold ≤ 60 ms, ``selffold fold`` ≤ 0.4 s),
+scaled linearly in hinges.
 """
 
 from __future__ import annotations
 
 import statistics
 import time
+import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -42,13 +49,25 @@ def random_design(n: int, seed: int = 0) -> Design:
     return Design(f"random{n}", s, a)
 
 
+def peak_mib(fn) -> float:
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 2**20
+    finally:
+        tracemalloc.stop()
+
+
 def main() -> None:
-    print(f"{'case':<34}{'format':<8}{'size':>10}{'write ms':>10}{'read ms':>10}")
-    for n in (16, 64, 128):
+    print(f"{'case':<34}{'format':<10}{'size':>10}{'write ms':>10}{'target':>8}{'ratio':>7}{'read ms':>10}{'target':>8}{'ratio':>7}{'peak MiB':>9}")
+    for n in (16, 64, 128, 256):
         d = random_design(n)
+        per = len(d.sheet.hinges) / 34_776
+        tw_target, tr_target = 0.340 * per, 0.060 * per
         for name, write, read in (
             ("json", write_design_json, read_design_json),
-            ("fold", write_fold, read_fold),
+            ("fold", lambda x: write_fold(x, full_grid=False), read_fold),
+            ("fold-full", lambda x: write_fold(x, full_grid=True), read_fold),
             ("svg", write_svg, read_svg),
         ):
             text = write(d)
@@ -56,12 +75,14 @@ def main() -> None:
             assert back.sheet == d.sheet and np.array_equal(back.fold_angles, d.fold_angles)
             tw = median_time(lambda: write(d), 3)
             tr = median_time(lambda: read(text, f"bench.{name}"), 3)
-            print(f"{f'random {n}×{n} ({len(d.creases)} creases)':<34}{name:<8}{len(text) / 1024:>8.0f}kB{tw * 1e3:>10.1f}{tr * 1e3:>10.1f}")
+            peak = max(peak_mib(lambda: write(d)), peak_mib(lambda: read(text, f"bench.{name}")))
+            print(f"{f'random {n}×{n} ({len(d.creases)} creases)':<34}{name:<10}{len(text) / 1024:>8.0f}kB{tw * 1e3:>10.1f}"
+                  f"{tw_target * 1e3:>8.1f}{tw / tw_target:>7.2f}{tr * 1e3:>10.1f}{tr_target * 1e3:>8.1f}{tr / tr_target:>7.2f}{peak:>9.1f}")
         state = folded_state(d)
         for name, fn in (("stl", stl_bytes), ("glb", glb_bytes)):
             data = fn(state)
             tw = median_time(lambda: fn(state), 3)
-            print(f"{f'random {n}×{n}':<34}{name:<8}{len(data) / 1024:>8.0f}kB{tw * 1e3:>10.1f}{'':>10}")
+            print(f"{f'random {n}×{n}':<34}{name:<10}{len(data) / 1024:>8.0f}kB{tw * 1e3:>10.1f}{'—':>8}{'—':>7}{'':>10}{'':>8}{'':>7}{peak_mib(lambda: fn(state)):>9.1f}")
     for path in sorted(EXTERNAL.glob("*/*")):
         if path.suffix not in (".fold", ".svg"):
             continue
@@ -73,7 +94,8 @@ def main() -> None:
         except ValueError as e:
             result = "refused: " + str(e).split(": ", 1)[1][:40]
         tr = median_time(lambda: _try(read, text, path.name))
-        print(f"{path.name:<34}{path.suffix[1:]:<8}{len(text) / 1024:>8.0f}kB{'':>10}{tr * 1e3:>10.1f}  {result}")
+        print(f"{path.name:<34}{path.suffix[1:]:<10}{len(text) / 1024:>8.0f}kB{'':>10}{'':>8}{'':>7}{tr * 1e3:>10.1f}{'':>8}{'':>7}"
+              f"{peak_mib(lambda: _try(read, text, path.name)):>9.1f}  {result}")
 
 
 def _try(read, text, name):
