@@ -323,8 +323,9 @@ class LayerOrder:
 
 
 #: Largest number of candidate pairs one sweep batch expands (bounds the memory of a sweep:
-#: ~100 bytes a pair, so ~0.2 GB at most; docs/design.md §3.10).
-MAX_BATCH_PAIRS = 2_000_000
+#: a few hundred bytes a candidate over all the arrays of a batch, so ~0.1–0.2 GB at most;
+#: docs/design.md §3.10).
+MAX_BATCH_PAIRS = 250_000
 
 
 def _sweep_batches(lo: np.ndarray, hi: np.ndarray, group: np.ndarray | None = None, max_pairs: int = MAX_BATCH_PAIRS):
