@@ -1,7 +1,8 @@
 """File formats, one module each (docs/design.md §4): design JSON, FOLD, SVG, ORIPA, meshes.
 
 Beside them, the FOLD and SVG readers share :mod:`.grid_fit` (drawings onto a box-pleat grid),
-FOLD's :mod:`.unfold` lays folded forms flat, and :mod:`.names` makes file names from designs.
+FOLD's :mod:`.unfold` lays folded forms flat, :mod:`.names` makes file names from designs, and
+:mod:`.bundled` reads the bundled samples (public as :mod:`planner.samples`).
 
 ``read_design_bytes`` reads any supported design file (by extension, else by content);
 ``load_design`` takes what a user types: a file path or a sample name.
@@ -12,15 +13,17 @@ from __future__ import annotations
 import os
 from pathlib import PurePath
 
+from .. import limits
 from ..design import Design
 from ..errors import FormatError
+from . import bundled
 from .design_json import read_design_json, write_design_json
 from .fold import import_fold, read_fold, read_fold_frames, read_motion_fold, write_fold, write_motion_fold
 from .oripa import read_cp, read_opx, write_cp
 from .svg import read_svg, write_svg
 
-#: Largest design file accepted (bytes).
-MAX_FILE_BYTES = 5 * 1024 * 1024
+#: Largest design file accepted (bytes): :data:`planner.limits.MAX_UPLOAD_BYTES`.
+MAX_FILE_BYTES = limits.MAX_UPLOAD_BYTES
 
 _READERS = {".json": read_design_json, ".fold": read_fold, ".svg": read_svg, ".cp": read_cp, ".opx": read_opx}
 
@@ -87,15 +90,11 @@ def load_design(ref: str) -> Design:
         with open(ref, "rb") as f:
             return read_design_bytes(f.read(), ref)
     looks_like_path = os.sep in ref or "/" in ref or PurePath(ref).suffix.lower() in _READERS
-    try:
-        from .. import samples
-    except ImportError:
-        samples = None
-    if samples is not None and not looks_like_path:
-        names = list(samples.sample_names())
+    if not looks_like_path:
+        names = bundled.sample_names()
         if ref in names:
-            return samples.load_sample(ref)
+            return bundled.load_sample(ref)
         raise FormatError(f"no such file or sample; the samples are: {', '.join(names)}", ref)
     if os.path.isdir(ref):
         raise FormatError("is a directory, not a design file", ref)
-    raise FormatError("no such file" + ("" if samples is None or looks_like_path else " or sample"), ref)
+    raise FormatError("no such file", ref)
