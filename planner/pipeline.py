@@ -18,7 +18,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from . import drawings
+from . import drawings, limits
 from .design import Design
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
@@ -227,9 +227,9 @@ def plan(
         epsilon = float(epsilon)
     except (TypeError, ValueError):
         raise PlanningError(f"epsilon must be a number of degrees, got {epsilon!r}", "epsilon") from None
-    if not 0 < epsilon < 45:
+    if not 0 < epsilon < limits.MAX_EPSILON:
         raise PlanningError(
-            f"epsilon = {epsilon:g}° is outside (0, 45): steps must stay closer to their samples than "
+            f"epsilon = {epsilon:g}° is outside (0, {limits.MAX_EPSILON:g}): steps must stay closer to their samples than "
             "half the 90° between actuator angles",
             "epsilon",
         )

@@ -19,10 +19,11 @@ from functools import cached_property, lru_cache
 
 import numpy as np
 
+from . import limits
 from .errors import DesignError
 
-#: Largest sheet side accepted from users (the brief asks for at least 128 × 128).
-MAX_SIDE = 256
+#: Largest sheet side accepted from users: :data:`planner.limits.MAX_SHEET_SIDE`.
+MAX_SIDE = limits.MAX_SHEET_SIDE
 
 #: The eight elements of D4, in the order the paper lists them (§6).
 ORIENTATIONS = ("id", "r90", "r180", "r270", "mx", "my", "md", "ma")
