@@ -162,6 +162,19 @@ def _tile(d, f) -> str:
     return "[" + " ".join(f"({i},{j})" for i, j in sorted(map(tuple, c.tolist()))) + "]"
 
 
+def _grid_options(parser) -> None:
+    """``--full-grid`` / ``--compact`` for commands that write FOLD (docs/design.md §4)."""
+    g = parser.add_mutually_exclusive_group()
+    g.add_argument("--full-grid", dest="grid", action="store_const", const="full",
+                   help="FOLD: list every hinge of the sheet (default up to 16 × 16)")
+    g.add_argument("--compact", dest="grid", action="store_const", const="compact",
+                   help="FOLD: the design's own crease pattern (default above 16 × 16)")
+
+
+def _grid(args) -> bool | None:
+    return {"full": True, "compact": False}.get(getattr(args, "grid", None))
+
+
 def cmd_fold(args) -> int:
     from planner.folded_state import validate_closure
     from planner.formats.fold import write_fold
@@ -169,7 +182,7 @@ def cmd_fold(args) -> int:
     d = _load(args.design)
     state = validate_closure(d)
     out = Path(args.output)
-    _write(out, write_fold(d, state))
+    _write(out, write_fold(d, state, full_grid=_grid(args)))
     print(f"{out}: folded state of {d.name} (max closure residual {state.max_closure:.1e})")
     return 0
 
@@ -187,7 +200,7 @@ def cmd_motion(args) -> int:
     finally:
         bar.close()
     out = Path(args.output)
-    _write(out, write_motion_fold(motion))
+    _write(out, write_motion_fold(motion, full_grid=_grid(args)))
     info = motion.info
     print(f"{out}: {motion.num_samples} frames, max closure {motion.closure.max():.1e}"
           + (f", {info['steps']} steps" if "steps" in info else "")
@@ -207,7 +220,7 @@ def cmd_convert(args) -> int:
     ext = out.suffix.lower()
     writers = {
         ".json": lambda: write_design_json(d),
-        ".fold": lambda: write_fold(d, folded_state(d)),
+        ".fold": lambda: write_fold(d, folded_state(d), full_grid=_grid(args)),
         ".svg": lambda: write_svg(d),
         ".cp": lambda: write_cp(d),
     }
@@ -360,17 +373,20 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("fold", help="write the folded state of a design as FOLD")
     s.add_argument("design")
     s.add_argument("-o", "--output", required=True, help="output .fold file")
+    _grid_options(s)
     s.set_defaults(func=cmd_fold)
 
     s = sub.add_parser("motion", help="plan a rigid folding motion from flat and write it as a FOLD animation")
     s.add_argument("design")
     s.add_argument("-o", "--output", required=True, help="output .fold file")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    _grid_options(s)
     s.set_defaults(func=cmd_motion)
 
     s = sub.add_parser("convert", help="convert a design between JSON, FOLD and SVG (by output extension)")
     s.add_argument("design")
     s.add_argument("-o", "--output", required=True)
+    _grid_options(s)
     s.set_defaults(func=cmd_convert)
 
     s = sub.add_parser("plan", help="plan one sheet, its groups and actuators for several designs")
