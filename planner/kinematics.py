@@ -100,34 +100,47 @@ def vertex_closure(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
     ``‖R − I‖_F = 2√2 |sin θ/2| = 2√2 ‖(x, y, z)‖`` — the same full residual as the matrix
     product (:func:`vertex_closure_matrix`, kept as the reference), a rotation by π included.
     """
-    edges, d2, _ = sheet.interior_star
-    if len(edges) == 0:
-        return np.zeros(0)
     rad = np.asarray(fold_angles_rad, float)
-    rho = np.where(edges >= 0, rad[np.maximum(edges, 0)], 0.0)
-    # A vertex with no folded hinge closes exactly; only the others need the product.
-    active = np.flatnonzero((rho != 0).any(axis=1))
-    out = np.zeros(len(edges))
-    if len(active) == 0:
+    nvi = len(sheet.interior_vertices)
+    out = np.zeros(nvi)
+    if nvi == 0:
         return out
-    rho, d2 = rho[active], d2[active]
-    used = np.flatnonzero((rho != 0).any(axis=0))  # slots that fold somewhere (others are I)
-    half = 0.5 * rho[:, used]
-    c, s = np.cos(half), np.sin(half)
-    qx, qy = (s * d2[:, used, 0]).T, (s * d2[:, used, 1]).T
-    c = c.T
-    w, x, y, z = c[0], qx[0], qy[0], np.zeros(len(active))
-    for k in range(1, len(used)):
-        # (w, x, y, z) ⊗ (b0, b1, b2, 0)
-        b0, b1, b2 = c[k], qx[k], qy[k]
-        w, x, y, z = (
-            w * b0 - x * b1 - y * b2,
-            w * b1 + x * b0 - z * b2,
-            w * b2 + y * b0 + z * b1,
-            x * b2 - y * b1 + z * b0,
-        )
-    out[active] = 2.0 * np.sqrt(2.0) * np.sqrt(x * x + y * y + z * z)
+    rad_ext = np.append(rad, 0.0)  # index E: the padding slot's angle 0
+    for rows, E_, dx, dy in _closure_plan(sheet, np.packbits(rad != 0).tobytes()):
+        half = 0.5 * rad_ext[E_]  # (D, A)
+        c, s_ = np.cos(half), np.sin(half)
+        qx, qy = s_ * dx, s_ * dy
+        w, x, y, z = c[0], qx[0], qy[0], np.zeros(len(rows))
+        for k in range(1, len(E_)):
+            # (w, x, y, z) ⊗ (b0, b1, b2, 0)
+            b0, b1, b2 = c[k], qx[k], qy[k]
+            w, x, y, z = (
+                w * b0 - x * b1 - y * b2,
+                w * b1 + x * b0 - z * b2,
+                w * b2 + y * b0 + z * b1,
+                x * b2 - y * b1 + z * b0,
+            )
+        out[rows] = 2.0 * np.sqrt(2.0) * np.sqrt(x * x + y * y + z * z)
     return out
+
+
+@lru_cache(maxsize=8)
+def _closure_plan(sheet: Sheet, moving: bytes):
+    """Per vertex degree, the interior vertices with a folded hinge (a vertex with none closes
+    exactly), their stars' edge indices transposed to (D, A) (padding → index E, angle 0) and
+    the flat directions' x and y, for :func:`vertex_closure` — one plan per crease pattern."""
+    edges, d2, _ = sheet.interior_star
+    E = sheet.num_edges
+    m = np.append(np.unpackbits(np.frombuffer(moving, np.uint8), count=E).astype(bool), False)
+    idx = np.where(edges >= 0, edges, E)
+    active = m[idx].any(axis=1)
+    deg = (edges >= 0).sum(axis=1)
+    plan = []
+    for D in np.unique(deg[active]).tolist():
+        rows = np.flatnonzero(active & (deg == D))
+        plan.append((rows, np.ascontiguousarray(idx[rows, :D].T), np.ascontiguousarray(d2[rows, :D, 0].T),
+                     np.ascontiguousarray(d2[rows, :D, 1].T)))
+    return tuple(plan)
 
 
 def vertex_closure_matrix(sheet: Sheet, fold_angles_rad: np.ndarray) -> np.ndarray:
