@@ -42,6 +42,9 @@ from scipy.sparse.csgraph import connected_components as sp_connected_components
 
 from ..design import Design, tile_containing
 from ..errors import DesignError, FormatError
+from ..folded_state import folded_state, vertex_closure
+from ..kinematics import creased, facet_walk
+from ..motion import Motion
 from ..sheet import Sheet
 from .design_json import parse_json
 from .grid_fit import DECIMAL_NOISE, RELATIVE_NOISE, GridFit, design_from_fit, fit_box_pleat_grid
@@ -649,9 +652,6 @@ def read_motion_fold(text: str, filename: str = "<fold>"):
     closes: that is the planner's validation. Raises :class:`FormatError` when no frame has
     angles or a frame's angles cannot all be determined.
     """
-    from ..folded_state import vertex_closure
-    from ..motion import Motion
-
     ff = read_fold_frames(text, filename)
     frames = [f for f in ff.frames if f.fold_angles is not None]
     if not frames:
@@ -974,8 +974,6 @@ def write_fold(design: Design, state=None, full_grid: bool | None = None) -> str
     :data:`COMPACT_ABOVE_EDGES` edges), else the design's own crease pattern (docs/design.md §4).
     """
     if state is None:
-        from ..folded_state import folded_state
-
         state = folded_state(design)
     pattern = file_pattern(design.sheet, design.fold_angles[None], full_grid)
     base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep]).tolist()
@@ -1028,8 +1026,6 @@ def _frame_vertices(design: Design, rad: np.ndarray, vertices: np.ndarray) -> np
     """(T, Vk, 3) positions of sheet ``vertices`` at fold angles ``rad`` (T, E) radians: one
     facet walk for all states, each vertex placed by its first tile corner (as
     :func:`~planner.folded_state.folded_state` does), in chunks of states."""
-    from ..kinematics import creased, facet_walk
-
     sheet = design.sheet
     walk = facet_walk(sheet, creased(sheet, rad), design.root_tile)
     corner = sheet.vertices_corners[vertices, 0]
@@ -1061,22 +1057,31 @@ def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | 
     keys = frame_keys or {}
     keep = animation_frames(A, 3 * len(pattern.vertices) + len(pattern.edge_rep), list(keys.values()), step, budget)
     X = _frame_vertices(design, np.deg2rad(A[keep]), pattern.vertices)
-    base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep]).tolist()
+    base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep])
+    # every frame at once: angles (integral ones as ints), assignments, rounded coordinates
+    Ak = A[keep][:, pattern.edge_rep] + 0.0
+    obj = Ak.astype(object)
+    whole = (Ak == np.round(Ak)) & (np.abs(Ak) < 2**53)
+    obj[whole] = Ak[whole].astype(np.int64).astype(object)
+    angle_rows = obj.tolist()
+    letters = np.where(Ak > 0, "V", np.where(Ak < 0, "M", "F"))
+    letters[:, pattern.boundary] = "B"
+    differs = (letters != base[None, :]).any(axis=1)
+    coords = (np.round(X, COORD_DECIMALS) + 0.0).tolist()
+    times = motion.times[keep].tolist()
     frames = []
     for j, k in enumerate(keep.tolist()):
-        a = A[k][pattern.edge_rep]
         f = {
             "frame_classes": ["foldedForm"],
             "frame_attributes": ["3D"],
             "frame_parent": 0,
             "frame_inherit": True,
-            "vertices_coords": _coords(X[j]),
+            "vertices_coords": coords[j],
         }
-        letters = _assignment_letters(pattern.boundary, a).tolist()
-        if letters != base:
-            f["edges_assignment"] = letters
-        f["edges_foldAngle"] = _nums(a)
-        f["selffold:time"] = float(motion.times[k])
+        if differs[j]:
+            f["edges_assignment"] = letters[j].tolist()
+        f["edges_foldAngle"] = angle_rows[j]
+        f["selffold:time"] = float(times[j])
         for key, values in keys.items():
             v = values[k]
             f[key] = int(v) if isinstance(v, (int, np.integer)) else v
