@@ -25,6 +25,8 @@ from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
+from platformdirs import user_data_dir
+from fastapi_offline import FastAPIOffline
 
 from planner.errors import FormatError, SelffoldError
 
@@ -142,7 +144,10 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
         finally:
             lock.release()
 
-    app = FastAPI(
+    # Swagger UI (/docs) and ReDoc (/redoc) from the assets packaged with fastapi-offline: no CDN,
+    # no validator badge, so the API docs work with no internet (docs/design.md §5).
+    app = FastAPIOffline(
+        swagger_ui_parameters={"validatorUrl": None},
         title="selffold",
         version=version(),
         description="Plan one self-folding sheet that folds into several origami designs "
@@ -174,8 +179,6 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
     from .viewer import Viewer
 
     if data_dir is None:
-        from platformdirs import user_data_dir
-
         data_dir = user_data_dir("selffold")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
     try:  # refuse a directory another server holds before anything starts (the app takes it for good)

@@ -503,3 +503,80 @@ def test_finished_plan_executes_with_its_files_wiring_and_fits_420(served, brows
         page.screenshot(path=str(SHOTS / f"plan-{width}.png"), full_page=True)
         assert page.errors == []
         page.close()
+
+
+# ------------------------------------------------------------------ the API docs with no internet
+def _offline_context(browser, blocked: list):
+    """A browser context whose requests go to this machine only; everything else is aborted and
+    listed in ``blocked`` (the API docs must not need a CDN)."""
+    from urllib.parse import urlsplit
+
+    ctx = browser.new_context(viewport={"width": 1400, "height": 1000})
+
+    def route(r):
+        u = r.request.url
+        if u.startswith(("data:", "blob:")) or urlsplit(u).hostname in ("127.0.0.1", "localhost"):
+            r.continue_()
+        else:
+            blocked.append(u)
+            r.abort()
+
+    ctx.route("**/*", route)
+    return ctx
+
+
+def test_api_docs_render_with_the_network_blocked(tmp_path, browser):
+    """Swagger UI at /docs lists every operation and ReDoc at /redoc renders, with every request
+    off this machine refused: their assets are served by the app (docs/design.md §5)."""
+    with _serve(tmp_path / "data", None) as url:
+        blocked = []
+        ctx = _offline_context(browser, blocked)
+        page = ctx.new_page()
+        errors = []
+        page.on("pageerror", lambda e: errors.append(str(e)))
+        page.goto(url + "/")
+        with ctx.expect_page() as docs_page:
+            page.click("header a.docs")  # the page's "API docs" link opens a new tab
+        docs = docs_page.value
+        docs.on("pageerror", lambda e: errors.append(str(e)))
+        docs.wait_for_selector(".swagger-ui .opblock .opblock-summary-path", timeout=30_000)
+        assert urlsplit_path(docs.url) == "/docs"
+        ops = {(m.strip().upper(), p.strip()) for m, p in zip(
+            docs.locator(".opblock .opblock-summary-method").all_inner_texts(),
+            docs.locator(".opblock .opblock-summary-path").all_inner_texts())}
+        spec = json.loads(_get(url + "/openapi.json")[1])
+        expected = {(m.upper(), p) for p, item in spec["paths"].items() for m in item}
+        assert ops == expected and ("GET", "/api/health") in ops and ("POST", "/api/plans") in ops
+        assert "selffold" in docs.inner_text(".swagger-ui .info .title")
+        # try one operation from the docs: GET /api/health answers through Swagger UI
+        op = docs.locator(".opblock-get:has(.opblock-summary-path[data-path='/api/health'])")
+        op.locator(".opblock-summary").click()
+        op.locator("button.try-out__btn").click()
+        op.locator("button.execute").click()
+        status = op.locator(".live-responses-table tbody td.response-col_status").first
+        status.wait_for()
+        assert status.inner_text().strip() == "200"
+        docs.screenshot(path=str(SHOTS / "docs-offline.png"))
+        assert blocked == [], f"Swagger UI asked for {blocked}"
+        # ReDoc renders the same operations
+        redoc = ctx.new_page()
+        redoc.on("pageerror", lambda e: errors.append(str(e)))
+        redoc.goto(url + "/redoc")
+        redoc.wait_for_selector("[data-section-id^='tag/']", timeout=30_000)
+        redoc.wait_for_function("() => document.body.innerText.includes('/api/health')", timeout=30_000)
+        assert "selffold" in redoc.inner_text("h1")
+        for op_id in (o["operationId"] for item in spec["paths"].values() for o in item.values()):
+            assert redoc.locator(f"[data-section-id$='/{op_id}']").count() >= 1, op_id
+        # ReDoc's only request off this machine is its "powered by" logo, which hides itself when
+        # it cannot load: nothing the docs need
+        redoc.wait_for_function("() => !document.querySelector('img[alt=\\'redocly logo\\']')", timeout=10_000)
+        assert set(blocked) <= {"https://cdn.redoc.ly/redoc/logo-mini.svg"}, f"ReDoc asked for {blocked}"
+        redoc.screenshot(path=str(SHOTS / "redoc-offline.png"))
+        assert errors == []
+        ctx.close()
+
+
+def urlsplit_path(u: str) -> str:
+    from urllib.parse import urlsplit
+
+    return urlsplit(u).path
