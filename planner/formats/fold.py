@@ -43,7 +43,7 @@ from scipy.sparse.csgraph import connected_components as sp_connected_components
 from ..design import Design, tile_containing
 from ..errors import DesignError, FormatError
 from ..folded_state import folded_state, vertex_closure
-from ..kinematics import creased, facet_walk
+from ..kinematics import facet_walk
 from ..motion import Motion
 from ..sheet import Sheet
 from .design_json import parse_json
@@ -746,8 +746,7 @@ def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
     V, F = sheet.num_vertices, sheet.num_faces
     hinge = sheet.edges_is_hinge
     ef = sheet.edges_faces
-    kept = ~hinge.copy()
-    kept[hinge] = (A[:, hinge] != 0).any(axis=0)
+    kept = ~hinge | (A != 0).any(axis=0)  # (no (T, hinges) copy of A)
     fv = sheet.faces_vertices
     hu_all, hv_all = fv.ravel(), np.roll(fv, -1, axis=1).ravel()
     he_all = sheet.faces_edges.ravel()
@@ -1022,19 +1021,21 @@ def animation_frames(fold_angles: np.ndarray, numbers_per_frame: int, keys: list
     return keep
 
 
-def _frame_vertices(design: Design, rad: np.ndarray, vertices: np.ndarray) -> np.ndarray:
-    """(T, Vk, 3) positions of sheet ``vertices`` at fold angles ``rad`` (T, E) radians: one
-    facet walk for all states, each vertex placed by its first tile corner (as
-    :func:`~planner.folded_state.folded_state` does), in chunks of states."""
+def _frame_vertices(design: Design, A: np.ndarray, keep: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(K, Vk, 3) positions of sheet ``vertices`` at the samples ``keep`` of fold angles ``A``
+    (T, E) degrees: one facet walk for all states, each vertex placed by its first tile corner
+    (as :func:`~planner.folded_state.folded_state` does), in chunks of states (the kept rows of
+    A are never copied at once: one row of a 256 × 256 motion is 1.5 MB)."""
     sheet = design.sheet
-    walk = facet_walk(sheet, creased(sheet, rad), design.root_tile)
+    moving = (A != 0).any(axis=0) & sheet.edges_is_hinge
+    walk = facet_walk(sheet, moving, design.root_tile)
     corner = sheet.vertices_corners[vertices, 0]
     facet = walk.label[corner // 3]
     xy = sheet.vertices_coords[vertices].astype(float)
-    out = np.empty((len(rad), len(vertices), 3))
-    step = max(1, 2_000_000 // max(1, 12 * walk.num + 3 * len(vertices)))
-    for c0 in range(0, len(rad), step):
-        R, t = walk.place(rad[c0 : c0 + step])
+    out = np.empty((len(keep), len(vertices), 3))
+    step = max(1, min(2_000_000 // max(1, 12 * walk.num + 3 * len(vertices)), 4_000_000 // max(1, sheet.num_edges)))
+    for c0 in range(0, len(keep), step):
+        R, t = walk.place(np.deg2rad(A[keep[c0 : c0 + step]]))
         Rv, tv = R[:, facet], t[:, facet]
         out[c0 : c0 + step] = xy[None, :, 0, None] * Rv[..., 0] + xy[None, :, 1, None] * Rv[..., 1] + tv
     return out
@@ -1056,10 +1057,10 @@ def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | 
     pattern = file_pattern(design.sheet, A, full_grid)
     keys = frame_keys or {}
     keep = animation_frames(A, 3 * len(pattern.vertices) + len(pattern.edge_rep), list(keys.values()), step, budget)
-    X = _frame_vertices(design, np.deg2rad(A[keep]), pattern.vertices)
+    X = _frame_vertices(design, A, keep, pattern.vertices)
     base = _assignment_letters(pattern.boundary, design.fold_angles[pattern.edge_rep])
     # every frame at once: angles (integral ones as ints), assignments, rounded coordinates
-    Ak = A[keep][:, pattern.edge_rep] + 0.0
+    Ak = A[keep[:, None], pattern.edge_rep[None, :]] + 0.0
     obj = Ak.astype(object)
     whole = (Ak == np.round(Ak)) & (np.abs(Ak) < 2**53)
     obj[whole] = Ak[whole].astype(np.int64).astype(object)
