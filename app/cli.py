@@ -9,10 +9,29 @@ penetration-free motion reaches the signs given). Anything else is a bug and sta
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
+import numpy as np
+from tqdm import tqdm
+
+from planner.collision import folded_state_penetration
+from planner.continuous import continuous_plan
+from planner.design import ACTUATOR_ANGLES
 from planner.errors import SelffoldError
+from planner.execution import simulate_execution
+from planner.folded_state import CLOSURE_TOL, folded_state, validate_closure
+from planner.formats import load_design
+from planner.formats.design_json import write_design_json
+from planner.formats.fold import write_fold, write_motion_fold
+from planner.formats.oripa import write_cp
+from planner.formats.plan import read_plan
+from planner.formats.svg import write_svg
+from planner.margin import execution_margin
+from planner.pipeline import DEFAULT_EPSILON, execution_file, plan, write_outputs
+from planner.samples import load_sample, sample_names
+from planner.user_motion import load_motion
 
 
 class CliError(Exception):
@@ -20,8 +39,6 @@ class CliError(Exception):
 
 
 def _load(ref: str):
-    from planner.formats import load_design
-
     return load_design(ref)
 
 
@@ -43,8 +60,6 @@ class _Progress:
     """
 
     def __init__(self, desc: str, enabled: bool = True):
-        from tqdm import tqdm
-
         self.bar = tqdm(total=1000, desc=desc, disable=None if enabled else True, leave=False, file=sys.stderr,
                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {elapsed}")
         self.done = 0
@@ -64,8 +79,6 @@ class _Progress:
 
 # ------------------------------------------------------------------ commands
 def cmd_samples(args) -> int:
-    from planner.samples import load_sample, sample_names
-
     for name in sample_names():
         d = load_sample(name)
         first = (d.description or "").split(". ")[0].strip().rstrip(".")
@@ -74,11 +87,6 @@ def cmd_samples(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    import numpy as np
-
-    from planner.design import ACTUATOR_ANGLES
-    from planner.folded_state import CLOSURE_TOL, folded_state
-
     d = _load(args.design)
     state = folded_state(d)
     print(f"{d.name}: {d.sheet.nx} × {d.sheet.ny} sheet, {len(d.creases)} creased hinges")
@@ -96,8 +104,6 @@ def cmd_validate(args) -> int:
               f"at {d.fold_angles[off[0]]:g}° (the discrete planner rounds them)")
     else:
         print("  actuator angles: ok (every crease at ±90 or ±180)")
-    from planner.collision import folded_state_penetration
-
     if state.is_valid:
         pairs = folded_state_penetration(state, limit=10_000)  # facet by facet (docs/design.md §3.10)
         if len(pairs):
@@ -110,8 +116,6 @@ def cmd_validate(args) -> int:
     if not ok:
         raise SelffoldError("design is not a valid folded state", d.name)
     if args.motion:
-        from planner.user_motion import load_motion
-
         m = load_motion(d, args.motion)  # refused with the frame, vertex or tiles: exit 2
         print(f"  motion: ok ({_motion_summary(m)})")
     return 0
@@ -131,8 +135,6 @@ def _user_motions(specs: list[str] | None, refs: list[str], designs: list) -> li
     that several designs share is used for each of them."""
     if not specs:
         return None
-    from planner.user_motion import load_motion
-
     motions: list = [None] * len(designs)
     for spec in specs:
         hit = None
@@ -176,9 +178,6 @@ def _grid(args) -> bool | None:
 
 
 def cmd_fold(args) -> int:
-    from planner.folded_state import validate_closure
-    from planner.formats.fold import write_fold
-
     d = _load(args.design)
     state = validate_closure(d)
     out = Path(args.output)
@@ -188,10 +187,6 @@ def cmd_fold(args) -> int:
 
 
 def cmd_motion(args) -> int:
-    from planner.continuous import continuous_plan
-    from planner.folded_state import validate_closure
-    from planner.formats.fold import write_motion_fold
-
     d = _load(args.design)
     validate_closure(d)
     bar = _Progress(f"unfolding {d.name}", enabled=not args.quiet)
@@ -209,12 +204,6 @@ def cmd_motion(args) -> int:
 
 
 def cmd_convert(args) -> int:
-    from planner.folded_state import folded_state
-    from planner.formats.design_json import write_design_json
-    from planner.formats.fold import write_fold
-    from planner.formats.oripa import write_cp
-    from planner.formats.svg import write_svg
-
     d = _load(args.design)
     out = Path(args.output)
     ext = out.suffix.lower()
@@ -232,8 +221,6 @@ def cmd_convert(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from planner.pipeline import plan, write_outputs
-
     designs = [_load(ref) for ref in args.designs]
     motions = _user_motions(args.motion, args.designs, designs)
     bar = _Progress("planning", enabled=not args.quiet)
@@ -277,15 +264,6 @@ def _execution_table(name: str, ex) -> list[str]:
 
 
 def cmd_simulate(args) -> int:
-    import json
-
-    import numpy as np
-
-    from planner.execution import simulate_execution
-    from planner.formats.fold import write_motion_fold
-    from planner.formats.plan import read_plan
-    from planner.pipeline import execution_file
-
     path = Path(args.plan)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
@@ -298,8 +276,6 @@ def cmd_simulate(args) -> int:
     designs = read_plan(doc, str(path))
     margin = None
     if args.margin:
-        from planner.margin import execution_margin
-
         margin = execution_margin
     print(f"{'design':<14s} {'phase':>5s} {'status':<9s} {'max error':>9s} {'frames':>6s}  reason")
     bad = 0
@@ -349,7 +325,7 @@ def _report_table(result) -> str:
 
 
 def cmd_serve(args) -> int:
-    from app.server import serve
+    from app.server import serve  # FastAPI, uvicorn and viser: ~0.4 s, only for this command
 
     data = Path(args.data) if args.data else None
     serve(host=args.host, port=args.port, viewer_port=args.viewer_port, data_dir=data)
@@ -434,8 +410,6 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
     if getattr(args, "epsilon", None) is None and args.command == "plan":
-        from planner.pipeline import DEFAULT_EPSILON
-
         args.epsilon = DEFAULT_EPSILON
     try:
         return args.func(args)

@@ -32,9 +32,13 @@ from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPool
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
 
+import numpy as np
+
 from planner import limits
 from planner.errors import SelffoldError
 from planner.formats import read_design_bytes
+from planner.motion import Motion
+from planner.user_motion import motion_arrays
 
 from .store import INTERRUPTED, Store
 from .view_model import ViewPlan, view_plan_bytes
@@ -70,11 +74,6 @@ def load_request_motions(request: dict, designs: list) -> list | None:
     """The user-supplied motions stored with the request's designs, one per design (None where
     the planner plans one), or None when no design has one. Their closure is not taken from
     anywhere: ``planner.pipeline.plan`` validates every motion it is given (docs/design.md §3.2)."""
-    import numpy as np
-
-    from planner.motion import Motion
-    from planner.user_motion import motion_arrays
-
     out = []
     for entry, design in zip(request["resolved"], designs):
         stored = entry.get("motion")

@@ -27,6 +27,7 @@ from planner.errors import SelffoldError
 from planner.folded_state import validate_closure
 from planner.formats import read_design_bytes
 from planner.formats.design_json import write_design_json
+from planner.user_motion import motion_bytes, read_motion
 
 from .jobs import _worker_init
 
@@ -105,8 +106,6 @@ def check_motion_upload(data: bytes, filename: str, design_json: bytes, design_n
     """Parse and validate a motion file against a stored design (:func:`planner.user_motion.read_motion`:
     starts flat, ends at the design, closure recomputed, step limit, ±180°, no crossing tiles).
     Raises SelffoldError naming the frame, vertex or tiles."""
-    from planner.user_motion import motion_bytes, read_motion
-
     design = read_design_bytes(design_json, f"{design_name}.json")
     m = read_motion(design, data, filename)
     info = {k: m.info[k] for k in ("frames", "samples", "max_closure", "max_step_deg") if k in m.info}

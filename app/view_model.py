@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from planner.design import Design
 from planner.pipeline import file_stem
 from planner.sheet import sheet_for
 
@@ -154,8 +155,6 @@ class ViewDesign(_Track):
 
     def design(self, sheet):
         """This design as a :class:`planner.design.Design` on ``sheet`` (root tile kept)."""
-        from planner.design import Design
-
         return Design(self.name, sheet, self.fold_angles, self.description, self.root)
 
 

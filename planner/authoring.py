@@ -36,6 +36,7 @@ import numpy as np
 from .design import Design
 from .errors import DesignError
 from .folded_state import CLOSURE_TOL, folded_state
+from .kinematics import spanning_tree
 from .sheet import Sheet, sheet_for
 
 _EPS = 1e-9
@@ -140,8 +141,6 @@ class Stack:
         composed by pointer jumping."""
         if self.frozen_angles is None:
             return self.facing
-        from .folded_state import spanning_tree
-
         s = self.sheet
         flipped = (np.abs(np.abs(self.fold_angles) - 180.0) < _EPS) & (np.abs(self.frozen_angles) < _EPS)
         root = self.design().root_tile

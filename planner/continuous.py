@@ -523,7 +523,6 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     Lines are compared by direction (sign-normalised) and foot point, rounded to 1e-6 sheet
     units; groups come largest first (the outermost fold of a stack creases every layer).
     """
-    sheet = design.sheet
     edges = np.asarray(edges, int)
     if len(edges) == 0:
         return []

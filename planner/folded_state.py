@@ -27,6 +27,7 @@ from .kinematics import (  # noqa: F401  (re-exported: the kernel used to live h
     spanning_tree,
     tile_transforms,
     vertex_closure,
+    vertex_closure_matrix,
 )
 
 #: Closure tolerance for a design to be valid (the samples close to ~1e-15).
@@ -143,8 +144,6 @@ def folded_state_reference(design: Design, fold_angles: np.ndarray | None = None
     """:func:`folded_state` as first written — per-tile transforms through :func:`flat_to_world`,
     the spread over every corner, the closure by matrix products — kept as the reference the
     fast path is tested against."""
-    from .kinematics import vertex_closure_matrix
-
     sheet = design.sheet
     angles = design.fold_angles if fold_angles is None else np.asarray(fold_angles, float)
     rad = np.deg2rad(angles)

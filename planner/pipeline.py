@@ -19,19 +19,25 @@ from typing import Callable, Sequence
 import numpy as np
 
 from . import drawings, limits
+from .continuous import continuous_plan
 from .design import Design
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
 from .execution import Execution, commands_of
+from .fabrication import fabrication_files
+from .folded_state import folded_state
+from .formats.fold import write_motion_fold
 from .formats.names import design_files, file_stem
 from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .motion import Motion
 from .margin import execution_margin
 from .refinement import Refinement, executable_phase_plan
-from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, reduced_combinations
+from .orientation import METRIC, OBJECTIVES, OrientationSearch, _search_space, orientation_searches, reduced_combinations
 from .sheet import Sheet
-from .threads import NoThreadingError, threading_plan
+from .threads import NoThreadingError, threading_formula, threading_plan
+from .twosat import solve_2sat
+from .user_motion import validate_motion
 from .wiring import DEFAULT_LAYERS, check_wiring_parameters, wiring_for_plan
 
 __all__ = ["DEFAULT_EPSILON", "MODELS", "Plan", "plan", "write_outputs"]
@@ -83,9 +89,7 @@ class Plan:
     def files(self) -> dict[str, bytes]:
         """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
         as a FOLD animation and its folded shape as STL and GLB (docs/design.md §4)."""
-        from .folded_state import folded_state
-        from .formats.fold import write_motion_fold
-        from .formats.mesh import glb_bytes, stl_bytes
+        from .formats.mesh import glb_bytes, stl_bytes  # trimesh: ~200 ms, only when files are written
 
         out: dict[str, bytes] = {
             "plan.json": (json.dumps(self.plan_json, indent=1) + "\n").encode(),
@@ -106,8 +110,6 @@ class Plan:
             out[names["stl"]] = stl_bytes(state)
             out[names["glb"]] = glb_bytes(state)
         if self.wiring is not None:  # fabrication drawings and bill of materials (docs/design.md §3.11)
-            from .fabrication import fabrication_files
-
             out.update(fabrication_files(self))
         return out
 
@@ -151,8 +153,6 @@ def _check_motion(design: Design, motion: Motion, k: int, supplied: bool = False
     if supplied:
         # A caller's motion is checked like a motion file, closure recomputed, never taken from
         # motion.closure (docs/design.md §3.2).
-        from .user_motion import validate_motion
-
         checked = validate_motion(design, motion.times, motion.fold_angles, where=f"motion {k} ({design.name})")
         info = {**checked.info, **{key: motion.info[key] for key in ("source", "frames") if key in motion.info}}
         return Motion(design, checked.times, checked.fold_angles, checked.closure, info)
@@ -248,8 +248,6 @@ def plan(
     planned: list[Motion] = []
     for i, (d, m) in enumerate(zip(designs, motions)):
         if m is None:
-            from .continuous import continuous_plan
-
             lo, hi = 0.7 * i / k, 0.7 * (i + 1) / k
 
             def sub(*args, lo=lo, hi=hi, name=d.name):
@@ -392,10 +390,6 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
     threaded are counted and skipped. Raises the first combination's conflict when no
     combination can be threaded.
     """
-    from .orientation import _search_space
-    from .threads import threading_formula
-    from .twosat import solve_2sat
-
     choices, options = _search_space(scaled)
     k = len(scaled)
     sizes = [len(o) for o in options]

@@ -59,9 +59,11 @@ from pathlib import Path
 import numpy as np
 
 from . import limits
+from .collision import motion_penetration, tile_label
 from .continuous import CORRECTOR_TOL, MAX_FRAME_DEG, _Flow, closure_error, sheet_linkage
 from .design import Design, unit_hinges
 from .errors import DesignError, FormatError, PlanningError
+from .formats.fold import read_fold_frames
 from .motion import Motion
 
 #: Default largest closure residual accepted in a user frame before polishing.
@@ -175,8 +177,6 @@ def _is_float(s: str) -> bool:
 
 def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **options) -> Motion:
     """A validated :class:`Motion` from a FOLD file's ``file_frames`` (module doc)."""
-    from .formats.fold import read_fold_frames
-
     ff = read_fold_frames(text, filename)
     frames = [f for f in ff.frames if f.fold_angles is not None]
     if not frames:
@@ -218,8 +218,6 @@ def validate_motion(
     :class:`FormatError` for malformed data and :class:`PlanningError` for a motion that is
     not a valid rigid folding motion to ``design``.
     """
-    from .collision import motion_penetration, tile_label
-
     sheet = design.sheet
     A = np.array(fold_angles, dtype=float)
     t = np.array(times, dtype=float)

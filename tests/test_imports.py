@@ -1,10 +1,13 @@
-"""Every module imports on its own, and the project's modules import each other without cycles.
+"""Every module imports on its own, the project's modules import each other without cycles, and
+imports inside functions are only the few listed here.
 
 An import cycle between modules works or fails depending on which module is imported first, so
-the first test imports each module of ``planner`` and ``app`` first thing in an interpreter of its
-own (a fresh interpreter forks one child per module, so that numpy and the standard library are
-loaded once). The second reads the module-level imports of every module with :mod:`ast` and
-fails on any cycle among them; imports inside functions are not followed.
+the first test imports each module of ``planner`` and ``app`` first thing: one interpreter imports
+them in turn, removing every ``planner``/``app`` module from ``sys.modules`` before each (third-party
+libraries stay loaded, so the whole check costs one interpreter's start-up). The second reads the
+module-level imports of every module with :mod:`ast` and fails on any cycle among them. The
+third fails on an import of a project module inside a function that is not on
+:data:`FUNCTION_LEVEL_IMPORTS` (such an import hides a cycle or a dependency from the second).
 """
 
 from __future__ import annotations
@@ -150,50 +153,60 @@ def _cycle_in(graph, comp: set[str]) -> list[str]:
 # --------------------------------------------------------------------------------- tests
 _IMPORT_EACH = textwrap.dedent(
     """
-    import importlib, json, os, sys, traceback
-    try:
-        import numpy  # noqa: F401  (loaded once, before the children fork)
-    except ImportError:
-        pass
+    import importlib, json, sys, traceback
+    packages = tuple(json.loads(sys.argv[2]))
     results = {}
     for name in json.loads(sys.argv[1]):
-        r, w = os.pipe()
-        pid = os.fork()
-        if pid == 0:
-            os.close(r)
-            try:
-                importlib.import_module(name)
-                msg = ""
-            except ModuleNotFoundError as e:  # an optional third-party dependency is a skip
-                third_party = e.name and e.name.split(".")[0] not in ("planner", "app")
-                msg = "skip: " + str(e) if third_party else traceback.format_exc()
-            except BaseException:
-                msg = traceback.format_exc()
-            os.write(w, msg.encode())
-            os._exit(0)
-        os.close(w)
-        chunks = []
-        while chunk := os.read(r, 65536):
-            chunks.append(chunk)
-        os.close(r)
-        os.waitpid(pid, 0)
-        results[name] = b"".join(chunks).decode()
+        for loaded in [m for m in sys.modules if m.split(".")[0] in packages]:
+            del sys.modules[loaded]  # the project starts afresh; third-party libraries stay loaded
+        try:
+            importlib.import_module(name)
+            msg = ""
+        except ModuleNotFoundError as e:  # an optional third-party dependency is a skip
+            third_party = e.name and e.name.split(".")[0] not in packages
+            msg = "skip: " + str(e) if third_party else traceback.format_exc()
+        except BaseException:
+            msg = traceback.format_exc()
+        results[name] = msg
     print(json.dumps(results))
     """
 )
 
 
-@pytest.mark.skipif(not hasattr(__import__("os"), "fork"), reason="needs os.fork")
-def test_every_module_imports_first_in_a_fresh_interpreter():
-    names = sorted(project_modules())
+def import_each_first(names, root: Path = ROOT, packages=PACKAGES) -> dict[str, str]:
+    """Module → "" when it imports as the first project module loaded, else the traceback (or
+    "skip: …" for a missing third-party dependency); one interpreter for all of them."""
     out = subprocess.run(
-        [sys.executable, "-c", _IMPORT_EACH, json.dumps(names)],
-        cwd=ROOT, capture_output=True, text=True, timeout=600, check=True,
+        [sys.executable, "-c", _IMPORT_EACH, json.dumps(list(names)), json.dumps(list(packages))],
+        cwd=root, capture_output=True, text=True, timeout=600, check=True,
     )
-    results = json.loads(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_every_module_imports_first():
+    names = sorted(project_modules())
+    results = import_each_first(names)
     assert set(results) == set(names)
     failed = {n: msg for n, msg in results.items() if msg and not msg.startswith("skip: ")}
     assert not failed, "\n".join(f"{n}:\n{msg}" for n, msg in failed.items())
+
+
+def test_the_import_check_finds_a_module_that_fails_first(tmp_path):
+    files = {
+        "pkg/__init__.py": "",
+        "pkg/a.py": "from .b import g\ndef f(): pass\n",
+        "pkg/b.py": "from .a import f\ndef g(): pass\n",  # works after a, fails first
+        "pkg/c.py": "import not_a_module_anywhere\n",
+    }
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    res = import_each_first(["pkg.a", "pkg.b", "pkg.c"], tmp_path, ("pkg",))
+    assert "ImportError" in res["pkg.a"] and "ImportError" in res["pkg.b"]  # a → b → a, either way
+    assert res["pkg.c"].startswith("skip: ")
+    (tmp_path / "pkg/b.py").write_text("def g(): pass\n")
+    res = import_each_first(["pkg.b", "pkg.a"], tmp_path, ("pkg",))
+    assert res == {"pkg.b": "", "pkg.a": ""}
 
 
 def test_no_import_cycles():
@@ -224,3 +237,67 @@ def test_the_cycle_check_finds_cycles(tmp_path):
     (tmp_path / "pkg/e.py").write_text("import pkg.d\n")
     cycles = import_cycles(import_graph(project_modules(tmp_path, ("pkg",))))
     assert cycles == [["pkg.a", "pkg.b", "pkg.c", "pkg.a"], ["pkg.d", "pkg.e", "pkg.d"]]
+
+
+# ------------------------------------------------------------------- function-level imports
+#: The only imports of project modules inside functions, (importing module, imported module) →
+#: why. Everything else is imported at module level. Third-party imports
+#: inside functions are for heavy optional dependencies only: matplotlib (render), ezdxf
+#: (fabrication DXF), viser (viewer, animation HTML), uvicorn (serve).
+FUNCTION_LEVEL_IMPORTS = {
+    ("app.cli", "app.server"): "FastAPI, uvicorn and viser cost ~0.4 s: only `selffold serve` pays it",
+    ("app.server", "app.viewer"): "viser (~0.3 s, a websocket server) only when serving, not in create_app",
+    ("planner.pipeline", "planner.formats.mesh"): "trimesh (~0.2 s) only when output files are built",
+    ("planner.families", "planner.user_motion"): "cycle: user_motion → continuous → families "
+    "(continuous re-exports the simple-fold generator)",
+    ("planner.refinement", "planner.margin"): "no cycle; to move with the next edit of refinement.py",
+    ("planner.wiring", "planner.sheet"): "no cycle; to move with the next edit of wiring.py",
+}
+
+
+def function_level_imports(name: str, path: Path, modules) -> set[tuple[str, str]]:
+    """(module, project module) for every import of a project module inside a function."""
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    found = set()
+    for fn in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                targets = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                base = package[: len(package) - (node.level - 1)] if node.level else []
+                t = ".".join(base + ([node.module] if node.module else []))
+                targets = [f"{t}.{a.name}" for a in node.names] + [t]
+            else:
+                continue
+            hit = next((t for t in targets if t in modules), None)
+            if hit is not None:
+                found.add((name, hit))
+    return found
+
+
+def test_project_imports_inside_functions_are_only_the_listed_ones():
+    modules = project_modules()
+    found = set().union(*(function_level_imports(n, p, modules) for n, p in modules.items()))
+    unlisted = sorted(found - set(FUNCTION_LEVEL_IMPORTS))
+    assert not unlisted, "imports inside functions (move them to the module's top): " + "; ".join(
+        f"{a} imports {b}" for a, b in unlisted
+    )
+    stale = sorted(set(FUNCTION_LEVEL_IMPORTS) - found)
+    assert not stale, "FUNCTION_LEVEL_IMPORTS lists imports that are gone: " + "; ".join(f"{a} → {b}" for a, b in stale)
+
+
+def test_the_function_import_check_finds_them(tmp_path):
+    files = {
+        "pkg/__init__.py": "",
+        "pkg/a.py": "import json\ndef f():\n    from . import b\n    import numpy\n",
+        "pkg/b.py": "class C:\n    def m(self):\n        from .a import f\n",
+        "pkg/sub/__init__.py": "async def g():\n    from ..b import C\n",
+    }
+    for rel, text in files.items():
+        (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
+        (tmp_path / rel).write_text(text)
+    modules = project_modules(tmp_path, ("pkg",))
+    found = set().union(*(function_level_imports(n, p, modules) for n, p in modules.items()))
+    assert found == {("pkg.a", "pkg.b"), ("pkg.b", "pkg.a"), ("pkg.sub", "pkg.b")}
