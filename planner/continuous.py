@@ -979,7 +979,7 @@ class _Planner:
         names = [f"({i},{j})" for i, j in sheet.vertices_coords[vs].tolist()]
         more = f" and {len(names) - 8} more" if len(names) > 8 else ""
         config = ", ".join(
-            f"{sheet.edge_label(e)[6:]} {math.degrees(rho[e]):.1f}°" for e in folded[:6]
+            f"{sheet.edge_label(e, prefix='')} {math.degrees(rho[e]):.1f}°" for e in folded[:6]
         ) + (" …" if len(folded) > 6 else "")
         err = PlanningError(
             f"cannot unfold to flat: {reason}; reached {len(folded)} folded creases ({config}); "

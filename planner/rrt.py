@@ -255,7 +255,7 @@ def sampling_plan(
     why = ", ".join(f"{k} ×{v}" for k, v in sorted(s.reasons.items(), key=lambda x: -x[1])[:3])
     blocked = "the design's tree could not leave the design" if B.size == 1 else (
         f"closest approach {math.degrees(dist):.1f}° at creases "
-        + ", ".join(sheet.edge_label(e)[6:] for e in worst[:3])
+        + ", ".join(sheet.edge_label(e, prefix="") for e in worst[:3])
     )
     err = PlanningError(
         f"sampling fallback (RRT-Connect, {time.perf_counter() - t0:.1f} s, {A.size + B.size} states) found no "

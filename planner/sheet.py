@@ -25,6 +25,13 @@ from .errors import DesignError
 #: Largest sheet side accepted from users: :data:`planner.limits.MAX_SHEET_SIDE`.
 MAX_SIDE = limits.MAX_SHEET_SIDE
 
+def hinge_text(name) -> str:
+    """``"(i0,j0)-(i1,j1)"`` for a hinge named by its lattice endpoints ``[[i0, j0], [i1, j1]]``
+    (:meth:`Sheet.edge_name`): the one spelling of a hinge in text (docs/design.md §1)."""
+    (a, b), (c, d) = name
+    return f"({a},{b})-({c},{d})"
+
+
 #: The eight elements of D4, in the order the paper lists them (§6).
 ORIENTATIONS = ("id", "r90", "r180", "r270", "mx", "my", "md", "ma")
 
@@ -196,9 +203,10 @@ class Sheet:
         u, v = self.edges_vertices[e]
         return [self.vertices_coords[u].tolist(), self.vertices_coords[v].tolist()]
 
-    def edge_label(self, e: int) -> str:
-        (a, b), (c, d) = self.edge_name(e)
-        return f"hinge ({a},{b})-({c},{d})"
+    def edge_label(self, e: int, prefix: str = "hinge ") -> str:
+        """The text naming an edge in messages and drawings, ``"hinge (i0,j0)-(i1,j1)"``; with
+        ``prefix=""`` the bare ``"(i0,j0)-(i1,j1)"`` that phases.csv and motion CSV columns use."""
+        return prefix + hinge_text(self.edge_name(e))
 
     # -------------------------------------------------------------------- faces
     @cached_property

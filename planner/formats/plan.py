@@ -132,8 +132,7 @@ def phases_csv(p) -> str:
         for i in range(pp.num_phases):
             for gid in p.group_plan.phase_groups[k][i]:
                 for e, a in by_id[gid].folds:
-                    (a0, b0), (a1, b1) = s.edge_name(e)
-                    w.writerow([pp.design.name, i, gid, f"({a0},{b0})-({a1},{b1})", _num(a)])
+                    w.writerow([pp.design.name, i, gid, s.edge_label(e, prefix=""), _num(a)])
     return buf.getvalue()
 
 
