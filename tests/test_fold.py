@@ -584,3 +584,30 @@ def test_animation_frames_keep_ends_key_changes_and_the_budget():
     assert len(keep) < 300
     small = animation_frames(A, 10, [phase.tolist()], step=2.0, budget=200)
     assert len(small) <= 20 + 5 and {0, 99, 100, 199, 200, 299} <= set(small.tolist())
+
+
+def test_compact_motion_merges_lines_through_round_off():
+    """A planned motion moves the hinges of one crease line equally up to round-off: they are
+    still one FOLD edge, and the angles read back within the merge tolerance."""
+    from planner.formats.fold import MERGE_TOL_DEG
+    from planner.samples import load_sample
+
+    d = load_sample("tray").refined(8)
+    T = 30
+    times = np.linspace(0, 1, T)
+    rng = np.random.default_rng(0)
+    angles = times[:, None] * d.fold_angles[None, :]
+    angles[1:-1] += rng.normal(scale=1e-12, size=angles[1:-1].shape) * (d.fold_angles != 0)
+    m = Motion(d, times, angles, np.zeros(T))
+    noisy = json.loads(write_motion_fold(m, full_grid=False))
+    clean = json.loads(write_motion_fold(Motion(d, times, times[:, None] * d.fold_angles[None, :], np.zeros(T)), full_grid=False))
+    assert len(noisy["edges_vertices"]) == len(clean["edges_vertices"]) < d.sheet.num_edges / 10
+    ff = read_fold_frames(json.dumps(noisy), "m.fold")
+    for f in ff.frames:
+        k = int(round(f.time * (T - 1)))
+        assert np.abs(f.fold_angles - angles[k]).max() <= MERGE_TOL_DEG
+    # a design file stays exact: hinges differing by 1e-12° are not merged
+    a = d.fold_angles.copy()
+    a[d.creases[0]] += 1e-12
+    back = read_fold(write_fold(Design("t", d.sheet, a), full_grid=False), "t.fold")
+    assert np.array_equal(back.fold_angles, a)

@@ -693,6 +693,9 @@ COORD_DECIMALS = 6
 #: Animations keep a frame whenever some hinge has moved this many degrees since the last kept
 #: frame (the user-motion reader's largest gap, so a file reads back without inserted frames).
 FRAME_STEP_DEG = 2.0
+#: Animations merge the hinges of a straight run whose angles agree within this (degrees) in
+#: every frame: a planned motion moves the hinges of one crease line equally up to round-off.
+MERGE_TOL_DEG = 1e-9
 #: Frame budget of an animation: at most this many numbers (coordinates and angles) over all
 #: its frames; beyond, frames are taken evenly (first, last and phase changes always kept).
 FRAME_BUDGET = 2_000_000
@@ -733,7 +736,7 @@ def _tile_components(sheet: Sheet, join: np.ndarray) -> tuple[int, np.ndarray]:
     return int(n), label.astype(np.int64)
 
 
-def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
+def compact_pattern(sheet: Sheet, angles: np.ndarray, tol: float = 0.0) -> FilePattern:
     """The crease pattern of states ``angles`` (T, E) degrees as FOLD wants it drawn: faces are
     the flat regions (tiles joined by hinges at 0 in every state), edges the maximal straight runs
     of hinges with equal angles in every state (plus the boundary), vertices their ends and
@@ -741,6 +744,10 @@ def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
 
     A region that is not a simple polygon (it has a hole, touches itself at a vertex, or holds a
     crease that ends inside it) is written as its tiles, joined by flat (``"F"``) edges.
+
+    ``tol`` (degrees): hinges of one straight run are merged when their angles agree within it
+    in every state (0: exactly, as a design file must; animations use :data:`MERGE_TOL_DEG`,
+    the planner's round-off between the hinges of one crease line).
     """
     A = np.atleast_2d(np.asarray(angles, float))
     V, F = sheet.num_vertices, sheet.num_faces
@@ -794,7 +801,7 @@ def compact_pattern(sheet: Sheet, angles: np.ndarray) -> FilePattern:
     o2 = np.where(ev_full[e2, 0] == two, ev_full[e2, 1], ev_full[e2, 0])
     d1, d2 = c[o1] - c[two], c[o2] - c[two]
     straight = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0] == 0) & ((d1 * d2).sum(1) < 0)
-    same = (A[:, e1] == A[:, e2]).all(axis=0) & (hinge[e1] == hinge[e2])
+    same = (np.abs(A[:, e1] - A[:, e2]) <= tol).all(axis=0) & (hinge[e1] == hinge[e2])
     removable = np.zeros(V, bool)
     removable[two[straight & same]] = True
     # Runs: kept edges joined at removable vertices.
@@ -888,12 +895,12 @@ def _assignments(sheet: Sheet, angles: np.ndarray) -> list[str]:
     return _assignment_letters(~sheet.edges_is_hinge, angles).tolist()
 
 
-def file_pattern(sheet: Sheet, angles: np.ndarray, full_grid: bool | None = None) -> FilePattern:
+def file_pattern(sheet: Sheet, angles: np.ndarray, full_grid: bool | None = None, tol: float = 0.0) -> FilePattern:
     """The mesh to write for states ``angles`` (T, E): the full grid when ``full_grid`` (default:
     sheets of at most :data:`COMPACT_ABOVE_EDGES` edges), else :func:`compact_pattern`."""
     if full_grid is None:
         full_grid = sheet.num_edges <= COMPACT_ABOVE_EDGES
-    return full_pattern(sheet) if full_grid else compact_pattern(sheet, angles)
+    return full_pattern(sheet) if full_grid else compact_pattern(sheet, angles, tol)
 
 
 def crease_pattern_frame(design: Design, pattern: FilePattern | None = None) -> dict:
@@ -1054,7 +1061,7 @@ def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | 
     :func:`write_fold`."""
     design = motion.design
     A = np.asarray(motion.fold_angles, float)
-    pattern = file_pattern(design.sheet, A, full_grid)
+    pattern = file_pattern(design.sheet, A, full_grid, MERGE_TOL_DEG)
     keys = frame_keys or {}
     keep = animation_frames(A, 3 * len(pattern.vertices) + len(pattern.edge_rep), list(keys.values()), step, budget)
     X = _frame_vertices(design, A, keep, pattern.vertices)
