@@ -14,6 +14,8 @@ work in O(depth) numpy calls, no Python loop over tiles).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .design import Design
@@ -161,14 +163,32 @@ def folded_state_reference(design: Design, fold_angles: np.ndarray | None = None
 
 
 def validate_closure(design: Design, tol: float = CLOSURE_TOL) -> FoldedState:
-    """The folded state, or DesignError naming the vertex that does not close."""
+    """The folded state, or DesignError saying in words which vertex does not close, its creases
+    and angles, how far off it is, and what to change (docs/design.md §2)."""
     state = folded_state(design)
     if state.max_closure > tol:
-        i, j = state.worst_vertex()
-        bad = int((state.closure > tol).sum())
-        raise DesignError(
-            f"fold angles do not close at vertex ({i},{j}) (residual {state.max_closure:.3g} > {tol:g}; "
-            f"{bad} {'vertices fail' if bad > 1 else 'vertex fails'})",
-            design.name,
-        )
+        raise DesignError(closure_failure_message(state, tol), design.name)
     return state
+
+
+def closure_failure_message(state: FoldedState, tol: float = CLOSURE_TOL) -> str:
+    """The refusal of a folded state that does not close: the worst vertex, its folded creases
+    with their angles, the turn by which the tiles around it miss each other (a rotation by θ
+    has residual ``‖R − I‖_F = 2√2 sin θ/2``), how many vertices fail, and what to do."""
+    sheet = state.design.sheet
+    angles = state.design.fold_angles
+    i, j = state.worst_vertex()
+    v = int(sheet.vertex_index(i, j))
+    at_v = np.flatnonzero((sheet.edges_vertices == v).any(axis=1) & (angles != 0))
+    creases = ", ".join(f"{sheet.edge_label(int(e), prefix='')} at {angles[e]:g}°" for e in at_v)
+    miss = math.degrees(2.0 * math.asin(min(1.0, state.max_closure / (2.0 * math.sqrt(2.0)))))
+    bad = int((state.closure > tol).sum())
+    others = f"; {bad - 1} other {'vertices do' if bad > 2 else 'vertex does'} not close either" if bad > 1 else ""
+    return (
+        f"the fold angles do not close at vertex ({i},{j}): with its creases {creases or '(none folded)'}, "
+        f"the tiles around it would not meet again (going once around the vertex, the last tile comes "
+        f"back turned by {miss:.3g}° against the first; the tolerance is a residual of {tol:g}){others}. "
+        "A rigid sheet cannot reach these angles: change the creases around this vertex to angles that "
+        "fold flat tiles rigidly (patterns drawn for a compliant simulator, such as Origami Simulator's, "
+        "often fold only by bending their tiles)"
+    )

@@ -88,8 +88,14 @@ def test_huffman_extruded_boxes_imports_but_its_angles_do_not_close():
     assert len(a) == 2564 and set(a) == {-90.0, 180.0}  # red at opacity 0.5, blue at 1
     # Origami Simulator folds it compliantly; as rigid target angles, the box corners (four
     # -90° grid creases around a 180° diagonal) do not close.
-    with pytest.raises(DesignError, match=r"do not close at vertex \(4,4\)"):
+    with pytest.raises(DesignError, match=r"do not close at vertex \(4,4\)") as info:
         validate_closure(d)
+    # in words: where, with which creases, by how much, and what to do — not "residual 2 > 1e-09"
+    msg = str(info.value)
+    assert "(4,4)-(5,3) at 180°" in msg and "(3,4)-(4,4) at -90°" in msg
+    assert "comes back turned by 90° against the first" in msg
+    assert "255 other vertices do not close either" in msg
+    assert "change the creases around this vertex" in msg and "Origami Simulator" in msg
 
 
 # ------------------------------------------------------------------------------ features
