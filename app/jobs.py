@@ -102,6 +102,26 @@ def short_error(text: str, limit: int = MAX_ERROR_CHARS) -> tuple[str, str | Non
     return line, (None if line == text else text)
 
 
+#: The file a plan failed for want of a threading keeps: the conflict drawn on the crease pattern.
+CONFLICT_DRAWING = "threading-conflict.svg"
+
+
+def _keep_conflict_drawing(store: Store, plan_id: str, error: SelffoldError) -> None:
+    """When no threading exists (:class:`planner.threads.NoThreadingError`), store the conflict's
+    drawing (the conflicting hinges and holes highlighted, docs/design.md §3.6) as the failed
+    plan's one file, served by ``GET /api/plans/{id}/files/threading-conflict.svg``."""
+    conflict = getattr(error, "conflict", None)
+    if conflict is None or getattr(conflict, "sheet", None) is None:
+        return
+    try:
+        svg = conflict.svg().encode()
+    except Exception:  # the drawing is a help, never a second failure
+        log.exception("plan %s: drawing the threading conflict failed", plan_id)
+        return
+    with store._tx() as db:
+        db.execute("INSERT OR REPLACE INTO plan_files VALUES (?,?,?)", (plan_id, CONFLICT_DRAWING, svg))
+
+
 class _Stop(BaseException):
     """Raised inside a worker's progress callback to end a plan at once.
 
@@ -197,7 +217,8 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
             store.fail_plan(plan_id, *short_error(e.reason), owner=owner)
             return "failed"
         except SelffoldError as e:
-            store.fail_plan(plan_id, *short_error(str(e)), owner=owner)
+            if store.fail_plan(plan_id, *short_error(str(e)), owner=owner):
+                _keep_conflict_drawing(store, plan_id, e)
             return "failed"
         except Exception as e:  # a bug in a planner stage: fail the plan, keep the traceback
             tb = traceback.format_exc()

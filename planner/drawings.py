@@ -8,6 +8,8 @@
 * :func:`actuators_svg` — one bar per edge actuator, coloured by the direction it drives
   (valley only, mountain only, both), bidirectional ones ringed.
 * :func:`threads_svg` — a threading of the thread model: holes, thread routes, thread actuators.
+* :func:`threading_conflict_svg` — why no threading exists: the conflicting hinges and holes
+  highlighted on the crease pattern, the implication cycle in words below.
 
 Colours come from :mod:`planner.colours`.
 
@@ -18,6 +20,7 @@ the drawings can be styled and tested.
 
 from __future__ import annotations
 
+import textwrap
 from html import escape
 from typing import Callable, Sequence
 
@@ -25,7 +28,7 @@ import numpy as np
 
 from .colours import BIDIRECTIONAL, BOUNDARY, GRID, MOUNTAIN, VALLEY, group_colours
 from .design import Design
-from .sheet import Sheet
+from .sheet import Sheet, hinge_text
 
 __all__ = [
     "actuators_svg",
@@ -33,6 +36,7 @@ __all__ = [
     "group_colours",
     "groups_svg",
     "plan_drawings",
+    "threading_conflict_svg",
     "threads_svg",
 ]
 
@@ -304,3 +308,81 @@ def threads_svg(th, scale: float | None = None) -> str:
         out.append(f'<text x="{m:.2f}" y="{y:.2f}" font-family="sans-serif" font-size="{fs:.1f}">{text}</text>')
     out.append("</svg>")
     return "\n".join(out)
+
+
+#: Highlights of a threading conflict: the hinges (a halo under the fold) and the holes.
+CONFLICT_HINGE = "#ffb300"
+CONFLICT_HOLE = "#c2008a"
+
+
+def threading_conflict_svg(conflict, unit: float | None = None) -> str:
+    """Why no threading exists (:class:`planner.threads.ThreadingConflict`, docs/design.md §3.6),
+    drawn on the crease pattern: every ±180° fold the threading had to close (valley blue,
+    mountain red; a hinge in two groups drawn once per group, side by side), every tile's corner
+    holes faint, the hinges of the implication cycle under a halo (``class="conflict-hinge"``,
+    one per hinge, ``data-hinge="(i0,j0)-(i1,j1)"``, ``data-groups``) and its holes filled
+    (``class="conflict-hole"``, ``data-tile``, ``data-corner``); the cycle's steps are listed
+    below the sheet."""
+    s = conflict.sheet
+    u = unit if unit is not None else max(8.0, min(120.0, 480.0 / max(s.nx, s.ny)))
+    cv = _Canvas(s, u, 20.0)
+    cv.w = max(cv.w, 560.0)  # room for the words below a small sheet
+    width_chars = int((cv.w - 40) / 5.0)
+    steps = [textwrap.wrap(f"{k + 1}. {t}", width_chars) for k, t in enumerate(conflict.steps)]
+    n_lines = 2 + sum(len(w) for w in steps)
+    cv.h = s.ny * u + 40 + 16 * n_lines + 8
+    cv.grid()
+
+    conflict_groups: dict[tuple, list] = {}
+    for (a, b), g in conflict.creases:
+        conflict_groups.setdefault((tuple(a), tuple(b)), []).append(g)
+    for h in conflict.hinges:
+        gs = conflict_groups[h]
+        cv.line(h[0], h[1], "conflict-hinge", CONFLICT_HINGE, min(0.34 * u, 14.0),
+                title=f"in conflict: hinge {hinge_text(h)}, group{'s' if len(gs) > 1 else ''} {', '.join(map(str, gs))}")
+        cv.parts[-1] = cv.parts[-1].replace("<line ", f'<line data-hinge="{hinge_text(h)}" '
+                                            f'data-groups="{escape(" ".join(map(str, gs)))}" stroke-opacity="0.7" ', 1)
+    per_hinge: dict[tuple, list] = {}
+    for (a, b), angle, g in conflict.folds:
+        per_hinge.setdefault((tuple(a), tuple(b)), []).append((angle, g))
+    for h, items in per_hinge.items():
+        p, q = np.asarray(h[0], float), np.asarray(h[1], float)
+        d = q - p
+        normal = np.array([d[1], d[0]]) / np.hypot(*d)  # perpendicular in SVG coordinates (y flipped)
+        for off, (angle, g) in zip(_offsets(len(items), 3.0), items):
+            kind = "mountain" if angle < 0 else "valley"
+            cv.line(p, q, f"crease {kind}", MOUNTAIN if angle < 0 else VALLEY, 2.2, offset=tuple(off * normal),
+                    title=f"{kind} {hinge_text(h)} {angle:g}° of group {g}")
+    # every tile's three corner holes (as in threads_svg), the conflicting ones filled
+    fv = s.faces_vertices
+    c = s.vertices_coords.astype(float)
+    holes = c[fv] + 0.3 * (c[fv].mean(axis=1)[:, None, :] - c[fv])
+    for t in range(len(fv)):
+        for k in range(3):
+            x, y = cv.xy(holes[t, k])
+            cv.parts.append(f'<circle class="hole" cx="{x:.2f}" cy="{y:.2f}" r="{min(0.05 * u, 4.0):.2f}" fill="none" '
+                            f'stroke="#9a9a9a" stroke-width="0.6"/>')
+    for corners, vertex in conflict.holes:
+        corners = np.asarray(corners, float)
+        pos = np.asarray(vertex, float) + 0.3 * (corners.mean(axis=0) - np.asarray(vertex, float))
+        x, y = cv.xy(pos)
+        tile = "".join(f"({int(a)},{int(b)})" for a, b in corners)
+        corner = f"({int(vertex[0])},{int(vertex[1])})"
+        cv.parts.append(
+            f'<circle class="conflict-hole" data-tile="{tile}" data-corner="{corner}" cx="{x:.2f}" cy="{y:.2f}" '
+            f'r="{min(max(3.0, 0.09 * u), 7.0):.2f}" fill="{CONFLICT_HOLE}" stroke="#ffffff" stroke-width="1">'
+            f"<title>in conflict: the hole of tile {tile} at {corner}</title></circle>"
+        )
+    nh, nc = len(conflict.hinges), len(conflict.holes)
+    cv.text(20, 14, f"no threading exists: {nh} hinge{'s' if nh != 1 else ''} and {nc} hole{'s' if nc != 1 else ''} "
+                    "in conflict (highlighted)", cls="title", size=11, weight="bold")
+    y = s.ny * u + 40 + 4
+    cv.parts.append(f'<rect class="legend conflict-hinge" x="20" y="{y:.2f}" width="16" height="8" fill="{CONFLICT_HINGE}"/>')
+    cv.parts.append(f'<circle class="legend conflict-hole" cx="{48 + 4:.2f}" cy="{y + 4:.2f}" r="4" fill="{CONFLICT_HOLE}"/>')
+    cv.text(62, y + 8, "hinges and holes of the conflict · valley blue, mountain red", cls="legend-label", size=11)
+    y += 22
+    for lines in steps:
+        for line in lines:
+            cv.text(20, y, line, cls="step", size=10.5)
+            y += 16
+    return cv.svg("threading conflict: " + ", ".join(hinge_text(h) for h in conflict.hinges))

@@ -341,9 +341,37 @@ function watchPlan(id) {
   tick();
 }
 
-// A failed plan: its one-line cause, the full text behind a disclosure, and a re-run button.
+// The drawing a plan that failed for want of a threading keeps (docs/design.md §3.6).
+const CONFLICT_SVG = "threading-conflict.svg";
+
+// Why no threading exists, drawn on the crease pattern: the conflicting hinges and holes highlighted.
+function conflictFigure(id) {
+  const href = `/api/plans/${encodeURIComponent(id)}/files/${CONFLICT_SVG}`;
+  return el("figure", { class: "conflict" },
+    el("a", { href, target: "_blank", title: "open the drawing full size" },
+       el("img", { src: href, alt: "the threading conflict on the crease pattern: the conflicting hinges and holes highlighted" })),
+    el("figcaption", {}, "No threading exists: the hinges (halo) and holes (filled) in conflict on the crease pattern, " +
+       "the steps of the conflict below it · ", el("a", { href, target: "_blank", download: CONFLICT_SVG, text: CONFLICT_SVG })));
+}
+
+// A failed plan shown in the plan area's message: its cause, its details and, when no threading
+// exists, the conflict drawn (the list of plans has no file names, so fetch the plan).
+async function showFailure(id) {
+  try {
+    const p = await api(`/api/plans/${encodeURIComponent(id)}`);
+    $("plan-error").replaceChildren(...failureParts(p, "Plan failed: "));
+    $("plan-error").hidden = false;
+    $("plan-error").scrollIntoView({ block: "nearest" });
+  } catch (e) {
+    showError(e);
+  }
+}
+
+// A failed plan: its one-line cause, the full text behind a disclosure, the threading conflict
+// drawn when that is why, and a re-run button.
 function failureParts(p, prefix = "failed: ") {
   const parts = [el("span", { class: "error-line", text: `${prefix}${p.error || "unknown error"}` })];
+  if ((p.files || []).includes(CONFLICT_SVG)) parts.push(conflictFigure(p.id));
   if (p.error_detail) {
     const det = el("details", { class: "error-detail" }, el("summary", { text: "details" }),
                    el("pre", { text: p.error_detail }));
@@ -418,6 +446,7 @@ async function loadPlans() {
     const names = (p.request.names || []).join(" + ");
     const li = el("li", { "data-plan": p.id, "data-status": p.status }, el("code", { text: p.id.slice(0, 8) }), " ");
     if (p.status === "done") li.append(el("a", { class: "names", text: names, title: names, onclick: () => showPlan(p.id).catch(showError) }));
+    else if (p.status === "failed") li.append(el("a", { class: "names", text: names, title: `${names}: show why it failed`, onclick: () => showFailure(p.id) }));
     else li.append(el("span", { class: "names", text: names, title: names }));
     li.append(el("span", { class: "muted", text: ` · ${planLabel(p)}` }));
     const um = p.request.user_motions || [];

@@ -580,3 +580,63 @@ def urlsplit_path(u: str) -> str:
     from urllib.parse import urlsplit
 
     return urlsplit(u).path
+
+
+# ------------------------------------------------------------------ no threading: the conflict drawn
+VALLEYS = {"schema": "selffold.design/1", "name": "valleys", "sheet": {"nx": 2, "ny": 1},
+           "creases": [{"from": [1, 0], "to": [1, 1], "angle": 180}, {"from": [0, 0], "to": [1, 1], "angle": 180}]}
+MOUNTAINS = dict(VALLEYS, name="mountains", creases=[dict(c, angle=-180) for c in VALLEYS["creases"]])
+
+
+def test_unthreadable_plan_shows_the_conflict_on_the_crease_pattern(tmp_path, browser):
+    """A thread plan of two designs no threading serves fails in red with the conflict drawn on
+    the crease pattern (the conflicting hinges and holes highlighted), also when the failed plan
+    is picked from the list later."""
+    import xml.etree.ElementTree as ET
+
+    with _serve(tmp_path / "data", None) as url:
+        page = _page(browser, 1400, 1000)
+        page.goto(url + "/")
+        page.wait_for_selector("#samples input[value=tray]")
+        _upload(page, "valleys.json", json.dumps(VALLEYS))
+        _upload(page, "mountains.json", json.dumps(MOUNTAINS))
+        page.check("#designs input[data-name='valleys']")
+        page.check("#designs input[data-name='mountains']")
+        page.select_option("#model", "thread")
+        page.select_option("#objective", "none")
+        page.click("#run")
+        page.wait_for_selector("#plan-error:not([hidden]) figure.conflict img", timeout=120_000)
+        assert "no threading exists" in page.inner_text("#plan-error .error-line")
+        img = page.locator("#plan-error figure.conflict img")
+        page.wait_for_function("i => i.complete && i.naturalWidth > 0", arg=img.element_handle())
+        box = img.bounding_box()
+        assert box["width"] > 300 and box["height"] > 100
+        src = img.get_attribute("src")
+        status, body = _get(url + src)
+        assert status == 200
+        root = ET.fromstring(body)
+        ns = "{http://www.w3.org/2000/svg}"
+        hinges = sorted(e.get("data-hinge") for e in root.iter(f"{ns}line") if e.get("class") == "conflict-hinge")
+        assert hinges == ["(0,0)-(1,1)", "(1,0)-(1,1)"]
+        assert any(e.get("class") == "conflict-hole" for e in root.iter(f"{ns}circle"))
+        SHOTS.mkdir(exist_ok=True)
+        page.locator("#plan-error").screenshot(path=str(SHOTS / "threading-conflict.png"))
+        # later, from the list of plans: the failed plan's name shows the same
+        pid = src.split("/")[3]
+        page.reload()
+        li = page.locator(f"#plans li[data-plan='{pid}'][data-status=failed]")
+        li.wait_for()
+        assert page.is_hidden("#plan-error")
+        li.locator("a.names").click()
+        page.wait_for_selector("#plan-error:not([hidden]) figure.conflict img")
+        assert page.get_attribute("#plan-error figure.conflict img", "src") == src
+        # at phone width the drawing fits
+        phone = _page(browser, 420, 860)
+        phone.goto(url + "/")
+        phone.locator(f"#plans li[data-plan='{pid}'] a.names").click()
+        phone.wait_for_selector("#plan-error:not([hidden]) figure.conflict img")
+        phone.wait_for_function("() => { const i = document.querySelector('#plan-error figure.conflict img'); "
+                                "return i.complete && i.naturalWidth > 0; }")
+        sw, iw = phone.evaluate("() => [document.documentElement.scrollWidth, innerWidth]")
+        assert sw <= iw, f"420 px: the page is {sw} px wide with the conflict drawing"
+        assert page.errors == [] and phone.errors == []

@@ -7,20 +7,43 @@ and holes and tells each step in words, as a :class:`NoThreadingError` (a user e
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+from ..drawings import threading_conflict_svg
 from ..errors import PlanningError
+from ..sheet import hinge_text
 from ..twosat import Implication
 from .formula import CLOSE_AT_AN_END, ONE_GROUP_PER_HOLE_PAIR
+
 
 @dataclass(frozen=True)
 class ThreadingConflict:
     """Why no threading exists: the creases (hinge name, group id) and holes (tile corners,
-    corner) on an implication cycle, and the cycle's steps in words."""
+    corner) on an implication cycle, and the cycle's steps in words.
+
+    ``sheet`` and ``folds`` (every ±180° fold the threading had to close, as ``(hinge name,
+    angle, group id)``) are the context the conflict is drawn on
+    (:func:`planner.drawings.threading_conflict_svg`)."""
 
     creases: tuple
     holes: tuple
     steps: tuple[str, ...]
+    sheet: object = field(default=None, compare=False, repr=False)
+    folds: tuple = field(default=(), compare=False, repr=False)
+
+    @property
+    def hinges(self) -> tuple:
+        """The distinct hinges in conflict, each as ``((i0, j0), (i1, j1))``, in cycle order."""
+        out = []
+        for (a, b), _ in self.creases:
+            h = (tuple(a), tuple(b))
+            if h not in out:
+                out.append(h)
+        return tuple(out)
+
+    def svg(self) -> str:
+        """The conflict drawn on the crease pattern (``threading-conflict.svg``)."""
+        return threading_conflict_svg(self)
 
 
 class NoThreadingError(PlanningError):
@@ -88,7 +111,7 @@ def no_threading_error(sheet, formula, cycle: tuple[Implication, ...], group_ids
     f0, s0, _ = decode(cycle[0].source)
     u0, v0 = ev[formula.folds_edge[f0], s0], ev[formula.folds_edge[f0], 1 - s0]
     where = f"{sheet.edge_label(formula.folds_edge[f0])} of group {group_ids[formula.folds_group[f0]]}"
-    crease_text = ", ".join(f"({a[0]},{a[1]})-({b[0]},{b[1]}) [group {g}]" for (a, b), g in creases)
+    crease_text = ", ".join(f"{hinge_text(h)} [group {g}]" for h, g in creases)
     hole_text = ", ".join(
         "tile " + "".join(f"({p[0]},{p[1]})" for p in t) + f" at ({v[0]},{v[1]})" for t, v in holes_named
     )
@@ -102,5 +125,7 @@ def no_threading_error(sheet, formula, cycle: tuple[Implication, ...], group_ids
         + ", then ".join(steps[half:])
         + ")"
     )
-    conflict = ThreadingConflict(tuple(creases), tuple(holes_named), tuple(steps))
+    folds = tuple((sheet.edge_name(int(e)), float(a), group_ids[int(g)])
+                  for e, a, g in zip(formula.folds_edge.tolist(), formula.folds_angle.tolist(), formula.folds_group.tolist()))
+    conflict = ThreadingConflict(tuple(creases), tuple(holes_named), tuple(steps), sheet=sheet, folds=folds)
     return NoThreadingError(message, where, conflict)
