@@ -472,6 +472,19 @@ def _polygon_area(p):
     return 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
 
 
+def _assert_faces_follow_edges(doc):
+    """FOLD consistency readers rely on (faces_edges is derived from it): consecutive face
+    vertices are joined by an edge, every edge borders one face (boundary) or two."""
+    edges = {tuple(sorted(e)) for e in doc["edges_vertices"]}
+    used: dict = {}
+    for f in doc["faces_vertices"]:
+        for a, b in zip(f, f[1:] + f[:1]):
+            assert tuple(sorted((a, b))) in edges, (a, b)
+            used[tuple(sorted((a, b)))] = used.get(tuple(sorted((a, b))), 0) + 1
+    for e, letter in zip(doc["edges_vertices"], doc["edges_assignment"]):
+        assert used.get(tuple(sorted(e)), 0) == (1 if letter == "B" else 2), (e, letter)
+
+
 def _random_design(rng, n, density, angles=(-180.0, -90.0, 90.0, 180.0, 37.5)):
     s = sheet_for(n, n)
     a = np.zeros(s.num_edges)
@@ -493,6 +506,7 @@ def test_compact_tray_is_its_creases_and_faces():
     faces = doc["faces_vertices"]
     xy = np.array(doc["vertices_coords"], float)
     assert len(faces) == 13 and all(_polygon_area(xy[f]) > 0 for f in faces)
+    _assert_faces_follow_edges(doc)
     assert sum(_polygon_area(xy[f]) for f in faces) == pytest.approx(16.0)
     back = read_fold(json.dumps(doc), "t.fold")
     assert back.sheet == d.sheet and np.array_equal(back.fold_angles, d.fold_angles) and back.root == d.root
@@ -511,6 +525,7 @@ def test_compact_design_fold_design_is_exact(design, data):
     s = design.sheet
     assert all(_polygon_area(xy[f]) > 0 for f in doc["faces_vertices"])
     assert sum(_polygon_area(xy[f]) for f in doc["faces_vertices"]) == pytest.approx(s.nx * s.ny)
+    _assert_faces_follow_edges(doc)
     back = read_fold(text, "r.fold")
     assert back.sheet == s and np.array_equal(back.fold_angles, design.fold_angles) and back.root == design.root
 

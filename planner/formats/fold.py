@@ -371,8 +371,9 @@ def import_fold(text: str, filename: str = "<fold>") -> FoldImport:
         coords = _array(f, "vertices_coords", fw, width=(2, 3))
         root = _root_tile(doc["selffold:root"], fit, xy, coords, unfolded, f"{filename}: selffold:root")
         design = dataclasses.replace(design, root=root)
-    hinges = [np.zeros(0, dtype=np.int64) for _ in range(len(ev))]
-    for k, s in enumerate(sel):
+    empty = np.zeros(0, dtype=np.int64)
+    hinges = [empty] * len(ev)
+    for k, s in enumerate(sel.tolist()):
         hinges[s] = fit.segment_hinges[k]
     return FoldImport(design, i, frames, fit, fit.to_lattice(xy), hinges)
 
