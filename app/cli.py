@@ -328,7 +328,7 @@ def cmd_serve(args) -> int:
     from app.server import serve  # FastAPI, uvicorn and viser: ~0.4 s, only for this command
 
     data = Path(args.data) if args.data else None
-    serve(host=args.host, port=args.port, viewer_port=args.viewer_port, data_dir=data)
+    serve(host=args.host, port=args.port, viewer_port=args.viewer_port, data_dir=data, read_only=args.read_only)
     return 0
 
 
@@ -403,6 +403,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--port", type=int, default=8000)
     s.add_argument("--viewer-port", type=int, default=8080)
     s.add_argument("--data", default=None, metavar="DIR", help="data directory (default: the user data dir)")
+    s.add_argument("--read-only", action="store_true",
+                   help="serve samples and existing designs and plans without creating or deleting any "
+                        "(403); may run beside the server that owns the data directory")
     s.set_defaults(func=cmd_serve)
     return p
 

@@ -57,6 +57,22 @@ def get_animations(request: Request) -> AnimationCache:
     return request.app.state.animations
 
 
+#: Methods that change the store: refused by a read-only server.
+WRITE_METHODS = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+READ_ONLY_MESSAGE = (
+    "this server is read-only (selffold serve --read-only): designs and plans cannot be created, "
+    "changed or deleted here; the samples and the existing designs and plans can still be read"
+)
+
+
+def refuse_writes_when_read_only(request: Request) -> None:
+    """403 for every request that would change the store when the app runs read-only
+    (``app.state.read_only``, ``selffold serve --read-only``); reads pass. Applied to every
+    router by :func:`app.server.create_app`, so a new route that writes is covered too."""
+    if getattr(request.app.state, "read_only", False) and request.method in WRITE_METHODS:
+        raise HTTPException(403, READ_ONLY_MESSAGE)
+
+
 StoreDep = Annotated[Store, Depends(get_store)]
 RunnerDep = Annotated[JobRunner, Depends(get_runner)]
 

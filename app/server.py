@@ -21,7 +21,7 @@ from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Callable
 
-from fastapi import FastAPI, Request
+from fastapi import Depends, FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse, RedirectResponse, Response
 from fastapi.staticfiles import StaticFiles
@@ -32,7 +32,7 @@ from planner.errors import FormatError, SelffoldError
 
 from planner.limits import MAX_UPLOAD_BYTES, MAX_WEB_SIDE
 
-from .deps import AnimationCache
+from .deps import AnimationCache, refuse_writes_when_read_only
 from .jobs import DEFAULT_PLAN_FN, JobRunner
 from .routers import ROUTERS
 from .routers.common import version
@@ -110,8 +110,12 @@ def _mount_page(app: FastAPI) -> None:
 
 
 def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process", workers: int = 2,
-               plan_fn: str | Callable = DEFAULT_PLAN_FN) -> FastAPI:
+               plan_fn: str | Callable = DEFAULT_PLAN_FN, read_only: bool = False) -> FastAPI:
     """The FastAPI app on the database in ``data_dir`` (created if missing).
+
+    ``read_only``: designs and plans cannot be created or deleted (403, :mod:`app.deps`), no
+    queued plan is resumed, and the data directory is not locked, so a read-only server may run
+    beside the one that owns it.
 
     ``viewer`` is an :class:`app.viewer.Viewer` (started and stopped with the app) or None.
     ``jobs_mode``/``workers``/``plan_fn`` configure the planning pool (:class:`app.jobs.JobRunner`).
@@ -124,13 +128,14 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
 
     @asynccontextmanager
     async def lifespan(app: FastAPI):
-        lock.acquire()  # one server per data directory: DataDirInUse if another one runs
+        if not read_only:
+            lock.acquire()  # one server per data directory: DataDirInUse if another one runs
         try:
             if viewer is not None:
                 viewer.start(store)
                 runner.on_done.append(viewer.plan_finished)
             uploads.start()
-            queued = runner.resume()
+            queued = [] if read_only else runner.resume()
             if queued:
                 log.info("running %d queued plan(s)", len(queued))
             try:
@@ -142,7 +147,8 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
                     viewer.stop()
                 store.close()
         finally:
-            lock.release()
+            if not read_only:
+                lock.release()
 
     # Swagger UI (/docs) and ReDoc (/redoc) from the assets packaged with fastapi-offline: no CDN,
     # no validator badge, so the API docs work with no internet (docs/design.md §5).
@@ -156,17 +162,18 @@ def create_app(data_dir: str | Path, viewer=None, *, jobs_mode: str = "process",
     )
     app.state.store, app.state.jobs, app.state.viewer = store, runner, viewer
     app.state.uploads, app.state.animations = uploads, AnimationCache()
+    app.state.read_only = read_only
     app.add_exception_handler(SelffoldError, _selffold_error)
     app.add_exception_handler(RequestValidationError, _validation_error)
     app.middleware("http")(_limit_upload)
     for router in ROUTERS:
-        app.include_router(router)
+        app.include_router(router, dependencies=[Depends(refuse_writes_when_read_only)])
     _mount_page(app)
     return app
 
 
 def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, data_dir: str | Path | None = None,
-          workers: int = 2) -> None:
+          workers: int = 2, read_only: bool = False) -> None:
     """Run the API and page (uvicorn) and the viser viewer in this process until Ctrl-C / SIGTERM.
 
     Binds 127.0.0.1 by default; prints the one URL to open. uvicorn handles both signals and runs
@@ -182,11 +189,12 @@ def serve(host: str = "127.0.0.1", port: int = 8000, viewer_port: int = 8080, da
         data_dir = user_data_dir("selffold")
     shown = "127.0.0.1" if host in ("0.0.0.0", "::", "") else host
     try:  # refuse a directory another server holds before anything starts (the app takes it for good)
-        DataDirLock(data_dir).acquire().release()
+        if not read_only:
+            DataDirLock(data_dir).acquire().release()
     except DataDirInUse as e:
         raise SelffoldError(str(e)) from None
     viewer = Viewer(host=host, port=viewer_port)
-    app = create_app(data_dir, viewer, workers=workers)
+    app = create_app(data_dir, viewer, workers=workers, read_only=read_only)
 
     class Server(uvicorn.Server):
         async def startup(self, sockets=None):
