@@ -94,7 +94,7 @@ def staged_motion(n: int, rng, T: int = 120) -> Motion:
 
 def bench_maze(path: Path, repeats: int):
     from planner.collision import folded_state_penetration
-    from planner.folded_state import folded_state, validate_closure
+    from planner.folded_state import folded_state, folded_state_reference, validate_closure
     from planner.formats.fold import import_fold, write_fold
 
     text = path.read_text()
@@ -102,7 +102,8 @@ def bench_maze(path: Path, repeats: int):
     d = imp.design
     row("import FOLD", f"maze-8x8 {d.sheet.nx}×{d.sheet.ny}", s, None, p, f"{len(text) / 1e6:.2f} MB file")
     s, p, _ = measure(lambda: folded_state(d), max(repeats, 7))
-    row("folded state", "maze-8x8", s, 0.010, p, "Rabbit Ear: 9–17 ms on the file's 1,437 faces")
+    ref, _, _ = measure(lambda: folded_state_reference(d), max(repeats, 7))
+    row("folded state", "maze-8x8", s, 0.010, p, f"first implementation {ref * 1e3:.1f} ms in this run (×{ref / s:.1f}); Rabbit Ear: 9–17 ms on the file's 1,437 faces")
     s, p, _ = measure(lambda: folded_state(import_fold(text, path.name).design), repeats)
     row("import + fold", "maze-8x8", s, 0.060, p)
 
