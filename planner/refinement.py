@@ -48,6 +48,7 @@ from .design import snap_to_actuator_angle
 from .discrete import Phase, PhasePlan
 from .execution import Execution, commands_of, simulate_execution
 from .kinematics import vertex_closure
+from .margin import execution_margin
 from .motion import Motion
 
 #: Default wall-time budget of the refinement search per design (seconds).
@@ -325,7 +326,6 @@ def executable_phase_plan(
 
 
 def _margins_of(design, phases, holding, simulate_options, deadline) -> dict:
-    from .margin import execution_margin
 
     opts = {k: v for k, v in simulate_options.items() if k not in ("shortfall", "seed", "progress")}
     left = max(deadline - time.perf_counter(), 0.05)

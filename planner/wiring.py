@@ -52,7 +52,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from .errors import PlanningError
-from .sheet import Sheet
+from .sheet import Sheet, sheet_for
 
 __all__ = [
     "CONNECTORS",
@@ -192,7 +192,6 @@ def routing_graph(sheet: Sheet, clearance: float = DEFAULT_CLEARANCE, holes: boo
 
 @lru_cache(maxsize=8)
 def _routing_graph(nx: int, ny: int, c: float, holes: bool) -> RoutingGraph:
-    from .sheet import sheet_for
 
     s = sheet_for(nx, ny)
     F = s.num_faces

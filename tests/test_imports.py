@@ -250,8 +250,6 @@ FUNCTION_LEVEL_IMPORTS = {
     ("planner.pipeline", "planner.formats.mesh"): "trimesh (~0.2 s) only when output files are built",
     ("planner.families", "planner.user_motion"): "cycle: user_motion → continuous → families "
     "(continuous re-exports the simple-fold generator)",
-    ("planner.refinement", "planner.margin"): "no cycle; to move with the next edit of refinement.py",
-    ("planner.wiring", "planner.sheet"): "no cycle; to move with the next edit of wiring.py",
 }
 
 
