@@ -640,3 +640,122 @@ def test_unthreadable_plan_shows_the_conflict_on_the_crease_pattern(tmp_path, br
         sw, iw = phone.evaluate("() => [document.documentElement.scrollWidth, innerWidth]")
         assert sw <= iw, f"420 px: the page is {sw} px wide with the conflict drawing"
         assert page.errors == [] and phone.errors == []
+
+
+# ------------------------------------------------------------------ the 3-D viewer: drawn, and framed
+def sheet_pixels(with_sheet: np.ndarray, without: np.ndarray, tol: int = 12) -> np.ndarray:
+    """Mask of the canvas pixels that show the sheet: where the canvas with the sheet drawn differs
+    from the same canvas with the sheet hidden (tiles, grid, creases, actuators, as lit; the
+    viewer's own chrome — edges, shadows — is in both and drops out)."""
+    return np.abs(with_sheet - without).max(axis=2) > tol
+
+
+def _sheet_visible(cv, on: bool) -> None:
+    """Show or hide everything the viewer draws of the sheet (this browser's scene)."""
+    scene = cv.sheet_scene
+    if not hasattr(scene, "_saved_visible"):
+        scene._saved_visible = {k: bool(h.visible) for k, h in scene.handles.items()}
+    for k, h in scene.handles.items():
+        h.visible = scene._saved_visible[k] if on else False
+
+
+def _collapse_mobile_panel(frame_locator) -> None:
+    """In viser's phone layout the controls are a bottom sheet over the canvas, open at first;
+    tap its handle (the connection status) as a person would to see the whole canvas."""
+    handle = frame_locator.get_by_text("Connected", exact=True)
+    if handle.count():
+        handle.first.click()
+        time.sleep(1.0)
+
+
+def _dismiss_notifications(frame_locator) -> None:
+    """Close viser's notifications (headless Chromium's "Software WebGL rendering detected"),
+    which lie over the canvas; a real GPU browser shows none."""
+    for _ in range(5):
+        close = frame_locator.locator(".mantine-Notification-root button, [class*='Notification'] button[class*='close']")
+        if close.count() == 0:
+            return
+        close.first.click()
+        time.sleep(0.3)
+
+
+def _canvas_rgb(frame_locator):
+    """The viewer's WebGL canvas as the page shows it (a screenshot of the element), (H, W, 3)."""
+    from PIL import Image
+
+    canvas = frame_locator.locator("canvas").first
+    canvas.wait_for()
+    return np.asarray(Image.open(io.BytesIO(canvas.screenshot())).convert("RGB")).astype(int)
+
+
+def _wait_client(viewer, before: set, timeout: float = 30.0):
+    t0 = time.time()
+    while time.time() - t0 < timeout:
+        new = [cv for cid, cv in list(viewer.clients.items()) if cid not in before]
+        if new and new[0].plan is not None:
+            return new[0]
+        time.sleep(0.1)
+    raise AssertionError("the page's viewer did not connect")
+
+
+def _settled_canvas(frame_locator, timeout: float = 30.0, min_std: float = 8.0):
+    """A canvas screenshot once software WebGL has drawn the scene (two shots in a row agree)."""
+    t0 = time.time()
+    last = None
+    while True:
+        rgb = _canvas_rgb(frame_locator)
+        if last is not None and rgb.shape == last.shape and rgb.std() > min_std and np.abs(rgb - last).max() <= 2:
+            return rgb
+        assert time.time() - t0 < timeout, f"the viewer canvas did not settle (std {rgb.std():.1f})"
+        last = rgb
+        time.sleep(1.0)
+
+
+@pytest.mark.parametrize("width,height", [(1400, 900), (420, 860)])
+def test_viewer_canvas_is_drawn_and_frames_the_whole_sheet(live_app, browser, width, height):
+    """The embedded viewer's canvas is not blank at t = 0 and t = 1 (pixel spread above a
+    threshold), and at t = 0 the whole flat sheet is inside it: no sheet colour on the canvas's
+    border rows or columns (the camera frames the whole motion, flat and folded)."""
+    from PIL import Image
+
+    url, viewer = live_app
+    status, r = _post(f"{url}/api/plans", {"designs": ["boat"], "objective": "none"})
+    assert status == 202, r
+    plan = _wait_plan(url, r["id"])
+    assert plan["status"] == "done", plan
+    page = _page(browser, width, height)
+    page.goto(url + "/")
+    before = set(viewer.clients)
+    page.click(f"#plans li[data-plan='{plan['id']}'][data-status=done] a")
+    page.wait_for_selector("#results:not([hidden])")
+    page.locator("#viewer").scroll_into_view_if_needed()
+    cv = _wait_client(viewer, before)
+    assert cv.plan_id == plan["id"]
+    fl = page.frame_locator("#viewer")
+    fl.locator("canvas").first.wait_for()
+    time.sleep(2)
+    _dismiss_notifications(fl)
+    SHOTS.mkdir(exist_ok=True)
+    canvas_w = fl.locator("canvas").first.bounding_box()["width"]
+    if canvas_w < 576:  # viser's phone layout
+        _collapse_mobile_panel(fl)
+    for t in (0.0, 1.0):
+        cv.set_time(t)
+        rgb = _settled_canvas(fl)
+        Image.fromarray(rgb.astype(np.uint8)).save(SHOTS / f"viewer-{width}-t{t:g}.png")
+        h, w, _ = rgb.shape
+        assert w >= 0.5 * page.locator("#viewer").bounding_box()["width"], "the canvas fills most of the frame"
+        assert rgb.std() > 12, f"{width} px, t = {t:g}: the viewer canvas looks blank (std {rgb.std():.1f})"
+        _sheet_visible(cv, False)
+        empty = _settled_canvas(fl, min_std=0.0)
+        _sheet_visible(cv, True)
+        sheet = sheet_pixels(rgb, empty)
+        assert sheet.mean() > 0.03, f"{width} px, t = {t:g}: the sheet covers {sheet.mean():.3f} of the canvas"
+        if t == 0.0:
+            border = np.concatenate([sheet[:2].ravel(), sheet[-2:].ravel(), sheet[:, :2].ravel(), sheet[:, -2:].ravel()])
+            assert not border.any(), (f"{width} px, t = 0: the flat sheet touches the canvas border "
+                                      f"({int(border.sum())} border pixels of the sheet's colour)")
+    page.locator(".viewer-wrap").screenshot(path=str(SHOTS / f"viewer-frame-{width}.png"))
+    if width == 420:
+        page.screenshot(path=str(SHOTS / "page-420.png"), full_page=True)
+    assert page.errors == []
