@@ -386,41 +386,44 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
     adds folds and splits groups, so every clause of the threading formula of the first d designs
     is a clause of any completion's formula — when the first d designs cannot be threaded, no
     completion can, and the whole subtree is counted unthreadable without threading it (a 2-SAT
-    check per node). Complete combinations are threaded as before; combinations that cannot be
-    threaded are counted and skipped. Raises the first combination's conflict when no
-    combination can be threaded.
+    check per node). The same holds for any subset of the designs, so first every orientation of
+    every other design is paired with the first design alone and dropped when that pair cannot be
+    threaded. Complete combinations are threaded as before; combinations that cannot be threaded
+    are counted and skipped. Raises the first combination's conflict when no combination can be
+    threaded.
     """
     choices, options = _search_space(scaled)
     k = len(scaled)
-    sizes = [len(o) for o in options]
-    below = [int(np.prod(sizes[d + 1 :], dtype=np.int64)) for d in range(k)]  # leaves under a node at depth d
+    count = int(np.prod([len(o) for o in options], dtype=np.int64))
     best = worst = None
-    count = int(np.prod(sizes, dtype=np.int64))
-    unthreadable = 0
+    threaded = 0
 
     def threadable(plans) -> bool:
         gp = group_plan(plans)
         formula = threading_formula(sheet, _thread_groups(gp.groups))
         return solve_2sat(formula.num_vars, formula.clauses).satisfiable
 
+    first = choices[0].plans[options[0][0]]
+    options = [options[0]] + [
+        [o for o in options[d] if threadable((first, choices[d].plans[o]))] if k > 2 else options[d]
+        for d in range(1, k)
+    ]
+
     def visit(depth: int, combo: list):
-        nonlocal best, worst, unthreadable
+        nonlocal best, worst, threaded
         for o in options[depth]:
             combo.append(o)
             plans = tuple(choices[d].plans[c] for d, c in enumerate(combo))
             if depth + 1 < k:
-                if depth >= 1 and not threadable(plans):
-                    unthreadable += below[depth]
-                else:
+                if depth < 2 or threadable(plans):  # (depth 1: the pair check above)
                     visit(depth + 1, combo)
             else:
                 names = tuple(choices[d].names[c] for d, c in enumerate(combo))
                 gp = group_plan(plans)
                 groups = _thread_groups(gp.groups)
                 formula = threading_formula(sheet, groups)
-                if not solve_2sat(formula.num_vars, formula.clauses).satisfiable:
-                    unthreadable += 1  # (no explanation built: only the first one is raised)
-                else:
+                if solve_2sat(formula.num_vars, formula.clauses).satisfiable:  # (no explanation built)
+                    threaded += 1
                     n = threading_plan(sheet, groups, group_ids=[g.id for g in gp.groups]).num_threads
                     if best is None or n < best[1]:
                         best = (names, n)
@@ -428,7 +431,8 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
                         worst = (names, n)
             combo.pop()
 
-    visit(0, [])
+    if all(options):
+        visit(0, [])
     if best is None:
         names, plans = next(iter(reduced_combinations(scaled)))
         gp = group_plan(plans)
@@ -439,7 +443,7 @@ def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dic
         "best_orientations": best[0],
         "worst_orientations": worst[0],
         "combinations": count,
-        "unthreadable": unthreadable,
+        "unthreadable": count - threaded,
     }
 
 
