@@ -1,13 +1,18 @@
 """Benchmark of the continuous planner (paper §3.2, Table I): run by hand, prints a table.
 
-    /tmp/venv/bin/python bench/bench_continuous.py [--no-samples] [--no-penetration] [--big] [--stepwise]
+    .venv/bin/python bench/bench_continuous.py [--repeat N] [--no-samples] [--no-penetration] [--big] [--stepwise]
 
 For every bundled sample and a set of simple-fold stacks (4 × 4 … 32 × 32): steps, samples,
-largest closure residual, planning wall time, penetration-check time (the batched facet check
-:func:`planner.collision.motion_penetration`; with ``--stepwise`` also the sample-by-sample
-reference :func:`~planner.collision.motion_penetration_stepwise`, 16 × 16 and smaller), and
-the release decisions taken. The paper's continuous planner took 0.8–8.4 s per 8 × 8 design on its 2008 machine
-(Table I); our targets are ≤ 0.1 s median per 8 × 8 sample and ≤ 5 s for a 32 × 32 design.
+largest closure residual, release decisions and backtracks, then the *median* over ``--repeat``
+runs (default 5; 3 for 32 × 32) of the planning time and of the penetration check (the batched
+facet check :func:`planner.collision.motion_penetration`; with ``--stepwise`` also the
+sample-by-sample reference :func:`~planner.collision.motion_penetration_stepwise`, 16 × 16 and
+smaller), printed as **here / target / ratio** and beside the medians measured before the
+fused solver kernel (``BEFORE``, same bench on the same class of machine).
+
+Targets (docs/design.md §3.2): the 4 × 4 tray ≤ 30 ms of planning; every 8 × 8 design ≤ 0.1 s
+planning plus penetration check; a 32 × 32 design ≤ 5 s. The paper's continuous planner took
+0.8–8.4 s per 8 × 8 design on its 2008 machine (Table I).
 """
 
 from __future__ import annotations
@@ -37,21 +42,42 @@ STACKS = [
     ("stack32", 32, [("x", 16, 180), ("y", 16, -180), ("x", 8, 180), ("y", 8, 180), ("x", 4, 90)]),
 ]
 
+#: Medians (seconds: planning, penetration check) of this bench before the fused solver
+#: kernel, look-ahead reuse and box-corner candidate order — 2-core machine shared with other
+#: jobs (load average ≈ 5), 5 runs (3 for 32 × 32).
+BEFORE = {
+    "airplane": (0.078, 0.038), "bench": (0.025, 0.016), "boat": (0.831, 0.575), "cup": (4.588, 0.089),
+    "elephant": (0.129, 0.087), "table": (0.168, 0.091), "tray": (0.182, 0.031), "tray8": (0.206, 0.029),
+    "stack4": (0.015, 0.015), "stack8": (0.118, 0.083), "stack16": (0.581, 0.339), "stack32": (2.998, 1.068),
+}
 
-def run(name, design, penetration=True, stepwise=False):
-    t = time.perf_counter()
-    try:
-        m = continuous_plan(design, check_penetration=False)
-    except PlanningError as e:
-        return {"name": name, "sheet": f"{design.sheet.nx}x{design.sheet.ny}", "error": str(e)[:90],
-                "plan": time.perf_counter() - t}
-    plan = time.perf_counter() - t
-    pen_t, pen = float("nan"), "-"
-    if penetration:
+
+def target(name: str, sheet: str):
+    """(seconds, what is timed) of a design's target, or None."""
+    if name == "tray":
+        return 0.030, "plan"
+    if sheet == "8x8":
+        return 0.1, "plan+check"
+    if sheet == "32x32":
+        return 5.0, "plan"
+    return None
+
+
+def run(name, design, penetration=True, stepwise=False, repeat=5):
+    plans, checks = [], []
+    for _ in range(repeat):
         t = time.perf_counter()
-        p = motion_penetration(m)
-        pen_t = time.perf_counter() - t
-        pen = "none" if p is None else f"sample {p.sample}"
+        try:
+            m = continuous_plan(design, check_penetration=False)
+        except PlanningError as e:
+            return {"name": name, "sheet": f"{design.sheet.nx}x{design.sheet.ny}", "error": str(e)[:90],
+                    "plan": time.perf_counter() - t}
+        plans.append(time.perf_counter() - t)
+        if penetration:
+            t = time.perf_counter()
+            p = motion_penetration(m)
+            checks.append(time.perf_counter() - t)
+    pen = "-" if not penetration else ("none" if p is None else f"sample {p.sample}")
     ref_t = float("nan")
     if stepwise and hasattr(_collision, "motion_penetration_stepwise") and design.sheet.nx <= 16:
         t = time.perf_counter()
@@ -65,8 +91,8 @@ def run(name, design, penetration=True, stepwise=False):
         "steps": m.info["steps"],
         "samples": m.num_samples,
         "residual": m.closure.max(),
-        "plan": plan,
-        "pen_t": pen_t,
+        "plan": statistics.median(plans),
+        "pen_t": statistics.median(checks) if checks else float("nan"),
         "pen": pen,
         "ref_t": ref_t,
         "releases": len(m.info["releases"]),
@@ -74,19 +100,42 @@ def run(name, design, penetration=True, stepwise=False):
     }
 
 
+def _ratio_cols(r):
+    tg = target(r["name"], r["sheet"])
+    before = BEFORE.get(r["name"])
+    if tg is None:
+        here, goal, ratio = r["plan"], "-", "-"
+    else:
+        here = r["plan"] + (r["pen_t"] if tg[1] == "plan+check" and r["pen_t"] == r["pen_t"] else 0.0)
+        goal, ratio = f"{tg[0]:.3f}", f"{here / tg[0]:.2f}"
+    if before is None:
+        was = "-"
+    else:
+        b = before[0] + (before[1] if tg is not None and tg[1] == "plan+check" else 0.0)
+        was = f"{b:.3f}"
+    return f"{here:7.3f} {goal:>7} {ratio:>6} {was:>8} " + (f"{float(was) / here:6.1f}x" if was != "-" else "      -")
+
+
 def main(argv):
     rows = []
     pen, ref = "--no-penetration" not in argv, "--stepwise" in argv
+    repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 5
     if "--no-samples" not in argv:
         from planner.samples import load_sample, sample_names
 
         for n in sample_names():
-            rows.append(run(n, load_sample(n), pen, ref))
+            rows.append(run(n, load_sample(n), pen, ref, repeat))
     for name, n, folds in STACKS:
         if n > 16 and "--big" not in argv and name != "stack32":
             continue
-        rows.append(run(name, simple_fold_design(name, n, n, folds), pen, ref))
-    head = f"{'design':10} {'sheet':6} {'creases':>7} {'steps':>6} {'samples':>7} {'residual':>9} {'plan s':>7} {'check s':>8} {'stepwise':>8} {'crossing':>9} {'rel':>4} {'bt':>3}"
+        rows.append(run(name, simple_fold_design(name, n, n, folds), pen, ref, repeat if n < 32 else min(repeat, 3)))
+    print(f"medians of {repeat} runs (32 × 32: {min(repeat, 3)}); 'here' is what the target times "
+          "(planning, plus the penetration check for 8 × 8 designs); 'before' the same before the fused kernel")
+    head = (
+        f"{'design':10} {'sheet':6} {'creases':>7} {'steps':>6} {'samples':>7} {'residual':>9} {'plan s':>7} "
+        f"{'check s':>8} {'stepwise':>8} {'crossing':>9} {'rel':>4} {'bt':>3} | {'here':>7} {'target':>7} "
+        f"{'ratio':>6} {'before':>8} {'speedup':>7}"
+    )
     print(head)
     print("-" * len(head))
     for r in rows:
@@ -95,18 +144,22 @@ def main(argv):
             continue
         print(
             f"{r['name']:10} {r['sheet']:6} {r['creases']:7d} {r['steps']:6d} {r['samples']:7d} {r['residual']:9.1e} "
-            f"{r['plan']:7.3f} {r['pen_t']:8.3f} {r['ref_t']:8.3f} {r['pen']:>9} {r['releases']:4d} {r['backtracks']:3d}"
+            f"{r['plan']:7.3f} {r['pen_t']:8.3f} {r['ref_t']:8.3f} {r['pen']:>9} {r['releases']:4d} {r['backtracks']:3d} | "
+            + _ratio_cols(r)
         )
-    eight = [r["plan"] for r in rows if r.get("sheet") == "8x8" and "error" not in r]
+    eight = [r["plan"] + (r["pen_t"] if r["pen_t"] == r["pen_t"] else 0.0)
+             for r in rows if r.get("sheet") == "8x8" and "error" not in r]
     if eight:
-        print(f"\nmedian planning time per 8 × 8 design: {statistics.median(eight):.3f} s "
-              f"(target ≤ 0.1 s; {PAPER_TABLE_I})")
+        med = statistics.median(eight)
+        print(f"\nmedian planning + check per 8 × 8 design: {med:.3f} s / 0.100 s target / ratio {med / 0.1:.2f} "
+              f"({PAPER_TABLE_I})")
     checks = [r["pen_t"] for r in rows if r.get("sheet") == "8x8" and "error" not in r and r["pen_t"] == r["pen_t"]]
     if checks:
         print(f"median penetration check per 8 × 8 design: {statistics.median(checks):.3f} s")
     big = [r for r in rows if r.get("sheet") == "32x32" and "error" not in r]
     for r in big:
-        print(f"32 × 32 design {r['name']}: {r['plan']:.2f} s planning (target ≤ 5 s), {r['pen_t']:.2f} s penetration check")
+        print(f"32 × 32 design {r['name']}: {r['plan']:.2f} s planning / 5 s target / ratio {r['plan'] / 5:.2f}, "
+              f"{r['pen_t']:.2f} s penetration check")
     return 0
 
 

@@ -90,6 +90,8 @@ ZERO_TOL = 1e-6
 #: Angles within this of ±π count as flat-folded (radians).
 FLAT_TOL = 1e-9
 _PI = math.pi
+#: Run the reference path instead of the fused kernels (tests compare the two: same motions).
+_REFERENCE = False
 
 
 # ----------------------------------------------------------------------------------------------
@@ -223,6 +225,28 @@ def log_vee(F: np.ndarray) -> np.ndarray:
     return out
 
 
+_SKEW_P = np.array([7, 2, 3])  # F[2,1], F[0,2], F[1,0] of a row-major 3 × 3
+_SKEW_M = np.array([5, 6, 1])  # F[1,2], F[2,0], F[0,1]
+
+
+def _log_vee_fast(F: np.ndarray) -> np.ndarray:
+    """:func:`log_vee` in a few numpy calls for the usual case (every rotation below π − 1e-4,
+    where the skew part gives the axis); the general function otherwise. Same result."""
+    if _REFERENCE:
+        return log_vee(F)
+    F9 = F.reshape(len(F), 9)
+    tr = F9[:, 0] + F9[:, 4] + F9[:, 8]
+    theta = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+    if theta.max(initial=0.0) >= _PI - 1e-4:
+        return log_vee(F)
+    v = F9[:, _SKEW_P] - F9[:, _SKEW_M]
+    v *= 0.5
+    s = np.sqrt(np.add.reduce(v * v, axis=1))  # as np.linalg.norm forms it
+    scale = np.divide(theta, s, out=np.ones_like(theta), where=theta > 1e-7)
+    v *= scale[:, None]
+    return v
+
+
 def closure_error(linkage: Linkage, rho: np.ndarray) -> np.ndarray:
     """Full closure residual ``‖Π_k Rot(d_k, ρ_k) − I‖_F`` per interior vertex."""
     ang = np.where(linkage.edges >= 0, rho[np.maximum(linkage.edges, 0)], 0.0)
@@ -257,16 +281,112 @@ class _System:
         v, k = np.nonzero(edges >= 0)
         self.slot_v, self.slot_k, self.slot_e = v, k, edges[v, k]
         self._last = None
+        self._plan_kernel()
+
+    def _plan_kernel(self):
+        """Index plans of the fused per-step kernel (:meth:`kernel`), fixed per system: the
+        stars (degree 8 or 4 on the box-pleat grid, docs/design.md §3.2) never change, only the
+        angles do."""
+        edges, dirs = self.compact.edges, self.compact.directions
+        n, D = edges.shape
+        E = self.linkage.num_edges
+        # slot-major layout: slot k of every vertex is one contiguous (n, 3, 3) block, so the
+        # prefix product is D batched matmuls into one preallocated array
+        self._gather = np.where(edges >= 0, edges, E).T.ravel()  # into ρ extended by a 0 (padding)
+        d = dirs.transpose(1, 0, 2).reshape(-1, 3)
+        # Rodrigues as two products, term by term as planner.kinematics.rotations forms them
+        # (the same floating-point operations, so the same bits): R = (a aᵀ)·(1 − cos ρ) + [a]×·sin ρ,
+        # then cos ρ added on the diagonal
+        x, y, z = d[:, 0], d[:, 1], d[:, 2]
+        self._outer = np.stack([x * x, x * y, x * z, y * x, y * y, y * z, z * x, z * y, z * z], axis=1)
+        zero = np.zeros_like(x)
+        self._skew = np.stack([zero, -z, y, z, zero, -x, -y, x, zero], axis=1)
+        self._dirs = d.reshape(D, n, 3)
+        self._rho_ext = np.zeros(E + 1)
+        self._eye9 = np.eye(3).ravel()
+        self._plans: dict = {}
+        self._klast = None
+
+    def kernel(self, rho: np.ndarray):
+        """``(F, Wk, err)``: the closure products (n, 3, 3), the crease directions in
+        slot-major layout (D, n, 3) (``Wk[k, v] = W[v, k]`` of :meth:`terms`) and the largest
+        residual ``‖F − I‖_F`` at ``rho`` — :func:`closure_terms` fused into a dozen numpy calls.
+        The last point is remembered (a step's corrector ends where the next predictor starts);
+        every call returns new arrays."""
+        key = rho.tobytes()
+        if self._klast is not None and self._klast[0] == key:
+            return self._klast[1]
+        if _REFERENCE or len(self.rows) == 0:
+            F, W = closure_terms(self.compact, rho)
+            out = (F, W.transpose(1, 0, 2), float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0)))
+            self._klast = (key, out)
+            return out
+        n, D = self.compact.edges.shape
+        re = self._rho_ext
+        re[:-1] = rho
+        ang = re[self._gather]
+        c = np.cos(ang)[:, None]
+        R = self._outer * (1.0 - c)
+        R += self._skew * np.sin(ang)[:, None]
+        R[:, ::4] += c  # the diagonal (0, 4, 8)
+        R = R.reshape(D, n, 3, 3)
+        P = np.empty((D + 1, n, 3, 3))
+        P[0] = np.eye(3)
+        for k in range(D):
+            np.matmul(P[k], R[k], out=P[k + 1])
+        Wk = np.einsum("knij,knj->kni", P[1:], self._dirs)
+        F = P[D]
+        diff = F.reshape(n, 9) - self._eye9
+        err = math.sqrt(np.einsum("ij,ij->i", diff, diff).max(initial=0.0))
+        out = (F, Wk, err)
+        self._klast = (key, out)
+        return out
+
+    def plan(self, free: np.ndarray):
+        """Index plan of the constraint matrix for the unknowns ``free`` (cached per set)."""
+        key = free.tobytes()
+        got = self._plans.get(key)
+        if got is not None:
+            return got
+        n = len(free)
+        col_of = np.full(self.linkage.num_edges, -1)
+        col_of[free] = np.arange(n)
+        cols = col_of[self.slot_e]
+        m = cols >= 0
+        v, k, c = self.slot_v[m], self.slot_k[m], cols[m]
+        nv = len(self.rows)
+        nr = 3 * nv
+        a = np.arange(3)[None, :]
+        src = ((k[:, None] * nv + v[:, None]) * 3 + a).ravel()  # into Wk (D, n, 3)
+        r = (3 * v[:, None] + a).ravel()
+        cc = np.repeat(c, 3)
+        if nr * n <= self.DENSE_LIMIT:
+            got = ("dense", nr, n, r * n + cc, src, col_of)
+        else:
+            M = sp.csr_matrix((np.arange(1.0, len(r) + 1.0), (r, cc)), shape=(nr, n))
+            got = ("sparse", nr, n, (M.indices.copy(), M.indptr.copy()), src[M.data.astype(np.int64) - 1], col_of)
+        if len(self._plans) > 256:
+            self._plans.clear()
+        self._plans[key] = got
+        return got
+
+    def build(self, Wk: np.ndarray, plan) -> np.ndarray:
+        """The constraint matrix of :meth:`matrix` from the kernel's ``Wk`` and a :meth:`plan`."""
+        kind, nr, n, where, src, col_of = plan
+        if _REFERENCE:
+            return self.matrix(Wk.transpose(1, 0, 2), col_of, n)
+        vals = Wk.ravel()[src]
+        if kind == "dense":
+            C = np.zeros(nr * n)
+            C[where] = vals
+            return C.reshape(nr, n)
+        return sp.csr_matrix((vals, where[0], where[1]), shape=(nr, n))
 
     def terms(self, rho):
         """Closure products and crease directions at ``rho``; the last point is remembered
         (a step's corrector ends where the next predictor starts)."""
-        key = rho.tobytes()
-        if self._last is not None and self._last[0] == key:
-            return self._last[1]
-        out = closure_terms(self.compact, rho)
-        self._last = (key, out)
-        return out
+        F, Wk, _ = self.kernel(rho)
+        return F, Wk.transpose(1, 0, 2)
 
     def matrix(self, W: np.ndarray, col_of: np.ndarray, n: int):
         cols = col_of[self.slot_e]
@@ -329,38 +449,33 @@ class _Flow:
         self.frame_cap = max(self.max_step, min(3.0 * self.max_step, math.radians(MAX_FRAME_DEG)))
 
     def residual(self, rho):
-        F, _ = self.system.terms(rho)
-        return float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
+        return float(self.system.kernel(rho)[2])
 
     def correct(self, rho: np.ndarray, free: np.ndarray):
-        """Newton on the full residual over the ``free`` creases; None when it does not converge."""
+        """Newton on the full residual over the ``free`` creases; None when it does not converge.
+        (The fused kernel, :meth:`_System.kernel`, with a cached index plan per ``free`` set.)"""
         n = len(free)
-        col_of = np.full(self.linkage.num_edges, -1)
-        col_of[free] = np.arange(n)
+        system = self.system
+        plan = system.plan(free) if n else None
         rho = rho.copy()
         last = np.inf
         for _ in range(self.max_newton):
-            F, W = self.system.terms(rho)
-            err = np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0)
+            F, Wk, err = system.kernel(rho)
             if err <= self.tol:
                 return rho
             if n == 0 or err > 0.5 or (err > 0.9 * last and err > 1e3 * self.tol):
                 return None
             last = err
-            r = log_vee(F).ravel()
-            C = self.system.matrix(W, col_of, n)
+            r = _log_vee_fast(F).ravel()
+            C = system.build(Wk, plan)
             rho[free] -= _System.min_norm(C, r)
             self.newton += 1
-        F, _ = self.system.terms(rho)
-        return rho if np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0) <= self.tol else None
+        return rho if system.kernel(rho)[2] <= self.tol else None
 
     def direction(self, rho: np.ndarray, free: np.ndarray) -> np.ndarray:
         """``−(I − C⁺C) ∇E`` over the free creases."""
-        n = len(free)
-        col_of = np.full(self.linkage.num_edges, -1)
-        col_of[free] = np.arange(n)
-        _, W = self.system.terms(rho)
-        C = self.system.matrix(W, col_of, n)
+        _, Wk, _ = self.system.kernel(rho)
+        C = self.system.build(Wk, self.system.plan(free))
         g = self.weights[free] * rho[free]
         return -(g - _System.min_norm(C, C @ g))
 

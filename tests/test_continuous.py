@@ -334,3 +334,86 @@ def test_both_failing_says_what_was_reached_and_suggests_a_motion():
     assert "cannot unfold" in msg and "reached" in msg and "blocking vertices" in msg
     assert "sampling fallback (RRT-Connect" in msg and "supply a folding motion" in msg
     assert err.value.configuration.shape == (s.num_edges,)
+
+
+# ------------------------------------------------------------------ fast paths = reference paths
+def _random_states(rng, linkage, creases, k):
+    """Angles of every kind the planner meets: anywhere, near 0 (nearly closed stars) and at ±π."""
+    out = []
+    for i in range(k):
+        rho = np.zeros(linkage.num_edges)
+        kind = i % 3
+        if kind == 0:
+            rho[creases] = rng.uniform(-math.pi, math.pi, len(creases))
+        elif kind == 1:
+            rho[creases] = rng.normal(scale=1e-3, size=len(creases))
+        else:
+            rho[creases] = rng.choice([-math.pi, 0.0, math.pi], len(creases)) + rng.normal(scale=1e-6, size=len(creases))
+        out.append(rho)
+    return out
+
+
+def test_fused_kernel_equals_closure_terms():
+    """The per-step kernel (closure products, crease directions, residual), the index-planned
+    constraint matrix and the short log map give the reference functions' numbers: products
+    and directions bit for bit, on sheets, single stars and a Miura pattern."""
+    from planner.continuous import _log_vee_fast, _System, closure_terms, log_vee, sheet_linkage
+
+    rng = np.random.default_rng(11)
+    cases = [(sheet_linkage(load_sample(n).sheet), load_sample(n).creases) for n in ("tray", "boat", "cup")]
+    cases.append((star_linkage([45, 90, 45, 45, 45, 45, 22.5, 22.5]), np.arange(8)))
+    xy, ev, _, inner, _ = _miura()
+    cases.append((pattern_linkage(xy, ev, inner), np.arange(len(ev))))
+    for linkage, creases in cases:
+        system = _System(linkage, creases)
+        for rho in _random_states(rng, linkage, creases, 9):
+            F0, W0 = closure_terms(system.compact, rho)
+            F, Wk, err = system.kernel(rho)
+            assert np.array_equal(F, F0) and np.array_equal(Wk.transpose(1, 0, 2), W0)
+            assert math.isclose(err, np.linalg.norm(F0 - np.eye(3), axis=(1, 2)).max(), rel_tol=1e-12, abs_tol=1e-300)
+            F1, W1 = system.terms(rho)
+            assert np.array_equal(F1, F0) and np.array_equal(W1, W0)
+            free = rng.choice(creases, max(1, len(creases) // 2), replace=False)
+            col_of = np.full(linkage.num_edges, -1)
+            col_of[free] = np.arange(len(free))
+            assert np.array_equal(system.build(Wk, system.plan(free)), system.matrix(W0, col_of, len(free)))
+            assert np.array_equal(_log_vee_fast(F0), log_vee(F0))
+
+
+def test_sparse_plan_equals_the_sparse_matrix():
+    from planner.continuous import _System, sheet_linkage
+
+    d = simple_fold_design("s", 16, 16, [("x", 8, 180), ("y", 8, 180), ("x", 4, 90)])
+    linkage = sheet_linkage(d.sheet)
+    system = _System(linkage, d.creases)
+    system.DENSE_LIMIT = 0  # force the sparse branch
+    rng = np.random.default_rng(2)
+    for rho in _random_states(rng, linkage, d.creases, 3):
+        F, Wk, _ = system.kernel(rho)
+        free = d.creases[rng.random(len(d.creases)) < 0.7]
+        col_of = np.full(linkage.num_edges, -1)
+        col_of[free] = np.arange(len(free))
+        system._plans.clear()
+        got = system.build(Wk, system.plan(free))
+        want = system.matrix(Wk.transpose(1, 0, 2), col_of, len(free))
+        assert (got != want).nnz == 0
+
+
+@pytest.mark.parametrize("name", ["tray", "airplane", "stack"])
+def test_fast_path_plans_the_reference_motion(name, monkeypatch):
+    """Whole plans on the fused kernels equal the plans on the reference functions
+    (closure_terms, matrix, log_vee) to round-off, and pass the user-motion validator."""
+    import planner.continuous as continuous
+    from planner.user_motion import validate_motion
+
+    d = (
+        simple_fold_design("s", 8, 8, [("x", 4, 180), ("y", 4, 180), ("d", 0, 180), ("x", 2, 90)])
+        if name == "stack"
+        else load_sample(name)
+    )
+    fast = continuous_plan(d, check_penetration=False)
+    monkeypatch.setattr(continuous, "_REFERENCE", True)
+    ref = continuous_plan(d, check_penetration=False)
+    assert fast.fold_angles.shape == ref.fold_angles.shape
+    assert np.abs(fast.fold_angles - ref.fold_angles).max() <= 1e-9
+    validate_motion(d, fast.times, fast.fold_angles)
