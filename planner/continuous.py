@@ -655,6 +655,15 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     return groups
 
 
+def _several_folds(sheet: Sheet, edges: np.ndarray) -> bool:
+    """Whether ``edges`` lie on more than one line of the flat sheet (images of several folds
+    that coincide in the folded state, not one fold)."""
+    p = sheet.vertices_coords[sheet.edges_vertices[edges]].astype(float)  # (n, 2, 2)
+    o, d = p[0, 0], p[0, 1] - p[0, 0]
+    rel = p.reshape(-1, 2) - o
+    return bool(np.abs(rel[:, 0] * d[1] - rel[:, 1] * d[0]).max(initial=0.0) > 1e-9)
+
+
 def _crease_ends(design: Design, fold_angles_rad: np.ndarray, edges: np.ndarray):
     """World positions (n, 3), (n, 3) of the ends ``u``, ``v`` of ``edges`` at a state, placed
     with their left tile's transform."""
@@ -948,11 +957,23 @@ class _Planner:
             mid = creases[(a > ZERO_TOL) & (a < _PI - FLAT_TOL)]
             touch = np.zeros(sheet.num_vertices, bool)
             touch[sheet.edges_vertices[mid].ravel()] = True
-            near = held[touch[sheet.edges_vertices[held]].any(axis=1)]
-            if 0 < len(near) < len(held) and not any(len(g) == len(near) and np.array_equal(g, near) for g in flow):
+            meets = touch[sheet.edges_vertices[held]].any(axis=1)
+            near = held[meets]
+            # … before the lines that join one corner crease to creases of other folds whose
+            # images happen to lie on the same line (a corner dragging unrelated layers along:
+            # on the cup every such choice dead-ends, and the search backtracked 112 times) …
+            meets_e = np.zeros(sheet.num_edges, bool)
+            meets_e[held[meets]] = True
+            late = [g for g in flow if _several_folds(sheet, g) and not meets_e[g].all()]
+            if late and len(late) < len(flow):
+                flow = [g for g in flow if not any(g is x for x in late)]
+            else:
+                late = []
+            if 0 < len(near) < len(held) and not any(len(g) == len(near) and np.array_equal(g, near) for g in flow + late):
                 flow.append(near)
-            # … and, last, all of them.
+            # … and all of them, last but for those lines.
             flow.append(held)
+            flow.extend(late)
         return out + [Release(g) for g in flow]
 
     def run(self, rho: np.ndarray) -> list[np.ndarray]:

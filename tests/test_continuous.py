@@ -417,3 +417,20 @@ def test_fast_path_plans_the_reference_motion(name, monkeypatch):
     assert fast.fold_angles.shape == ref.fold_angles.shape
     assert np.abs(fast.fold_angles - ref.fold_angles).max() <= 1e-9
     validate_motion(d, fast.times, fast.fold_angles)
+
+
+def test_box_corner_lines_of_several_folds_come_after_all_held():
+    """At the cup's box corners a folded line joining one corner crease to creases of other
+    folds (coincident images) is tried after the corner creases and all held creases: the cup
+    unfolds without backtracking, to a motion the validator accepts."""
+    from planner.continuous import _several_folds
+    from planner.user_motion import validate_motion
+
+    d = load_sample("cup")
+    s = d.sheet
+    one = np.array([s.edge_at((0, 1), (1, 1)), s.edge_at((1, 1), (2, 1))])
+    two = np.array([s.edge_at((0, 1), (1, 1)), s.edge_at((5, 3), (6, 3))])
+    assert not _several_folds(s, one) and _several_folds(s, two)
+    m = continuous_plan(d, check_penetration=False)
+    assert m.info["backtracks"] == 0 and m.info["method"] == "unfolding"
+    validate_motion(d, m.times, m.fold_angles)
