@@ -54,7 +54,7 @@ from typing import Callable
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
-from scipy.sparse.csgraph import breadth_first_order, connected_components
+from scipy.sparse.csgraph import breadth_first_order
 from scipy.linalg.lapack import dgesv as _gesv
 
 from .design import Design
@@ -655,6 +655,41 @@ def folded_line_groups(design: Design, fold_angles_rad: np.ndarray, edges: np.nd
     return groups
 
 
+def _pieces(design: Design, cut: np.ndarray):
+    """``(count, label per tile)`` of the pieces the tiles fall into when the creases ``cut``
+    (a subset of the design's creases) are cut — scipy's ``connected_components`` of the tile
+    graph on the other hinges, labels included (numbered by first tile), from a union–find on
+    the design's facets (tiles joined by its flat hinges never separate), without building a
+    sparse graph per call."""
+    walk = _walk(design)
+    sheet = design.sheet
+    keep = np.setdiff1d(design.creases, cut)
+    ef = sheet.edges_faces[keep]
+    a, b = walk.label[ef[:, 0]].tolist(), walk.label[ef[:, 1]].tolist()
+    parent = list(range(walk.num))
+    for x, y in zip(a, b):
+        while parent[x] != x:
+            x = parent[x]
+        while parent[y] != y:
+            y = parent[y]
+        if x != y:
+            if x < y:
+                parent[y] = x
+            else:
+                parent[x] = y
+    root = np.array(parent)
+    while True:  # path compression, vectorised
+        nxt = root[root]
+        if np.array_equal(nxt, root):
+            break
+        root = nxt
+    tile_root = root[walk.label]
+    uniq, first, inv = np.unique(tile_root, return_index=True, return_inverse=True)
+    rank = np.empty(len(uniq), np.int64)
+    rank[np.argsort(first, kind="stable")] = np.arange(len(uniq))
+    return len(uniq), rank[inv.ravel()].astype(np.int32)
+
+
 def _several_folds(sheet: Sheet, edges: np.ndarray) -> bool:
     """Whether ``edges`` lie on more than one line of the flat sheet (images of several folds
     that coincide in the folded state, not one fold)."""
@@ -849,16 +884,14 @@ class _Planner:
         if len(held) == 0 or not ((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all():
             return []
         sheet = self.design.sheet
-        h, ef = sheet.hinges, sheet.edges_faces
+        ef = sheet.edges_faces
         root = self.design.root_tile
         out, seen = [], set()
         fc = _faces(self.design, rho)
         normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
         normal /= np.linalg.norm(normal)
         for g in folded_line_groups(self.design, rho, held):
-            keep = h[~np.isin(h, g)]
-            adj = sp.coo_matrix((np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(sheet.num_faces,) * 2)
-            ncomp, comp = connected_components(adj, directed=False)
+            ncomp, comp = _pieces(self.design, g)
             cl, cr = comp[ef[g, 0]], comp[ef[g, 1]]
             cut = cl != cr
             if not cut.any():
@@ -937,15 +970,9 @@ class _Planner:
             return out
         sheet = self.design.sheet
         groups = folded_line_groups(self.design, rho, held)
-        h = sheet.hinges
-        ef = sheet.edges_faces
         scored = []
         for g in groups:
-            keep = h[~np.isin(h, g)]
-            adj = sp.coo_matrix(
-                (np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(sheet.num_faces,) * 2
-            )
-            ncomp = connected_components(adj, directed=False)[0]
+            ncomp = _pieces(self.design, g)[0]
             scored.append((ncomp, -len(g), int(g.min()), g))
         scored.sort(key=lambda x: x[:3])
         flow = [x[3] for x in scored]

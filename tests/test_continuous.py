@@ -434,3 +434,25 @@ def test_box_corner_lines_of_several_folds_come_after_all_held():
     m = continuous_plan(d, check_penetration=False)
     assert m.info["backtracks"] == 0 and m.info["method"] == "unfolding"
     validate_motion(d, m.times, m.fold_angles)
+
+
+def test_pieces_equal_scipy_components():
+    """The union–find on facets that cuts the sheet along held creases gives scipy's
+    connected components of the tile graph, count and labels."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import connected_components
+
+    from planner.continuous import _pieces
+
+    rng = np.random.default_rng(4)
+    for name in ("tray", "boat", "cup"):
+        d = load_sample(name)
+        s = d.sheet
+        h, ef = s.hinges, s.edges_faces
+        for _ in range(12):
+            cut = d.creases[rng.random(len(d.creases)) < rng.random()]
+            keep = h[~np.isin(h, cut)]
+            adj = sp.coo_matrix((np.ones(len(keep)), (ef[keep, 0], ef[keep, 1])), shape=(s.num_faces,) * 2)
+            want = connected_components(adj, directed=False)
+            got = _pieces(d, cut)
+            assert got[0] == want[0] and np.array_equal(got[1], want[1])
