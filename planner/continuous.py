@@ -419,8 +419,8 @@ class _System:
         if C.shape[0] == 0:
             return np.zeros(C.shape[1])
         A = C @ C.T
-        d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal
-        d += cls.REG * (1.0 + np.abs(d).max(initial=0.0))
+        d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal (sums of squares: ≥ 0)
+        d += cls.REG * (1.0 + d.max(initial=0.0))
         # LAPACK gesv directly: np.linalg.solve costs twice as much on these small systems
         _, _, y, info = _gesv(A, b)
         if info != 0:
