@@ -15,6 +15,11 @@ docs/design.md §3.2 (c), (d)):
   sides of a base rectangle, each corner square folded in half along its diagonal into a two-layer
   flap laid flat against a wall, inside or outside (or continuing a wall past the corner). Sheet
   left beyond a wall whose two flaps lie against it hangs on from that wall (a trunk, a leg).
+* :class:`Legs` — a table's corner legs: the edge strips around a base rectangle fold under it and
+  the sheet beyond each corner of the base hangs straight down below that corner as a leg — a
+  three-dimensional corner gadget that no sequence of simple folds makes (a fold line with flat
+  sheet on one side at a point must run straight on through it, so simple folds cannot split an
+  edge into a leg and a gap).
 
 While every fold so far is at ±180° the stack is flat and is tracked exactly: each tile carries a
 lattice isometry from the sheet to the stack. The first operation with another angle (±90°) makes
@@ -100,7 +105,28 @@ class Box:
     tuck: bool = False
 
 
-Operation = Fold | Pleat | Box
+@dataclass(frozen=True)
+class Legs:
+    """Four straight legs under the corners of ``base`` = ``(x0, y0, x1, y1)``.
+
+    The base is the top; the stack beyond it must be four edge strips of one width ``h`` (the
+    stack's bounding box is the base grown by ``h`` on every side). Each strip folds under the
+    base along the base's edge (−180°). At each corner the sheet beyond the corner — the
+    ``h × h`` corner square and the triangles of the two strips next to it, cut off by the 45°
+    lines from the corner to the stack's edge — does not fold under: the corner square folds in
+    half along its diagonal (−180°) and the two 45° lines fold +90° (on the layers as they lie,
+    so a valley of the stack is a mountain on a face-down layer), which stands that piece
+    straight down as a vertical panel in the plane of the base's diagonal. Its outer edge (the
+    corner square's diagonal, ``h√2`` long) is vertical under the base's corner: a leg, with the
+    panel as its brace along the diagonal under the top. The four feet stand on one floor
+    ``h√2`` below the base, under its four corners. The corners must be lattice points with
+    ``i + j`` even (the 45° lines are diagonals of the box-pleat grid there, docs/design.md §1).
+    """
+
+    base: tuple[int, int, int, int]
+
+
+Operation = Fold | Pleat | Box | Legs
 
 
 # ----------------------------------------------------------------------- stack
@@ -457,6 +483,63 @@ def _crease_segment(stack: Stack, p, q, angle, selected, where, facing, required
     return angles, None
 
 
+def legs_creases(op: Legs, h: int, where: str = "legs") -> list[tuple[tuple[int, int], tuple[int, int], float]]:
+    """The crease segments of :class:`Legs` (strips ``h`` wide) in stack coordinates."""
+    x0, y0, x1, y1 = op.base
+    if not (x1 > x0 and y1 > y0 and h >= 1):
+        raise DesignError(f"legs base {op.base} must have positive size with strips around it", where)
+    bad = [(x, y) for x, y in [(x0, y0), (x1, y0), (x1, y1), (x0, y1)] if (x + y) % 2]
+    if bad:
+        raise DesignError(
+            f"legs: the base corner ({bad[0][0]},{bad[0][1]}) has i + j odd, so no 45° line of the grid "
+            "leaves it; choose a base whose corners have i + j even",
+            where,
+        )
+    out = [
+        ((x0, y0), (x1, y0), -180.0),
+        ((x1, y0), (x1, y1), -180.0),
+        ((x0, y1), (x1, y1), -180.0),
+        ((x0, y0), (x0, y1), -180.0),
+    ]
+    # Each corner with its two outward normals u, v: the 45° lines along u - v and v - u cut the
+    # leg off the two strips (+90°), the corner square's diagonal along u + v folds it in half.
+    for (cx, cy), u, v in [
+        ((x0, y0), (-1, 0), (0, -1)),
+        ((x1, y0), (0, -1), (1, 0)),
+        ((x1, y1), (1, 0), (0, 1)),
+        ((x0, y1), (0, 1), (-1, 0)),
+    ]:
+        for d, angle in [((u[0] - v[0], u[1] - v[1]), 90.0), ((v[0] - u[0], v[1] - u[1]), 90.0),
+                         ((u[0] + v[0], u[1] + v[1]), -180.0)]:
+            out.append(((cx, cy), (cx + h * d[0], cy + h * d[1]), angle))
+    return out
+
+
+def apply_legs(stack: Stack, op: Legs, where: str = "legs") -> Stack:
+    """Corner legs under a base (see :class:`Legs`), on every layer of a flat stack."""
+    if not stack.flat:
+        raise DesignError("legs fold a flat stack (before any ±90° fold)", where)
+    x0, y0, x1, y1 = op.base
+    fc = stack.faces_coords.reshape(-1, 2)
+    lo, hi = fc.min(axis=0), fc.max(axis=0)
+    margins = {x0 - lo[0], y0 - lo[1], hi[0] - x1, hi[1] - y1}
+    if len(margins) != 1 or min(margins) < 1:
+        raise DesignError(
+            f"legs: the stack ({lo[0]:g},{lo[1]:g})-({hi[0]:g},{hi[1]:g}) must reach the same distance "
+            f"beyond every side of the base {op.base} (equal strips, so the legs meet one floor)",
+            where,
+        )
+    h = int(margins.pop())
+    st = stack
+    facing = stack.layer_facing()
+    for k, (p, q, a) in enumerate(legs_creases(op, h, where)):
+        label = f"{where}, crease {k} ({p[0]},{p[1]})-({q[0]},{q[1]})"
+        selected = np.ones(stack.sheet.num_faces, dtype=bool)
+        new, _ = _crease_segment(st, p, q, a, selected, label, facing)
+        st = Stack(st.sheet, st.tiles_matrix, st.tiles_offset, new, st.flat, st.log, st.frozen_angles)
+    return stack.frozen(st.fold_angles, op)
+
+
 # -------------------------------------------------------------------- checking
 def check_stack(stack: Stack, where: str) -> None:
     """The design so far must close; a flat stack must also fold to exactly its own placement."""
@@ -507,6 +590,8 @@ def author_stack(nx: int, ny: int, operations: Sequence[Operation]) -> Stack:
             stack = apply_pleat(stack, op, where)
         elif isinstance(op, Box):
             stack = apply_box(stack, op, where)
+        elif isinstance(op, Legs):
+            stack = apply_legs(stack, op, where)
         else:
             raise DesignError(f"unknown operation {op!r}", where)
         check_stack(stack, where)

@@ -4,7 +4,7 @@
     python samples/build.py --images   # also docs/img/<name>.png and docs/samples.md
 
 Each sample is a list of the safe building blocks of :mod:`planner.authoring` — simple folds of
-the whole stack, pleats and box corners — so a rigid motion from flat exists, and the designs
+the whole stack, pleats, box corners and corner legs — so a rigid motion from flat exists, and the designs
 reuse the same base lines (x, y = 2 and 6 on 8 × 8; the 4 × 4 tray is the 8 × 8 tray at half
 scale) so multi-design plans share hinges and groups, as the paper's do (An et al. 2011, §4).
 """
@@ -19,7 +19,7 @@ ROOT = HERE.parent
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from planner.authoring import Box, Fold, Pleat, author  # noqa: E402
+from planner.authoring import Box, Fold, Legs, Pleat, author  # noqa: E402
 
 #: name -> (nx, ny, operations, description, picture view (elev, azim))
 RECIPES = {
@@ -58,23 +58,17 @@ RECIPES = {
     "table": (
         8,
         8,
-        [
-            Fold((0, 4), (8, 4), -180.0),
-            Fold((2, 0), (2, 8), -180.0),
-            Fold((6, 8), (6, 0), -180.0),
-            Fold((4, 2), (2, 0), -90.0, only=(0, 0, 2, 8)),
-            Fold((2, 4), (4, 2), -90.0, only=(0, 0, 2, 8)),
-            Fold((6, 0), (4, 2), -90.0, only=(6, 0, 8, 8)),
-            Fold((4, 2), (6, 4), -90.0, only=(6, 0, 8, 8)),
-        ],
-        "A table on four legs. The sheet folds in half under itself (y = 4, −180°), then its "
-        "two ends fold under along x = 2 and x = 6: a flat 4 × 4 top, the two-layer end flaps "
-        "lying under it and joined to it only along those two lines. Each end flap's two free "
-        "corners (the sheet's corners, and the middles of its side edges, doubled) fold straight "
-        "down on their own (`only`, −90°) along the 45° lines from the top's corners to its "
-        "centre, into four triangular legs whose tips stand on one floor √2 below the top, one "
-        "unit in from both edges at every corner. Nothing else hangs under the top.",
-        (10, -60),
+        [Legs((2, 2, 6, 6))],
+        "A table on four straight legs. The sheet's four edge strips, two units wide, fold under a "
+        "flat 4 × 4 top (−180°), and at each corner of the top the sheet beyond it — the 2 × 2 "
+        "corner square folded in half along its diagonal (−180°) and the two strip triangles "
+        "next to it, cut off by the 45° lines from the top's corner to the sheet's edge (+90° on "
+        "those face-down layers) — stands straight down as a vertical panel in the plane of the "
+        "top's diagonal (`Legs`, a three-dimensional corner gadget: simple folds cannot split an "
+        "edge into a leg and a gap). The panel's outer edge, the corner square's diagonal, is a "
+        "vertical leg 2√2 long under each corner of the top, the panel its brace along the "
+        "diagonal underneath; the four feet stand on one floor under the four corners.",
+        (15, -60),
     ),
     "boat": (
         8,

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from helpers import tray4
-from planner.authoring import Box, Fold, Pleat, author, author_stack, box_creases
+from planner.authoring import Box, Fold, Legs, Pleat, author, author_stack, box_creases
 from planner.errors import DesignError
 from planner.folded_state import folded_state
 
@@ -130,6 +130,41 @@ def test_pleat_is_a_valley_and_a_mountain():
     assert fc[..., 0].min() == 2 and fc[..., 0].max() == 8
     cx = d.sheet.vertices_coords[d.sheet.faces_vertices].mean(axis=1)[:, 0]
     assert np.array_equal(stack.facing, np.where((cx > 2) & (cx < 3), -1, 1))
+
+
+# ---------------------------------------------------------------------------------- corner legs
+def test_legs_stand_a_straight_leg_under_each_corner_of_the_top():
+    d = author("legs", 8, 8, [Legs((2, 2, 6, 6))])
+    s = d.sheet
+    # Base edges under (−180°); at corner (2, 2) the 45° lines to the sheet's edge +90°, the
+    # corner square's diagonal −180°, and the strips' lines past the corner stay flat.
+    assert angle_at(d, (2, 2), (3, 2)) == angle_at(d, (2, 2), (2, 3)) == -180
+    assert angle_at(d, (1, 3), (2, 2)) == angle_at(d, (2, 2), (3, 1)) == 90
+    assert angle_at(d, (1, 1), (2, 2)) == angle_at(d, (0, 0), (1, 1)) == -180
+    assert angle_at(d, (1, 2), (2, 2)) == angle_at(d, (2, 1), (2, 2)) == 0
+    assert len(d.creases) == 4 * 4 + 4 * (2 + 2 + 2)
+    st = folded_state(d, root=2 * (3 * 8 + 3))
+    assert st.max_closure < 1e-12
+    # Each sheet corner hangs 2√2 straight below the top's corner, the leg's outer edge (the
+    # corner square's diagonal) vertical; the strips' far corners (0, 4), (4, 0) … lie under
+    # the top's centre, where the four braces meet.
+    for sheet_corner, top_corner in [((0, 0), (2, 2)), ((8, 0), (6, 2)), ((8, 8), (6, 6)), ((0, 8), (2, 6))]:
+        assert np.allclose(st.vertices_coords[s.vertex_index(*sheet_corner)], [*top_corner, -2 * np.sqrt(2)])
+        assert np.allclose(st.vertices_coords[s.vertex_index(1 + (sheet_corner[0] > 4) * 6, 1 + (sheet_corner[1] > 4) * 6)],
+                           [*top_corner, -np.sqrt(2)])
+    for p in [(0, 4), (4, 0), (8, 4), (4, 8)]:
+        assert np.allclose(st.vertices_coords[s.vertex_index(*p)], [4, 4, 0])
+    z = st.faces_coords[..., 2]
+    assert z.max() < 1e-12 and abs(z.min() + 2 * np.sqrt(2)) < 1e-12
+
+
+def test_legs_need_equal_strips_and_even_corners():
+    with pytest.raises(DesignError, match="same distance"):
+        author("uneven", 8, 8, [Legs((1, 1, 7, 5))])
+    with pytest.raises(DesignError, match="i \\+ j odd"):
+        author("odd", 7, 7, [Legs((2, 2, 5, 5))])
+    with pytest.raises(DesignError, match="flat stack"):
+        author("late", 8, 8, [Fold((0, 1), (8, 1), -90.0), Legs((2, 2, 6, 6))])
 
 
 # ------------------------------------------------------------------------------- box corners

@@ -282,41 +282,45 @@ def _feet(state):
     return np.unique(np.round(low, 9), axis=0)
 
 
-def test_table_stands_on_four_legs_under_a_flat_top():
+def test_table_stands_on_four_straight_legs_at_the_corners_of_a_flat_top():
     st = state_of("table")
     s = st.design.sheet
     F, z = st.faces_coords, st.faces_coords[..., 2]
     n = st.tile_rotations[:, :, 2]
-    # The top: the sheet's [2, 6] × [0, 4] (never moved, the root among it), every tile at z = 0
-    # and horizontal; covered without holes; nothing rises above it.
-    top = _tiles(st, 2, 0, 6, 4)
+    # The top: the sheet's [2, 6]² (never moved, the root among it), every tile at z = 0 and
+    # horizontal, covered without holes; nothing rises above it or reaches past its edges.
+    top = _tiles(st, 2, 2, 6, 6)
     c = s.vertices_coords[s.faces_vertices].mean(axis=1)
-    in_top = (c[:, 0] > 2) & (c[:, 0] < 6) & (c[:, 1] > 0) & (c[:, 1] < 4)
+    in_top = (c[:, 0] > 2) & (c[:, 0] < 6) & (c[:, 1] > 2) & (c[:, 1] < 6)
     assert np.abs(top[..., 2]).max() < TOL and np.allclose(np.abs(n[in_top, 2]), 1)
     assert z.max() < TOL
-    assert covered(_grid((2, 0, 0), (4, 0, 0), (0, 4, 0)), F).all(), "the top has a hole"
+    assert covered(_grid((2, 2, 0), (4, 0, 0), (0, 4, 0)), F).all(), "the top has a hole"
     V = st.vertices_coords
-    assert np.allclose(V.min(axis=0)[:2], [2, 0]) and np.allclose(V.max(axis=0)[:2], [6, 4])
-    # Four legs: everything below the top is one of four vertical panels, one per quarter of
-    # the top, each reaching down to one floor √2 below it at a single foot.
+    assert np.allclose(V.min(axis=0)[:2], [2, 2]) and np.allclose(V.max(axis=0)[:2], [6, 6])
+    # Four legs: everything below the top is one of four vertical panels, one per corner.
     legs = _hanging_parts(st, -1e-6)
     assert len(legs) == 4
-    feet = []
+    corners = {(2, 2), (6, 2), (2, 6), (6, 6)}
+    found = set()
     for leg in legs:
         P = F[leg].reshape(-1, 3)
-        assert np.abs(n[leg][:, 2]).max() < 1e-9  # vertical
+        assert np.abs(n[leg][:, 2]).max() < 1e-9  # vertical tiles
+        normal = n[leg][0]
+        assert np.ptp(P @ normal) < TOL  # one plane
+        # A straight leg: the panel's lowest point is a single foot right under a corner of the
+        # top, and the panel holds the whole vertical segment from that corner down to the foot.
         low = P[np.abs(P[:, 2] - P[:, 2].min()) < TOL]
-        assert np.ptp(low[:, :2], axis=0).max() < TOL, "a leg ends in more than one foot"
-        feet.append(low[0])
-    feet = np.array(feet)
-    assert np.allclose(feet[:, 2], -np.sqrt(2)) and abs(z.min() + np.sqrt(2)) < TOL  # one floor
-    assert np.allclose(sorted(map(tuple, feet[:, :2])), [(3, 1), (3, 3), (5, 1), (5, 3)], atol=1e-9)
-    # Each leg hangs from a top corner: its upper edge runs from that corner to the centre.
-    corners = {(2, 0), (2, 4), (6, 0), (6, 4)}
-    for leg in legs:
-        P = F[leg].reshape(-1, 3)
-        hinge = {tuple(np.round(p[:2], 9)) for p in P if abs(p[2]) < TOL}
-        assert (4, 2) in hinge and len(hinge & corners) == 1
+        assert np.ptp(low, axis=0).max() < TOL, "a leg ends in more than one foot"
+        foot = low[0]
+        corner = (round(foot[0]), round(foot[1]))
+        assert corner in corners and np.allclose(foot[:2], corner, atol=1e-9)
+        segment = np.array([[corner[0], corner[1], t * foot[2]] for t in np.linspace(0.02, 0.98, 9)])
+        assert covered(segment, F[leg]).all(), "the leg's outer edge is not vertical under the corner"
+        found.add(corner)
+    assert found == corners  # one leg at each corner
+    # One floor, 2√2 below the top: a leg taller than half the top is wide.
+    feet = _feet(st)
+    assert len(feet) == 4 and np.allclose(feet[:, 2], -2 * np.sqrt(2)) and abs(z.min() + 2 * np.sqrt(2)) < TOL
 
 
 def test_bench_has_a_flat_seat_a_back_and_legs_on_one_floor():

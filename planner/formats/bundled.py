@@ -27,7 +27,7 @@ SAMPLE_ROOTS: dict[str, tuple[int, int, int]] = {
     "tray": (1, 1, 0),
     "tray8": (3, 3, 0),
     "cup": (3, 3, 0),
-    "table": (3, 1, 0),
+    "table": (3, 3, 0),
     "boat": (3, 3, 0),
     "bench": (2, 4, 0),
     "airplane": (1, 7, 0),
