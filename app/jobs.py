@@ -118,8 +118,7 @@ def _keep_conflict_drawing(store: Store, plan_id: str, error: SelffoldError) -> 
     except Exception:  # the drawing is a help, never a second failure
         log.exception("plan %s: drawing the threading conflict failed", plan_id)
         return
-    with store._tx() as db:
-        db.execute("INSERT OR REPLACE INTO plan_files VALUES (?,?,?)", (plan_id, CONFLICT_DRAWING, svg))
+    store.add_plan_files(plan_id, {CONFLICT_DRAWING: svg})
 
 
 class _Stop(BaseException):

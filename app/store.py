@@ -409,6 +409,19 @@ class Store:
                 (str(error), detail, time.time(), plan_id, *args),
             ).rowcount > 0
 
+    def add_plan_files(self, plan_id: str, files: dict[str, bytes]) -> bool:
+        """Add ``files`` (``{name: content}``) to a plan whatever its status — e.g. the threading
+        conflict's drawing of a failed plan — replacing files of the same name, in one transaction.
+        Returns whether the plan exists (no files are written for an unknown plan)."""
+        with self._tx() as db:
+            if db.execute("SELECT 1 FROM plans WHERE id=?", (plan_id,)).fetchone() is None:
+                return False
+            db.executemany(
+                "INSERT OR REPLACE INTO plan_files VALUES (?,?,?)",
+                [(plan_id, str(name), bytes(content)) for name, content in files.items()],
+            )
+        return True
+
     def requeue_plan(self, plan_id: str) -> None:
         with self._tx() as db:
             db.execute("UPDATE plans SET status='queued', stage='queued', progress=0, owner=NULL WHERE id=?",

@@ -63,6 +63,27 @@ def test_finish_is_atomic(store):
     assert r.status == "running" and r.files == [] and store.plan_view(rec.id) is None
 
 
+def test_add_plan_files_to_a_failed_plan(store):
+    """A failed plan keeps files added after it failed (the threading conflict's drawing), a
+    second add replaces a file of the same name, an unknown plan gets none, and a bad file
+    writes none of the batch."""
+    rec = store.add_plan({"designs": ["tray", "boat"]})
+    store.start_plan(rec.id)
+    assert store.fail_plan(rec.id, "no threading exists")
+    svg = b"<svg xmlns='http://www.w3.org/2000/svg'/>"
+    assert store.add_plan_files(rec.id, {"threading-conflict.svg": svg})
+    r = store.get_plan(rec.id)
+    assert (r.status, r.error, r.files) == ("failed", "no threading exists", ["threading-conflict.svg"])
+    assert store.plan_file(rec.id, "threading-conflict.svg") == svg
+    assert store.add_plan_files(rec.id, {"threading-conflict.svg": b"<svg/>"})
+    assert store.plan_files(rec.id) == {"threading-conflict.svg": 6}
+    assert not store.add_plan_files("nope", {"x.svg": b"<svg/>"})
+    assert store.plan_files("nope") == {}
+    with pytest.raises(TypeError):
+        store.add_plan_files(rec.id, {"a.svg": b"<svg/>", "b.svg": None})
+    assert store.plan_files(rec.id) == {"threading-conflict.svg": 6}
+
+
 def test_recover_fails_interrupted_plans_and_keeps_queued_ones(tmp_path):
     """A plan left running by a dead server is failed with "re-run it", never re-queued; a plan
     that never started stays queued."""
