@@ -220,6 +220,28 @@ def cmd_convert(args) -> int:
     return 0
 
 
+#: What ``selffold plan`` writes when no threading exists: the conflict drawn on the crease pattern.
+CONFLICT_DRAWING = "threading-conflict.svg"
+
+
+def _keep_conflict_drawing(error: SelffoldError, out: Path) -> str:
+    """No threading exists (``error.conflict``, docs/design.md §3.6): write the conflict's drawing
+    (the conflicting hinges and holes highlighted) into ``out``; returns the note that ends the
+    error's one line ("" for any other error). The drawing is a help, never a second failure:
+    if it cannot be drawn or written, the note says so and the planner's error stands."""
+    conflict = getattr(error, "conflict", None)
+    if conflict is None or getattr(conflict, "sheet", None) is None:
+        return ""
+    path = out / CONFLICT_DRAWING
+    try:
+        _write(path, conflict.svg())
+    except CliError as e:
+        return f"(no conflict drawing: {e})"
+    except Exception as e:  # a bug in the drawing: still the planner's error, with what went wrong
+        return f"(no conflict drawing: {type(e).__name__}: {e})"
+    return f"(the conflict is drawn in {path})"
+
+
 def cmd_plan(args) -> int:
     designs = [_load(ref) for ref in args.designs]
     motions = _user_motions(args.motion, args.designs, designs)
@@ -227,6 +249,11 @@ def cmd_plan(args) -> int:
     try:
         result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, motions=motions,
                       progress=bar, layers=args.layers, connector=args.connector, margins=not args.no_margin)
+    except SelffoldError as e:
+        note = _keep_conflict_drawing(e, Path(args.output))
+        if note:
+            raise CliError(f"{e} {note}") from None
+        raise
     finally:
         bar.close()
     for d, mo in zip(result.designs, result.motions):

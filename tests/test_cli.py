@@ -184,6 +184,21 @@ def test_unthreadable_combination_exits_2_naming_the_conflict(capsys, tmp_path):
     assert code == 2
     assert "no threading exists" in err and "(1,0)-(1,1)" in err
     assert err.strip().count("\n") == 0
+    # the conflict drawn on the crease pattern, in the output directory, named on the error line
+    drawing = tmp_path / "o" / "threading-conflict.svg"
+    assert err.strip().endswith(f"(the conflict is drawn in {drawing})")
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["threading-conflict.svg"]
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(drawing.read_text())
+    hinges = {e.get("data-hinge") for e in root.iter("{http://www.w3.org/2000/svg}line") if e.get("class") == "conflict-hinge"}
+    assert hinges == {"(1,0)-(1,1)", "(0,0)-(1,1)"}
+    # an output directory that cannot be written: the same error, saying no drawing was written
+    blocked = tmp_path / "file"
+    blocked.write_text("")
+    code, _, err = run(capsys, "plan", str(a), str(b), "--model", "thread", "--objective", "none", "-o", str(blocked / "o"), "-q")
+    assert code == 2 and "no threading exists" in err and "(no conflict drawing:" in err
+    assert err.strip().count("\n") == 0
 
 
 def test_motion_writes_an_animation_from_flat_to_the_design(capsys, tmp_path):
