@@ -119,10 +119,9 @@ class _Sampler:
         free_idx = np.flatnonzero(~at_pi | (d != 0))
         free = self.creases[free_idx]
         rho0 = self.full(q0)
-        col_of = self.col_of.copy()
-        col_of[free] = np.arange(len(free))
-        _, W = self.flow.system.terms(rho0)
-        C = self.flow.system.matrix(W, col_of, len(free))
+        system = self.flow.system
+        _, Wk, _ = system.kernel(rho0)  # the fused kernel and its cached index plan per free set
+        C = system.build(Wk, system.plan(free))
         dd = d[free_idx]
         dt = dd - self.flow.system.min_norm(C, C @ dd)
         ts = np.abs(dt).max(initial=0.0)
