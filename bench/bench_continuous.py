@@ -8,7 +8,7 @@ runs (default 5; 3 for 32 × 32) of the planning time and of the penetration che
 facet check :func:`planner.collision.motion_penetration`; with ``--stepwise`` also the
 sample-by-sample reference :func:`~planner.collision.motion_penetration_stepwise`, 16 × 16 and
 smaller), printed as **here / target / ratio** and beside the medians measured before the
-fused solver kernel (``BEFORE``, same bench on the same class of machine).
+fused solver kernel (``BEFORE``, same bench on the same machine) with the speed-up.
 
 Targets (docs/design.md §3.2): the 4 × 4 tray ≤ 30 ms of planning; every 8 × 8 design ≤ 0.1 s
 planning plus penetration check; a 32 × 32 design ≤ 5 s. The paper's continuous planner took
@@ -42,13 +42,15 @@ STACKS = [
     ("stack32", 32, [("x", 16, 180), ("y", 16, -180), ("x", 8, 180), ("y", 8, 180), ("x", 4, 90)]),
 ]
 
-#: Medians (seconds: planning, penetration check) of this bench before the fused solver
-#: kernel, look-ahead reuse and box-corner candidate order — 2-core machine shared with other
-#: jobs (load average ≈ 5), 5 runs (3 for 32 × 32).
+#: Medians (seconds: planning, penetration check) of this bench on the planner as it was before
+#: the fused solver kernel, the box-corner candidate order and the facet union-find (commit
+#: 8e2afc9, run from an exported tree right before the run it is compared with), on the same
+#: 2-core machine shared with other jobs (load average ≈ 1 then), 5 runs (3 for 32 × 32). The
+#: table is the four-legged table of the current samples, planned by that old planner.
 BEFORE = {
-    "airplane": (0.078, 0.038), "bench": (0.025, 0.016), "boat": (0.831, 0.575), "cup": (4.588, 0.089),
-    "elephant": (0.129, 0.087), "table": (0.168, 0.091), "tray": (0.182, 0.031), "tray8": (0.206, 0.029),
-    "stack4": (0.015, 0.015), "stack8": (0.118, 0.083), "stack16": (0.581, 0.339), "stack32": (2.998, 1.068),
+    "airplane": (0.035, 0.016), "bench": (0.011, 0.005), "boat": (0.240, 0.187), "cup": (1.488, 0.027),
+    "elephant": (0.054, 0.038), "table": (0.103, 0.015), "tray": (0.073, 0.015), "tray8": (0.123, 0.017),
+    "stack4": (0.015, 0.011), "stack8": (0.061, 0.052), "stack16": (0.363, 0.235), "stack32": (1.661, 0.609),
 }
 
 
