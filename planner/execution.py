@@ -14,7 +14,8 @@ over the rigid-origami constraint manifold (every interior vertex closes, ‖Π 
 with Tachi's predictor–corrector (docs/design.md §3.2): predictor ``Δθ = −h (I − C⁺C) ∇E``
 capped per hinge, Newton corrector ``Δθ = −C⁺ log Π``, and a step accepted only if E does not
 rise and no hinge moves more than :data:`MAX_FRAME_DEG`. A phase *reaches* when every commanded
-hinge is within :data:`REACH_TOL_DEG` of where its actuator stops; it is *stuck* when the
+hinge is within :data:`REACH_TOL_DEG` of where its actuator stops (or of its nominal target, where
+the rest of the sheet holds it there); it is *stuck* when the
 projected gradient vanishes or the corrector cannot follow (the reason names the hinges left and
 the vertices whose closure blocks, from the constraint's Lagrange multipliers, and says when a
 hinge went the other way — another branch of the folding); it *crosses* when tiles pass through
@@ -402,8 +403,15 @@ def _simulate(
             d = r[free_all] - tau[free_all]
             return 0.5 * float((w[free_all] * d * d).sum())
 
+        nominal = np.deg2rad(np.asarray(cmd.angles, float))
+
+        def offsets(r):
+            # a hinge is where it should be at its actuator's stop, or on its nominal target when
+            # the rest of the sheet holds it there (a stack keeps a 179.7° actuator's hinge at 180°)
+            return np.minimum(np.abs(r[cmd_e] - tau[cmd_e]), np.abs(r[cmd_e] - nominal))
+
         def err_of(r):
-            return float(np.abs(r[cmd_e] - tau[cmd_e]).max(initial=0.0))
+            return float(offsets(r).max(initial=0.0))
 
         clamped = np.zeros(E, bool)
         try_lines = segments
@@ -485,7 +493,7 @@ def _simulate(
                 break
         err = math.degrees(err_of(rho))
         if status == "stuck":
-            off = cmd_e[np.abs(rho[cmd_e] - tau[cmd_e]) > tol]
+            off = cmd_e[offsets(rho) > tol]
             cur = np.rad2deg(rho[off])
             tgt = np.rad2deg(tau[off])
             wrong = off[(np.sign(cur) != np.sign(tgt)) & (np.abs(cur) > reach_tol) & (tgt != 0)]

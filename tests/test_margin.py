@@ -52,12 +52,12 @@ def corner():
 
 def test_box_corner_margin_is_set_by_the_reach_tolerance(corner):
     # With every actuator δ short the corner cannot close at all the stops at once; the flow
-    # settles at a compromise, which is within the 0.5° reach tolerance of every stop only
-    # while δ is small: the margin is positive and below the tolerance. One phase: the two
-    # holding models are the same.
+    # settles at a compromise about halfway between the stops and the nominal targets, so each
+    # hinge is within the 0.5° reach tolerance of its stop or of its target only while δ/2 is:
+    # the margin is twice the tolerance. One phase: the two holding models are the same.
     cmds = [_cmd(corner, corner.creases)]
     m = execution_margin(corner, cmds)
     assert m["held"] == m["compliant"]
-    assert 0.2 < m["held"] < 0.5
+    assert 0.9 < m["held"] < 1.1
     assert simulate_execution(corner, cmds, shortfall=m["held"]).reached
     assert not simulate_execution(corner, cmds, shortfall=m["held"] + MARGIN_RESOLUTION).reached
