@@ -20,32 +20,159 @@ import logging
 
 import numpy as np
 
+from planner import colours
 from planner.folded_state import folded_state
 
 from .view_model import ViewDesign, ViewPlan
 
 log = logging.getLogger("selffold.viewer")
 
-# Colours (RGB 0-255): the paper's red mountains and blue valleys.
-MOUNTAIN = (214, 39, 40)
-VALLEY = (31, 90, 220)
-NEUTRAL = (150, 150, 150)
-BIDIRECTIONAL = (230, 120, 0)
+# Colours (RGB 0-255, sRGB) as a person should see them: the project's colour table
+# (planner/colours.py: the paper's red mountains and blue valleys, the groups' palette, the two
+# sides of the sheet), plus the viewer's own overlays. What is sent to viser is computed from them
+# by :func:`line_rgb` / :func:`vertex_rgb` / :func:`surface_rgb` (below).
+MOUNTAIN = colours.rgb(colours.MOUNTAIN)
+VALLEY = colours.rgb(colours.VALLEY)
+NEUTRAL = colours.rgb(colours.NEUTRAL)
+BIDIRECTIONAL = colours.rgb(colours.BIDIRECTIONAL)
 FIRING = (255, 196, 0)
 FAILED = (220, 0, 0)
 GRID = (90, 90, 90)
-TOP_SIDE = (238, 228, 205)
-BOTTOM_SIDE = (168, 196, 178)
-GROUP_PALETTE = (
-    (31, 119, 180), (255, 127, 14), (44, 160, 44), (214, 39, 40), (148, 103, 189), (140, 86, 75),
-    (227, 119, 194), (0, 150, 136), (188, 189, 34), (23, 190, 207), (0, 0, 128), (128, 128, 0),
-)
+ACTUATOR = (40, 40, 40)
+TOP_SIDE = colours.rgb(colours.TOP_SIDE)
+BOTTOM_SIDE = colours.rgb(colours.BOTTOM_SIDE)
+GROUP_PALETTE = tuple(colours.rgb(c) for c in colours.GROUP_PALETTE)
 COLOR_MODES = ("mountain/valley", "group", "bidirectional")
 
 #: Seconds one full motion takes at speed 1.
 PLAY_SECONDS = 8.0
 #: viser's default vertical field of view (radians).
 DEFAULT_FOV = 75.0 * np.pi / 180.0
+
+
+# ============================================================================= colour
+# How viser 1.1.1's browser client turns the colours it is sent into pixels (read from its
+# source, checked in headless Chromium):
+#
+# * it renders with react-three-fiber's default tone mapping, ACES filmic, on every lit or line
+#   material (not configurable from Python): a colour that reaches the shader as linear ``c``
+#   shows as ``srgb(aces(c))`` — darker mid-tones, paler saturated colours;
+# * a single colour (``add_mesh_simple(color=)``, a spline's ``color``, a uniform line colour) is
+#   read as sRGB and linearised first, but per-vertex colours of line segments are divided by
+#   255 and used as *linear* values — so sRGB (214, 39, 40) went through the tone mapping as if
+#   it were much lighter and showed as (233, 128, 124);
+# * point clouds are drawn unlit and untouched: their colours show as sent;
+# * meshes are lit (MeshStandardMaterial): by default a key light of intensity 3, a fill light
+#   and an environment map at once, which, tone-mapped, washed the sheet's warm top side out to
+#   near-neutral grey.
+#
+# So the viewer lights the scene itself (:func:`configure_lighting`: no environment map, a known
+# ambient and two directional lights) and sends every colour pre-compensated: the inverse of the
+# tone mapping (:func:`aces_inverse`, closed form), linear for per-vertex line colours, sRGB for
+# single colours, divided by the light the flat sheet's sides receive for the meshes.
+
+#: three.js's ACES filmic fit (``ACESFilmicToneMapping``, exposure 1): input and output matrices.
+_ACES_IN = np.array([[0.59719, 0.35458, 0.04823], [0.07600, 0.90834, 0.01566], [0.02840, 0.13383, 0.83777]])
+_ACES_OUT = np.array([[1.60475, -0.53108, -0.07367], [-0.10208, 1.10813, -0.00605], [-0.00327, -0.07276, 1.07602]])
+_ACES_IN_INV, _ACES_OUT_INV = np.linalg.inv(_ACES_IN), np.linalg.inv(_ACES_OUT)
+
+
+def srgb_to_linear(rgb) -> np.ndarray:
+    """sRGB 0-255 → linear 0-1 (the sRGB transfer function)."""
+    c = np.asarray(rgb, float) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(lin) -> np.ndarray:
+    """Linear 0-1 → sRGB 0-255 (floats; clipped to the range)."""
+    c = np.clip(np.asarray(lin, float), 0.0, 1.0)
+    return 255.0 * np.where(c <= 0.0031308, 12.92 * c, 1.055 * c ** (1 / 2.4) - 0.055)
+
+
+def aces(lin) -> np.ndarray:
+    """three.js's ACES filmic tone mapping of linear colours ``(..., 3)``."""
+    v = (np.asarray(lin, float) / 0.6) @ _ACES_IN.T
+    fit = (v * (v + 0.0245786) - 0.000090537) / (v * (0.983729 * v + 0.4329510) + 0.238081)
+    return np.clip(fit @ _ACES_OUT.T, 0.0, 1.0)
+
+
+def aces_inverse(lin) -> np.ndarray:
+    """The linear colour ``x`` (≥ 0) with ``aces(x) = lin``: the fit's quadratic solved per
+    channel between the two matrices. Colours beyond what the tone mapping can reach come back
+    clipped (then the nearest reachable colour shows)."""
+    u = np.clip(np.asarray(lin, float) @ _ACES_OUT_INV.T, 0.0, 0.999 / 0.983729)
+    a, b, c = 1.0 - 0.983729 * u, 0.0245786 - 0.4329510 * u, -(0.000090537 + 0.238081 * u)
+    w = (-b + np.sqrt(b * b - 4 * a * c)) / (2 * a)
+    return np.clip(0.6 * (w @ _ACES_IN_INV.T), 0.0, None)
+
+
+def vertex_rgb(rgb) -> np.ndarray:
+    """uint8 per-vertex colours to send to viser's line segments so that they show as ``rgb``
+    (sRGB 0-255, ``(..., 3)``): tone mapping undone, linear (viser reads them as linear)."""
+    x = np.clip(aces_inverse(srgb_to_linear(rgb)), 0.0, 1.0)
+    return np.round(255.0 * x).astype(np.uint8)
+
+
+def line_rgb(rgb) -> tuple[int, int, int]:
+    """The single colour to send for an unlit line (a spline, a uniform line colour) so that it
+    shows as ``rgb``: tone mapping undone, sRGB (viser linearises single colours)."""
+    return tuple(int(round(float(x))) for x in linear_to_srgb(aces_inverse(srgb_to_linear(rgb))))
+
+
+#: The lights of :func:`configure_lighting` (intensities in three.js units, directions in the
+#: scene's +z-up coordinates, each light shining from that direction towards the sheet's centre):
+#: ambient, a key light from the front-right above and an equal one from the back-left below,
+#: so the flat sheet's top side (normal +z) and bottom side (normal -z) are equally lit.
+AMBIENT = 0.9 * np.pi
+KEY, KEY_FROM = 0.8 * np.pi, (0.3, -0.5, 1.0)
+FILL, FILL_FROM = 0.8 * np.pi, (-0.3, 0.5, -1.0)
+
+
+def surface_light(normal=(0.0, 0.0, 1.0)) -> float:
+    """Light a diffuse (Lambertian) face of unit albedo with ``normal`` receives from
+    :func:`configure_lighting`, as a factor of its albedo (three.js: irradiance / π)."""
+    n = np.asarray(normal, float) / np.linalg.norm(normal)
+    total = AMBIENT
+    for intensity, frm in ((KEY, KEY_FROM), (FILL, FILL_FROM)):
+        d = np.asarray(frm, float) / np.linalg.norm(frm)
+        total += intensity * max(float(n @ d), 0.0)
+    return total / np.pi
+
+
+def surface_rgb(rgb, normal=(0.0, 0.0, 1.0)) -> tuple[int, int, int]:
+    """The mesh colour (sRGB, ``add_mesh_simple(color=)``) that makes a face with ``normal``
+    show as ``rgb`` under :func:`configure_lighting`: tone mapping undone, divided by the light
+    the face receives. Faces turned away from the lights as the sheet folds show darker."""
+    albedo = aces_inverse(srgb_to_linear(rgb)) / surface_light(normal)
+    return tuple(int(round(float(x))) for x in linear_to_srgb(albedo))
+
+
+def shown_rgb(sent, kind: str, normal=(0.0, 0.0, 1.0)) -> np.ndarray:
+    """What viser 1.1.1 shows (sRGB 0-255, floats) for a colour ``sent`` as ``kind``:
+    ``"vertex"`` (per-vertex line colours), ``"line"`` (single line colour) or ``"surface"``
+    (a mesh colour, on a face with ``normal``) — the model the functions above invert."""
+    if kind == "vertex":
+        lin = np.asarray(sent, float) / 255.0
+    elif kind == "line":
+        lin = srgb_to_linear(sent)
+    elif kind == "surface":
+        lin = srgb_to_linear(sent) * surface_light(normal)
+    else:
+        raise ValueError(f"unknown colour kind {kind!r}")
+    return linear_to_srgb(aces(lin))
+
+
+def configure_lighting(scene) -> None:
+    """Light ``scene`` (a viser server's scene) as the colours above assume: no environment map
+    (it also loads asynchronously: a first frame without it would differ from the next), viser's
+    default lights off, and :data:`AMBIENT`, :data:`KEY` and :data:`FILL` instead (no shadows)."""
+    scene.configure_environment_map(hdri=None)
+    scene.configure_default_lights(enabled=False, cast_shadow=False)
+    scene.add_light_ambient("/lights/ambient", intensity=float(AMBIENT))
+    for name, intensity, frm in (("key", KEY, KEY_FROM), ("fill", FILL, FILL_FROM)):
+        d = np.asarray(frm, float) / np.linalg.norm(frm)
+        scene.add_light_directional(f"/lights/{name}", intensity=float(intensity), cast_shadow=False,
+                                    position=tuple(float(x) for x in 100.0 * d))
 
 
 # ============================================================================ geometry
@@ -182,15 +309,18 @@ class SheetScene:
         scene.add_frame(root, show_axes=False, position=self.offset)
         v = g.tiles(fc)
         h = self.handles
-        h["top"] = scene.add_mesh_simple(f"{root}/top", v, g.top_faces, color=TOP_SIDE, side="front", flat_shading=True)
-        h["bottom"] = scene.add_mesh_simple(f"{root}/bottom", v, g.bottom_faces, color=BOTTOM_SIDE, side="front",
-                                            flat_shading=True)
-        h["grid"] = scene.add_line_segments(f"{root}/grid", g.segments(fc, self.grid_edges), colors=GRID,
+        h["top"] = scene.add_mesh_simple(f"{root}/top", v, g.top_faces, color=surface_rgb(TOP_SIDE, (0, 0, 1)),
+                                         side="front", flat_shading=True, cast_shadow=False, receive_shadow=False)
+        h["bottom"] = scene.add_mesh_simple(f"{root}/bottom", v, g.bottom_faces,
+                                            color=surface_rgb(BOTTOM_SIDE, (0, 0, -1)), side="front",
+                                            flat_shading=True, cast_shadow=False, receive_shadow=False)
+        h["grid"] = scene.add_line_segments(f"{root}/grid", g.segments(fc, self.grid_edges), colors=line_rgb(GRID),
                                             thickness=1.0, thickness_units="screen")
         h["creases"] = scene.add_line_segments(f"{root}/creases", g.segments(fc, self.crease_edges),
-                                               colors=self.crease_colors(), thickness=4.0, thickness_units="screen")
+                                               colors=vertex_rgb(self.crease_colors()), thickness=4.0,
+                                               thickness_units="screen")
         if len(self.act_edges):
-            col = np.tile(np.array((40, 40, 40), np.uint8), (len(self.act_edges), 1))
+            col = np.tile(np.array(ACTUATOR, np.uint8), (len(self.act_edges), 1))  # point clouds show as sent
             col[np.isin(self.act_edges, np.asarray(view.bidirectional, int))] = BIDIRECTIONAL
             h["actuators"] = scene.add_point_cloud(f"{root}/actuators", self._actuator_points(fc), colors=col,
                                                    point_size=0.05, point_shape="diamond")
@@ -203,7 +333,8 @@ class SheetScene:
             if len(pts) < 2:
                 continue
             c = tuple(int(x) for x in pal[gid.get(th.get("group"), i) % len(pal)])
-            hd = scene.add_spline_catmull_rom(f"{root}/thread{i}", pts, color=c, thickness=4.0, thickness_units="screen")
+            hd = scene.add_spline_catmull_rom(f"{root}/thread{i}", pts, color=line_rgb(c), thickness=4.0,
+                                              thickness_units="screen")
             hd.visible = bool(threads)
             self.threads.append((hd, th))
 
@@ -241,10 +372,11 @@ class SheetScene:
         if len(edges):
             self.handles["firing"] = self.scene.add_line_segments(
                 f"{self.root}/firing", self.geom.segments(self.fc, edges, lift=0.008),
-                colors=FAILED if failed else FIRING, thickness=8.0, thickness_units="screen")
+                colors=line_rgb(FAILED if failed else FIRING), thickness=8.0, thickness_units="screen")
 
     def crease_colors(self, mode: str | None = None) -> np.ndarray:
-        """(2N, 2, 3) uint8 colours of the crease segments in colour ``mode``."""
+        """(2N, 2, 3) uint8 colours of the crease segments in colour ``mode``, as they should show
+        (sent to viser through :func:`vertex_rgb`)."""
         mode = mode or self.color_mode
         ce = self.crease_edges
         final = self.d.fold_angles[ce]
@@ -263,7 +395,7 @@ class SheetScene:
 
     def set_color_mode(self, mode: str) -> None:
         self.color_mode = mode
-        self.handles["creases"].colors = self.crease_colors(mode)
+        self.handles["creases"].colors = vertex_rgb(self.crease_colors(mode))
 
     def legend(self, mode: str | None = None) -> list[tuple[tuple, str]]:
         """What the crease colours mean: ``[(rgb, text)…]`` (text made of numbers and fixed words)."""
@@ -346,10 +478,7 @@ def animation_html(view: ViewPlan, k: int = 0, frames: int = MAX_ANIMATION_FRAME
     try:
         scene = server.scene
         scene.set_up_direction("+z")
-        # No environment map: it loads asynchronously and the page would start pale until it
-        # arrives; the default lights alone light the first frame as every later one.
-        scene.configure_environment_map(hdri=None)
-        scene.configure_default_lights(enabled=True, cast_shadow=False)
+        configure_lighting(scene)  # the lights the colours are computed for, set before any node
         ser = server.get_scene_serializer()
         sc = SheetScene(scene, view, k, geom, d.angles_at(float(ts[0])), actuators=False)
         position, look_at = sc.camera(aspect=1.0)

@@ -28,13 +28,16 @@ from urllib.parse import parse_qs, urlsplit
 
 from .scene import (  # noqa: F401  (re-exported: the server and tests import them from here)
     ANIMATION_BYTES, BIDIRECTIONAL, COLOR_MODES, FAILED, GROUP_PALETTE, MAX_ANIMATION_FRAMES, MOUNTAIN, NEUTRAL,
-    PLAY_SECONDS, VALLEY, SheetGeometry, SheetScene, animation_frame_times, animation_html, camera_pose, motion_bounds,
+    PLAY_SECONDS, VALLEY, SheetGeometry, SheetScene, animation_frame_times, animation_html, camera_pose,
+    configure_lighting, motion_bounds,
 )
 from .view_model import ViewDesign, ViewExecution, ViewPhase, ViewPlan, view_plan_bytes  # noqa: F401
 
 log = logging.getLogger("selffold.viewer")
 
 TRACKS = ("planned motion", "simulated execution")
+#: The label of the viewer's controls (their panel's one tab; the bar they collapse to on a phone).
+CONTROLS_TAB = "selffold: plan, time, colours"
 _MD_SPECIAL = re.compile(r"([\\`*_{}\[\]()#+\-.!|~<>&])")
 
 
@@ -79,7 +82,8 @@ class ClientView:
         self._suppress = False
         self._camera_key = None
         self._build_gui()
-        if panel == "min":
+        if panel == "min":  # a narrow frame: the controls start collapsed to a bar, the sheet in view
+            self.panel.minimize()
             client.gui.main_panel.minimize()
         self.show_plan(plan_id)
 
@@ -118,9 +122,25 @@ class ClientView:
 
     # ------------------------------------------------------------------------- GUI
     def _build_gui(self):
+        """The controls, in a panel of their own (one tab) docked below viser's main panel, whose
+        body keeps only the error line (so an error shows even with the controls collapsed).
+
+        Why a panel: at phone width (a canvas under 576 px) viser 1.1.1 turns its controls into a
+        bottom sheet that starts open and covers most of the canvas, and neither
+        ``configure_theme(control_layout=...)`` (deprecated: every layout is "floating") nor
+        ``main_panel.minimize()`` closes it; a standalone panel there is a section of the sheet
+        that starts collapsed — one tap opens it — so the sheet is what a phone shows first."""
         gui = self.client.gui
-        self.title = gui.add_markdown("**selffold** — no plan yet: run one on the page.")
         self.error_md = gui.add_markdown("", visible=False)
+        self.panel = gui.add_panel()
+        self.tab = self.panel.add_tab(CONTROLS_TAB)
+        self.panel.dock_right()
+        gui.main_panel.minimize()
+        with self.tab:
+            self._build_controls(gui)
+
+    def _build_controls(self, gui):
+        self.title = gui.add_markdown("**selffold** — no plan yet: run one on the page.")
         self.plan_dd = gui.add_dropdown("Plan", self.viewer.plan_options() or ["(none)"])
         self.design_dd = gui.add_dropdown("Design", ["(none)"])
         self.track_dd = gui.add_dropdown("Show", [TRACKS[0]], initial_value=TRACKS[0],
@@ -486,6 +506,7 @@ class Viewer:
         self.server.gui.configure_theme(control_width="small", show_logo=False, show_share_button=False)
         self.server.gui.main_panel.dock_right()  # the controls beside the sheet, not over it; minimisable
         self.server.scene.set_up_direction("+z")
+        configure_lighting(self.server.scene)  # the lights the sheet's colours are computed for (app.scene)
         self.server.on_client_connect(self._connect)
         self.server.on_client_disconnect(self._disconnect)
         self._stop.clear()

@@ -476,3 +476,70 @@ def test_live_viewer_shows_nasty_names_as_text():
                 b.close()
     finally:
         v.stop()
+
+
+# ------------------------------------------------------------------ colours as shown, and the phone layout
+def test_colours_sent_to_viser_show_as_intended():
+    """viser 1.1.1 tone-maps (ACES filmic) and reads per-vertex line colours as linear: sent raw,
+    the mountain red showed as (233, 128, 124). What the scene sends is pre-compensated so that
+    the model of what viser shows gives back the intended colour: creases and groups (per-vertex
+    lines), threads and overlays (single line colours), the two sides of the flat sheet (lit)."""
+    from app.scene import (BOTTOM_SIDE, GRID, GROUP_PALETTE, MOUNTAIN, NEUTRAL, TOP_SIDE, VALLEY, aces,
+                           aces_inverse, line_rgb, shown_rgb, surface_rgb, vertex_rgb)
+    from planner import colours
+
+    assert np.abs(shown_rgb(MOUNTAIN, "vertex") - (233, 128, 124)).max() <= 2  # the washed-out red, reproduced
+    assert MOUNTAIN == colours.rgb(colours.MOUNTAIN) and VALLEY == colours.rgb(colours.VALLEY)
+    assert GROUP_PALETTE[: len(colours.GROUP_PALETTE)] == tuple(colours.rgb(c) for c in colours.GROUP_PALETTE)
+    for c in (MOUNTAIN, VALLEY, NEUTRAL, GRID, BOTTOM_SIDE):
+        assert np.abs(shown_rgb(vertex_rgb(c), "vertex") - c).max() <= 3, c
+        assert np.abs(shown_rgb(line_rgb(c), "line") - c).max() <= 3, c
+    for c in GROUP_PALETTE[:12]:  # the brightest (orange, cyan) lie a little beyond the tone mapping's reach
+        assert np.abs(shown_rgb(vertex_rgb(c), "vertex") - c).max() <= 45, c
+        assert np.abs(shown_rgb(line_rgb(c), "line") - c).max() <= 45, c
+    for c, normal in ((TOP_SIDE, (0, 0, 1)), (BOTTOM_SIDE, (0, 0, -1))):
+        assert np.abs(shown_rgb(surface_rgb(c, normal), "surface", normal) - c).max() <= 3, c
+    x = np.random.default_rng(0).uniform(0, 1, (50, 3))
+    assert np.abs(aces_inverse(aces(x)) - x).max() < 1e-6
+    # colours the tone mapping cannot reach come out as close as it goes, never wrapped round
+    white = shown_rgb(vertex_rgb((255, 255, 255)), "vertex")
+    assert white.min() > 220 and vertex_rgb((255, 255, 255)).tolist() == [255, 255, 255]
+
+
+def test_scene_sends_compensated_colours_under_its_own_lights():
+    from unittest.mock import MagicMock
+
+    from app.scene import TOP_SIDE, SheetScene, configure_lighting, surface_rgb, vertex_rgb
+
+    scene = MagicMock()
+    configure_lighting(scene)
+    scene.configure_environment_map.assert_called_once_with(hdri=None)
+    assert scene.configure_default_lights.call_args.kwargs["enabled"] is False
+    assert scene.add_light_ambient.call_count == 1 and scene.add_light_directional.call_count == 2
+    d = tray4()
+    view = ViewPlan.from_motions([linear_motion(d)])
+    scene = MagicMock()
+    sc = SheetScene(scene, view, 0, SheetGeometry(view.sheet), np.zeros(view.sheet.num_edges))
+    sent = {c.args[0]: c.kwargs for c in scene.add_line_segments.call_args_list}
+    np.testing.assert_array_equal(sent["/plan/creases"]["colors"], vertex_rgb(sc.crease_colors()))
+    meshes = {c.args[0]: c.kwargs for c in scene.add_mesh_simple.call_args_list}
+    assert meshes["/plan/top"]["color"] == surface_rgb(TOP_SIDE, (0, 0, 1))
+    sc.set_color_mode("group")
+    np.testing.assert_array_equal(sc.handles["creases"].colors, vertex_rgb(sc.crease_colors("group")))
+
+
+def test_controls_are_a_panel_collapsed_in_a_narrow_frame():
+    """The controls live in a standalone panel (at phone width viser shows it as a section of its
+    bottom sheet that starts collapsed); the main panel keeps the error line; ``panel=min``
+    minimises both."""
+    view = ViewPlan.from_motions([linear_motion(tray4())])
+    for panel in (None, "min"):
+        v = Viewer()
+        v.add_plan("p", view)
+        client = _FakeClient()
+        cv = ClientView(v, client, "p", panel)
+        client.gui.add_panel.assert_called_once()
+        cv.tab.__enter__.assert_called_once()
+        assert cv.panel.minimize.called is (panel == "min")
+        client.gui.main_panel.minimize.assert_called()
+        assert cv.error_md.visible is False and cv.plan is view
