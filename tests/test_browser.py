@@ -659,13 +659,27 @@ def _sheet_visible(cv, on: bool) -> None:
         h.visible = scene._saved_visible[k] if on else False
 
 
-def _collapse_mobile_panel(frame_locator) -> None:
-    """In viser's phone layout the controls are a bottom sheet over the canvas, open at first;
-    tap its handle (the connection status) as a person would to see the whole canvas."""
-    handle = frame_locator.get_by_text("Connected", exact=True)
-    if handle.count():
-        handle.first.click()
-        time.sleep(1.0)
+def _panel_cover(frame_locator) -> float:
+    """Fraction of the viewer's canvas under viser's controls when they lie over it — in its
+    phone layout (canvas under 576 px) a bottom sheet, fixed over the canvas's bottom right; the
+    viewer makes it start collapsed to its handle and the controls' bar."""
+    return frame_locator.locator("canvas").first.evaluate("""(canvas) => {
+        const c = canvas.getBoundingClientRect();
+        let covered = 0;
+        for (const el of document.querySelectorAll("body *")) {
+            if (getComputedStyle(el).position !== "fixed" || !el.innerText.includes("Connected")) continue;
+            const r = el.getBoundingClientRect();
+            const w = Math.max(0, Math.min(r.right, c.right) - Math.max(r.left, c.left));
+            const h = Math.max(0, Math.min(r.bottom, c.bottom) - Math.max(r.top, c.top));
+            covered = Math.max(covered, w * h);
+        }
+        return covered / (c.width * c.height);
+    }""")
+
+
+def _near(rgb: np.ndarray, colour, tol: int = 40) -> np.ndarray:
+    """Mask of the pixels within ``tol`` of ``colour`` in every channel (ΔRGB ≤ tol)."""
+    return np.abs(rgb - np.asarray(colour)).max(axis=2) <= tol
 
 
 def _dismiss_notifications(frame_locator) -> None:
@@ -737,11 +751,18 @@ def test_viewer_canvas_is_drawn_and_frames_the_whole_sheet(live_app, browser, wi
     _dismiss_notifications(fl)
     SHOTS.mkdir(exist_ok=True)
     canvas_w = fl.locator("canvas").first.bounding_box()["width"]
-    if canvas_w < 576:  # viser's phone layout
-        _collapse_mobile_panel(fl)
+    if canvas_w < 576:  # viser's phone layout: the controls start collapsed, the sheet in view
+        cover = _panel_cover(fl)
+        assert cover < 0.12, f"{width} px: viser's controls cover {cover:.2f} of the canvas at load"
     for t in (0.0, 1.0):
         cv.set_time(t)
         rgb = _settled_canvas(fl)
+        if t == 0.0:  # the flat crease pattern in the colours intended (not washed out by the rendering)
+            from app.scene import MOUNTAIN, TOP_SIDE, VALLEY
+
+            for name, colour in (("mountain", MOUNTAIN), ("valley", VALLEY)):
+                n = int(_near(rgb, colour).sum())
+                assert n >= 20, f"{width} px: {n} canvas pixels within ΔRGB 40 of the {name} colour {colour}"
         Image.fromarray(rgb.astype(np.uint8)).save(SHOTS / f"viewer-{width}-t{t:g}.png")
         h, w, _ = rgb.shape
         assert w >= 0.5 * page.locator("#viewer").bounding_box()["width"], "the canvas fills most of the frame"
@@ -751,6 +772,9 @@ def test_viewer_canvas_is_drawn_and_frames_the_whole_sheet(live_app, browser, wi
         _sheet_visible(cv, True)
         sheet = sheet_pixels(rgb, empty)
         assert sheet.mean() > 0.03, f"{width} px, t = {t:g}: the sheet covers {sheet.mean():.3f} of the canvas"
+        if t == 0.0:
+            top = (_near(rgb, TOP_SIDE, 25) & sheet).sum() / sheet.sum()
+            assert top > 0.5, f"{width} px: {top:.2f} of the flat sheet shows its top side's colour {TOP_SIDE}"
         if t == 0.0:
             border = np.concatenate([sheet[:2].ravel(), sheet[-2:].ravel(), sheet[:, :2].ravel(), sheet[:, -2:].ravel()])
             assert not border.any(), (f"{width} px, t = 0: the flat sheet touches the canvas border "
