@@ -52,7 +52,7 @@ HOLDING = ("held", "compliant")
 #: Weight of a compliant hinge's spring relative to an actuator's.
 COMPLIANT_WEIGHT = 100.0
 #: Steps after which a long phase is checked for crossing tiles before it runs on (then every 4×).
-_EARLY_CHECK = 150
+_EARLY_CHECK = 10
 #: Name of the model, as written to plan.json.
 MODEL = "quasi-static actuation"
 
