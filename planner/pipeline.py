@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import time
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Sequence
@@ -28,12 +29,12 @@ from .fabrication import fabrication_files
 from .folded_state import folded_state
 from .formats.fold import write_motion_fold
 from .formats.names import design_files, file_stem
-from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json
+from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json  # noqa: F401 (PLAN_SCHEMA re-exported)
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
-from .motion import Motion
 from .margin import execution_margin
-from .refinement import Refinement, executable_phase_plan
+from .motion import Motion
 from .orientation import METRIC, OBJECTIVES, OrientationSearch, _search_space, orientation_searches, reduced_combinations
+from .refinement import Refinement, executable_phase_plan
 from .sheet import Sheet
 from .threads import NoThreadingError, threading_formula, threading_plan
 from .twosat import solve_2sat
@@ -219,21 +220,7 @@ def plan(
     does not match its design, an unthreadable combination).
     """
     report_progress = progress or (lambda stage, fraction: None)
-    if model not in MODELS:
-        raise PlanningError(f"unknown model {model!r}; use edge or thread", "model")
-    if objective not in OBJECTIVES + ("none",):
-        raise PlanningError(f"unknown objective {objective!r}; use actuators, groups, biedges or none", "objective")
-    try:
-        epsilon = float(epsilon)
-    except (TypeError, ValueError):
-        raise PlanningError(f"epsilon must be a number of degrees, got {epsilon!r}", "epsilon") from None
-    if not 0 < epsilon < limits.MAX_EPSILON:
-        raise PlanningError(
-            f"epsilon = {epsilon:g}° is outside (0, {limits.MAX_EPSILON:g}): steps must stay closer to their samples than "
-            "half the 90° between actuator angles",
-            "epsilon",
-        )
-    layers, connector, _ = check_wiring_parameters(layers, connector)
+    epsilon, layers, connector = _checked_arguments(model, objective, epsilon, layers, connector)
     designs = _unique_names(list(designs))
     if not designs:
         raise DesignError("no designs given")
@@ -244,63 +231,32 @@ def plan(
     timings: dict[str, float] = {}
 
     # 1. Continuous plans (the expensive stage: 70% of the progress bar).
-    t0 = time.perf_counter()
-    planned: list[Motion] = []
-    for i, (d, m) in enumerate(zip(designs, motions)):
-        if m is None:
-            lo, hi = 0.7 * i / k, 0.7 * (i + 1) / k
-
-            def sub(*args, lo=lo, hi=hi, name=d.name):
-                # continuous_plan reports a fraction (optionally preceded by a stage name).
-                fraction = float(args[-1]) if args else 0.0
-                report_progress(f"continuous plan {name}", lo + (hi - lo) * min(max(fraction, 0.0), 1.0))
-
-            report_progress(f"continuous plan {d.name}", lo)
-            m = continuous_plan(d, progress=sub)
-        planned.append(_check_motion(d, m, i, supplied=motions[i] is not None))
-    timings["continuous"] = time.perf_counter() - t0
+    with _timed(timings, "continuous"):
+        planned = _continuous_plans(designs, motions, report_progress)
 
     # 2. Discrete plans, in each design's own frame.
     report_progress("discrete plan", 0.72)
-    t0 = time.perf_counter()
-    own = [phase_plan(m, epsilon) for m in planned]
-    timings["discrete"] = time.perf_counter() - t0
+    with _timed(timings, "discrete"):
+        own = [phase_plan(m, epsilon) for m in planned]
 
-    # 2b. Executable plans: simulate each design's phases as the actuators run them, refine.
+    # 2b. Executable plans: each design's phases simulated as the actuators run them, refined.
     refined: list[Refinement | None] = [None] * k
-    if simulate:
-        t0 = time.perf_counter()
-        for i, (pp, m) in enumerate(zip(own, planned)):
-            report_progress(f"simulating execution {pp.design.name}", 0.72 + 0.05 * i / k)
-            # with margins, among refinements that execute prefer the most robust one
-            refined[i] = executable_phase_plan(pp, m, time_limit=refine_time_limit,
-                                               margin_budget=2.0 if margins else 0.0)
-            own[i] = refined[i].phase_plan
-        timings["execution"] = time.perf_counter() - t0
     margin_of: list[dict | None] = [None] * k
-    if simulate and margins:
-        t0 = time.perf_counter()
-        for i, r in enumerate(refined):
-            report_progress(f"execution margin {r.phase_plan.design.name}", 0.77 + 0.01 * i / k)
-            if r.executable:
-                known = dict(r.margins)  # those measured while choosing among refinements
-                missing = [h for h in ("held", "compliant") if h not in known]
-                if missing:
-                    known.update(execution_margin(r.phase_plan.design, commands_of(r.phase_plan), holdings=missing,
-                                                  exact={"held": r.execution}, time_limit=margin_time_limit))
-                margin_of[i] = {h: known[h] for h in ("held", "compliant")}
-            else:
-                margin_of[i] = {"held": 0.0, "compliant": 0.0}
-        timings["margin"] = time.perf_counter() - t0
+    if simulate:
+        with _timed(timings, "execution"):
+            refined = _executable_plans(own, planned, refine_time_limit, margins, report_progress)
+        own = [r.phase_plan for r in refined]
+        if margins:
+            with _timed(timings, "margin"):
+                margin_of = _margins(refined, margin_time_limit, report_progress)
 
     # 3. Common sheet.
     sheet, scales, scaled = scaled_phase_plans(own)
 
     # 4. Orientation search (exact) for every objective, for the report.
     report_progress("orientation search", 0.78)
-    t0 = time.perf_counter()
-    searches: dict[str, OrientationSearch] = orientation_searches(scaled, OBJECTIVES)
-    timings["orientation"] = time.perf_counter() - t0
+    with _timed(timings, "orientation"):
+        searches: dict[str, OrientationSearch] = orientation_searches(scaled, OBJECTIVES)
     thread_search = None
     if model == "thread":
         report_progress("threading every orientation", 0.85)
@@ -314,32 +270,28 @@ def plan(
 
     # 5. Groups and actuators of the chosen orientations.
     report_progress("groups", 0.92)
-    t0 = time.perf_counter()
-    phases = tuple(pp.oriented(o) for pp, o in zip(scaled, chosen))
-    gp = group_plan(phases)
-    timings["groups"] = time.perf_counter() - t0
-    oriented_designs = tuple(pp.design for pp in phases)
-    oriented_motions = tuple(m.refined(s).oriented(o) for m, s, o in zip(planned, scales, chosen))
-    executions = tuple(
-        None if r is None else r.execution.refined(s).oriented(o) for r, s, o in zip(refined, scales, chosen)
-    )
+    with _timed(timings, "groups"):
+        phases = tuple(pp.oriented(o) for pp, o in zip(scaled, chosen))
+        gp = group_plan(phases)
 
     # 6. Threading.
     th = None
     if model == "thread":
         report_progress("threading", 0.95)
-        t0 = time.perf_counter()
-        th = threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])
-        timings["threading"] = time.perf_counter() - t0
+        with _timed(timings, "threading"):
+            th = threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])
 
+    # Everything on the plan's sheet, in the chosen orientations.
+    executions = tuple(
+        None if r is None else r.execution.refined(s).oriented(o) for r, s, o in zip(refined, scales, chosen)
+    )
     metrics = dict(gp.metrics)
     metrics["edge_actuators"] = metrics["actuators"]
     metrics["threads"] = int(th.num_threads) if th is not None else 0
     if th is not None:
         metrics["actuators"] = metrics["threads"]
     if simulate:
-        reached = sum(ex.reached for ex in executions)
-        metrics["executable"] = f"{reached}/{k}"
+        metrics["executable"] = f"{sum(ex.reached for ex in executions)}/{k}"
     report = _report(searches, thread_search)
     report["user_motions"] = [d.name for d, m in zip(designs, motions) if m is not None]
     out = Plan(
@@ -347,8 +299,8 @@ def plan(
         model=model,
         objective=objective,
         epsilon=epsilon,
-        designs=oriented_designs,
-        motions=oriented_motions,
+        designs=tuple(pp.design for pp in phases),
+        motions=tuple(m.refined(s).oriented(o) for m, s, o in zip(planned, scales, chosen)),
         orientations=tuple(chosen),
         scales=tuple(scales),
         phases=phases,
@@ -366,14 +318,93 @@ def plan(
     )
     # 7. Wiring of every group and the return (docs/design.md §3.11).
     report_progress("wiring", 0.97)
-    t0 = time.perf_counter()
-    wired = wiring_for_plan(out, layers=layers, connector=connector)
+    with _timed(timings, "wiring"):
+        wired = wiring_for_plan(out, layers=layers, connector=connector)
     object.__setattr__(out, "wiring", wired)
     metrics["wire_length"] = round(wired.total_length, 3)
     metrics["pins"] = len(wired.pins)
-    timings["wiring"] = time.perf_counter() - t0
     object.__setattr__(out, "plan_json", plan_json(out, [d.sheet for d in designs]))
     report_progress("done", 1.0)
+    return out
+
+
+@contextmanager
+def _timed(timings: dict, stage: str):
+    """Adds the wall time of the block to ``timings[stage]`` (seconds)."""
+    t0 = time.perf_counter()
+    try:
+        yield
+    finally:
+        timings[stage] = timings.get(stage, 0.0) + time.perf_counter() - t0
+
+
+def _checked_arguments(model, objective, epsilon, layers, connector) -> tuple[float, int, str]:
+    """The plan's options, checked: one located :class:`PlanningError` for each bad one."""
+    if model not in MODELS:
+        raise PlanningError(f"unknown model {model!r}; use edge or thread", "model")
+    if objective not in OBJECTIVES + ("none",):
+        raise PlanningError(f"unknown objective {objective!r}; use actuators, groups, biedges or none", "objective")
+    try:
+        epsilon = float(epsilon)
+    except (TypeError, ValueError):
+        raise PlanningError(f"epsilon must be a number of degrees, got {epsilon!r}", "epsilon") from None
+    if not 0 < epsilon < limits.MAX_EPSILON:
+        raise PlanningError(
+            f"epsilon = {epsilon:g}° is outside (0, {limits.MAX_EPSILON:g}): steps must stay closer to their samples than "
+            "half the 90° between actuator angles",
+            "epsilon",
+        )
+    layers, connector, _ = check_wiring_parameters(layers, connector)
+    return epsilon, layers, connector
+
+
+def _continuous_plans(designs: Sequence[Design], motions: Sequence[Motion | None], report_progress) -> list[Motion]:
+    """Stage 1 (paper §3.2): each design's motion — the caller's, checked like a motion file, or
+    planned — with the first 70% of the progress bar shared among the designs."""
+    k = len(designs)
+    planned: list[Motion] = []
+    for i, (d, m) in enumerate(zip(designs, motions)):
+        if m is None:
+            lo, hi = 0.7 * i / k, 0.7 * (i + 1) / k
+
+            def sub(*args, lo=lo, hi=hi, name=d.name):
+                # continuous_plan reports a fraction (optionally preceded by a stage name).
+                fraction = float(args[-1]) if args else 0.0
+                report_progress(f"continuous plan {name}", lo + (hi - lo) * min(max(fraction, 0.0), 1.0))
+
+            report_progress(f"continuous plan {d.name}", lo)
+            m = continuous_plan(d, progress=sub)
+        planned.append(_check_motion(d, m, i, supplied=motions[i] is not None))
+    return planned
+
+
+def _executable_plans(own: Sequence[PhasePlan], planned: Sequence[Motion], time_limit: float, robust: bool,
+                      report_progress) -> list[Refinement]:
+    """Stage 2b (docs/design.md §3.9): each design's phases simulated and refined until they
+    execute; with ``robust``, among refinements that execute the one with the largest margin."""
+    k = len(own)
+    out = []
+    for i, (pp, m) in enumerate(zip(own, planned)):
+        report_progress(f"simulating execution {pp.design.name}", 0.72 + 0.05 * i / k)
+        out.append(executable_phase_plan(pp, m, time_limit=time_limit, margin_budget=2.0 if robust else 0.0))
+    return out
+
+
+def _margins(refined: Sequence[Refinement], time_limit: float, report_progress) -> list[dict]:
+    """Each design's execution margin under both holding models (0° for a plan that does not
+    execute), reusing the margins measured while refinements were compared."""
+    out = []
+    for i, r in enumerate(refined):
+        report_progress(f"execution margin {r.phase_plan.design.name}", 0.77 + 0.01 * i / len(refined))
+        if not r.executable:
+            out.append({"held": 0.0, "compliant": 0.0})
+            continue
+        known = dict(r.margins)
+        missing = [h for h in ("held", "compliant") if h not in known]
+        if missing:
+            known.update(execution_margin(r.phase_plan.design, commands_of(r.phase_plan), holdings=missing,
+                                          exact={"held": r.execution}, time_limit=time_limit))
+        out.append({h: known[h] for h in ("held", "compliant")})
     return out
 
 
