@@ -205,7 +205,7 @@ def bench_thread_search():
     import bench_discrete as bd
     from planner.discrete import phase_plan
     from planner.groups import scaled_phase_plans
-    from planner.pipeline import _thread_orientation_search
+    from planner.orientation import thread_orientation_search as _thread_orientation_search
     from planner.threads import NoThreadingError
 
     motions = bd.sample_motions(None)

@@ -32,7 +32,9 @@ import numpy as np
 
 from .discrete import PhasePlan
 from .groups import angle_codes, group_plan
-from .sheet import compose_orientations
+from .sheet import Sheet, compose_orientations
+from .threads import threading_formula, threading_plan
+from .twosat import solve_2sat
 
 #: Objectives of the search and the metric each one minimises.
 OBJECTIVES = ("actuators", "groups", "biedges")
@@ -360,3 +362,81 @@ def brute_force_orientations(phase_plans: Sequence[PhasePlan]) -> dict[str, tupl
         for objective in OBJECTIVES:
             values[objective].append(m[METRIC[objective]])
     return {o: (min(v), max(v)) for o, v in values.items()}
+
+
+# ----------------------------------------------------------------------------------------------
+# The thread model (paper §5 with §6): orientations by thread count
+# ----------------------------------------------------------------------------------------------
+def thread_groups(groups) -> list[list]:
+    """Each group's (hinge, angle) folds, the input of the threading formula."""
+    return [list(g.folds) for g in groups]
+
+
+def thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
+    """Best and worst thread counts over every reduced orientation combination.
+
+    Thread counts have no monotone bound (adding a design can merge runs of one group), so the
+    reduced space (first design fixed, own symmetries skipped) is searched depth first in the
+    order of :func:`reduced_combinations`. Unthreadability *is* monotone: adding a design only
+    adds folds and splits groups, so every clause of the threading formula of the first d designs
+    is a clause of any completion's formula — when the first d designs cannot be threaded, no
+    completion can, and the whole subtree is counted unthreadable without threading it (a 2-SAT
+    check per node). The same holds for any subset of the designs, so first every orientation of
+    every other design is paired with the first design alone and dropped when that pair cannot be
+    threaded. Complete combinations are threaded as before; combinations that cannot be threaded
+    are counted and skipped. Raises the first combination's conflict when no combination can be
+    threaded.
+    """
+    choices, options = _search_space(scaled)
+    k = len(scaled)
+    count = int(np.prod([len(o) for o in options], dtype=np.int64))
+    best = worst = None
+    threaded = 0
+
+    def threadable(plans) -> bool:
+        gp = group_plan(plans)
+        formula = threading_formula(sheet, thread_groups(gp.groups))
+        return solve_2sat(formula.num_vars, formula.clauses).satisfiable
+
+    first = choices[0].plans[options[0][0]]
+    options = [options[0]] + [
+        [o for o in options[d] if threadable((first, choices[d].plans[o]))] if k > 2 else options[d]
+        for d in range(1, k)
+    ]
+
+    def visit(depth: int, combo: list):
+        nonlocal best, worst, threaded
+        for o in options[depth]:
+            combo.append(o)
+            plans = tuple(choices[d].plans[c] for d, c in enumerate(combo))
+            if depth + 1 < k:
+                if depth < 2 or threadable(plans):  # (depth 1: the pair check above)
+                    visit(depth + 1, combo)
+            else:
+                names = tuple(choices[d].names[c] for d, c in enumerate(combo))
+                gp = group_plan(plans)
+                groups = thread_groups(gp.groups)
+                formula = threading_formula(sheet, groups)
+                if solve_2sat(formula.num_vars, formula.clauses).satisfiable:  # (no explanation built)
+                    threaded += 1
+                    n = threading_plan(sheet, groups, group_ids=[g.id for g in gp.groups]).num_threads
+                    if best is None or n < best[1]:
+                        best = (names, n)
+                    if worst is None or n > worst[1]:
+                        worst = (names, n)
+            combo.pop()
+
+    if all(options):
+        visit(0, [])
+    if best is None:
+        names, plans = next(iter(reduced_combinations(scaled)))
+        gp = group_plan(plans)
+        threading_plan(sheet, thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])  # raises its conflict
+    return {
+        "best": int(best[1]),
+        "worst": int(worst[1]),
+        "best_orientations": best[0],
+        "worst_orientations": worst[0],
+        "combinations": count,
+        "unthreadable": count - threaded,
+    }

@@ -33,11 +33,10 @@ from .formats.plan import PLAN_SCHEMA, phases_csv, plan_json  # noqa: F401 (PLAN
 from .groups import Group, GroupPlan, group_plan, scaled_phase_plans
 from .margin import execution_margin
 from .motion import Motion
-from .orientation import METRIC, OBJECTIVES, OrientationSearch, _search_space, orientation_searches, reduced_combinations
+from .orientation import METRIC, OBJECTIVES, OrientationSearch, orientation_searches, thread_groups, thread_orientation_search
 from .refinement import Refinement, executable_phase_plan
 from .sheet import Sheet
-from .threads import NoThreadingError, threading_formula, threading_plan
-from .twosat import solve_2sat
+from .threads import threading_plan
 from .user_motion import validate_motion
 from .wiring import DEFAULT_LAYERS, check_wiring_parameters, wiring_for_plan
 
@@ -172,7 +171,7 @@ def _check_motion(design: Design, motion: Motion, k: int, supplied: bool = False
 
 
 def _thread_groups(groups: Sequence[Group]):
-    return [list(g.folds) for g in groups]
+    return thread_groups(groups)
 
 
 def plan(
@@ -260,7 +259,7 @@ def plan(
     thread_search = None
     if model == "thread":
         report_progress("threading every orientation", 0.85)
-        thread_search = _thread_orientation_search(sheet, scaled)
+        thread_search = thread_orientation_search(sheet, scaled)
     if objective == "none":
         chosen = tuple("id" for _ in designs)
     elif model == "thread" and objective == "actuators":
@@ -406,105 +405,6 @@ def _margins(refined: Sequence[Refinement], time_limit: float, report_progress) 
                                           exact={"held": r.execution}, time_limit=time_limit))
         out.append({h: known[h] for h in ("held", "compliant")})
     return out
-
-
-def _thread_orientation_search(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
-    """Best and worst thread counts over every reduced orientation combination.
-
-    Thread counts have no monotone bound (adding a design can merge runs of one group), so the
-    reduced space (first design fixed, own symmetries skipped) is searched depth first in the
-    order of :func:`reduced_combinations`. Unthreadability *is* monotone: adding a design only
-    adds folds and splits groups, so every clause of the threading formula of the first d designs
-    is a clause of any completion's formula — when the first d designs cannot be threaded, no
-    completion can, and the whole subtree is counted unthreadable without threading it (a 2-SAT
-    check per node). The same holds for any subset of the designs, so first every orientation of
-    every other design is paired with the first design alone and dropped when that pair cannot be
-    threaded. Complete combinations are threaded as before; combinations that cannot be threaded
-    are counted and skipped. Raises the first combination's conflict when no combination can be
-    threaded.
-    """
-    choices, options = _search_space(scaled)
-    k = len(scaled)
-    count = int(np.prod([len(o) for o in options], dtype=np.int64))
-    best = worst = None
-    threaded = 0
-
-    def threadable(plans) -> bool:
-        gp = group_plan(plans)
-        formula = threading_formula(sheet, _thread_groups(gp.groups))
-        return solve_2sat(formula.num_vars, formula.clauses).satisfiable
-
-    first = choices[0].plans[options[0][0]]
-    options = [options[0]] + [
-        [o for o in options[d] if threadable((first, choices[d].plans[o]))] if k > 2 else options[d]
-        for d in range(1, k)
-    ]
-
-    def visit(depth: int, combo: list):
-        nonlocal best, worst, threaded
-        for o in options[depth]:
-            combo.append(o)
-            plans = tuple(choices[d].plans[c] for d, c in enumerate(combo))
-            if depth + 1 < k:
-                if depth < 2 or threadable(plans):  # (depth 1: the pair check above)
-                    visit(depth + 1, combo)
-            else:
-                names = tuple(choices[d].names[c] for d, c in enumerate(combo))
-                gp = group_plan(plans)
-                groups = _thread_groups(gp.groups)
-                formula = threading_formula(sheet, groups)
-                if solve_2sat(formula.num_vars, formula.clauses).satisfiable:  # (no explanation built)
-                    threaded += 1
-                    n = threading_plan(sheet, groups, group_ids=[g.id for g in gp.groups]).num_threads
-                    if best is None or n < best[1]:
-                        best = (names, n)
-                    if worst is None or n > worst[1]:
-                        worst = (names, n)
-            combo.pop()
-
-    if all(options):
-        visit(0, [])
-    if best is None:
-        names, plans = next(iter(reduced_combinations(scaled)))
-        gp = group_plan(plans)
-        threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups])  # raises its conflict
-    return {
-        "best": int(best[1]),
-        "worst": int(worst[1]),
-        "best_orientations": best[0],
-        "worst_orientations": worst[0],
-        "combinations": count,
-        "unthreadable": count - threaded,
-    }
-
-
-def _thread_orientation_search_enumerated(sheet: Sheet, scaled: Sequence[PhasePlan]) -> dict:
-    """:func:`_thread_orientation_search` by threading every combination (the reference)."""
-    failures: list[NoThreadingError] = []
-    best = worst = None
-    count = 0
-    for names, plans in reduced_combinations(scaled):
-        count += 1
-        gp = group_plan(plans)
-        try:
-            n = threading_plan(sheet, _thread_groups(gp.groups), group_ids=[g.id for g in gp.groups]).num_threads
-        except NoThreadingError as e:
-            failures.append(e)
-            continue
-        if best is None or n < best[1]:
-            best = (names, n)
-        if worst is None or n > worst[1]:
-            worst = (names, n)
-    if best is None:
-        raise failures[0]
-    return {
-        "best": int(best[1]),
-        "worst": int(worst[1]),
-        "best_orientations": best[0],
-        "worst_orientations": worst[0],
-        "combinations": count,
-        "unthreadable": len(failures),
-    }
 
 
 def _report(searches: dict, thread_search: dict | None) -> dict:

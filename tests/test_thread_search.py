@@ -8,10 +8,10 @@ import pytest
 
 from planner.design import Crease, Design
 from planner.discrete import phase_plan
-from planner.groups import scaled_phase_plans
+from planner.groups import group_plan, scaled_phase_plans
 from planner.motion import Motion
-from planner.pipeline import _thread_orientation_search, _thread_orientation_search_enumerated
-from planner.threads import NoThreadingError
+from planner.orientation import reduced_combinations, thread_groups, thread_orientation_search
+from planner.threads import NoThreadingError, threading_plan
 
 
 def _staged(rng, n, name):
@@ -52,9 +52,38 @@ def test_pruned_thread_search_equals_the_enumeration(seed):
     plans = [phase_plan(_staged(rng, 4, f"d{i}")) for i in range(k)]
     sheet, _, scaled = scaled_phase_plans(plans)
     outcomes = []
-    for search in (_thread_orientation_search, _thread_orientation_search_enumerated):
+    for search in (thread_orientation_search, _thread_orientation_search_enumerated):
         try:
             outcomes.append(search(sheet, scaled))
         except NoThreadingError as e:
             outcomes.append(str(e))
     assert outcomes[0] == outcomes[1]
+
+
+def _thread_orientation_search_enumerated(sheet, scaled) -> dict:
+    """:func:`planner.orientation.thread_orientation_search` by threading every combination (the reference)."""
+    failures: list[NoThreadingError] = []
+    best = worst = None
+    count = 0
+    for names, plans in reduced_combinations(scaled):
+        count += 1
+        gp = group_plan(plans)
+        try:
+            n = threading_plan(sheet, thread_groups(gp.groups), group_ids=[g.id for g in gp.groups]).num_threads
+        except NoThreadingError as e:
+            failures.append(e)
+            continue
+        if best is None or n < best[1]:
+            best = (names, n)
+        if worst is None or n > worst[1]:
+            worst = (names, n)
+    if best is None:
+        raise failures[0]
+    return {
+        "best": int(best[1]),
+        "worst": int(worst[1]),
+        "best_orientations": best[0],
+        "worst_orientations": worst[0],
+        "combinations": count,
+        "unthreadable": len(failures),
+    }
