@@ -12,6 +12,13 @@ error (:class:`~planner.errors.SelffoldError`) with its message; a bug with the 
 (its traceback in the detail and the log); the time limit, or an output larger than the limit
 (:mod:`planner.limits`). A worker process that dies fails its plan and the pool is rebuilt.
 
+A plan's heavy files are not stored when it finishes: what is stored is the plan itself in compact
+form (:func:`plan_inputs_bytes`, a few hundred kB where its files take megabytes) and its light
+files (:data:`STORED_FILES`); every other file is built on its first download from those inputs
+with the writers :meth:`planner.pipeline.Plan.files` uses (:func:`plan_file_builders`,
+:func:`build_plan_file`) — the same bytes — and kept while the plan's stored bytes stay within the
+output limit.
+
 Workers die with their server: each one watches its parent process and exits when it is gone
 (``kill -9`` of the server included). A plan interrupted by a server stop is failed, "interrupted
 — re-run it", never silently re-run (:meth:`Store.recover`).
@@ -21,9 +28,13 @@ from __future__ import annotations
 
 import base64
 import importlib
+import io
+import json
 import logging
+import lzma
 import multiprocessing
 import os
+import pickle
 import secrets
 import threading
 import time
@@ -93,6 +104,15 @@ def view_bytes(plan, model: str) -> bytes:
     return ViewPlan.from_motions(list(plan.motions), model=model).to_bytes()
 
 
+def _size_text(n: int) -> str:
+    """Bytes as a person reads them: "850 bytes", "48.8 kB", "128 MB"."""
+    if n < 1024:
+        return f"{n} bytes"
+    if n < 2**20:
+        return f"{n / 1024:.1f} kB"
+    return f"{n / 2**20:.1f} MB".replace(".0 MB", " MB")
+
+
 def short_error(text: str, limit: int = MAX_ERROR_CHARS) -> tuple[str, str | None]:
     """``(one line of at most limit characters, the full text if that line is not all of it)``."""
     text = str(text).strip()
@@ -100,6 +120,122 @@ def short_error(text: str, limit: int = MAX_ERROR_CHARS) -> tuple[str, str | Non
     if len(line) > limit:
         line = line[: limit - 1].rstrip() + "…"
     return line, (None if line == text else text)
+
+
+# ------------------------------------------------------- files built on first download
+#: The files of a pipeline plan stored when it finishes (small, and read by the page at once);
+#: the others are built on first download from the plan's stored inputs.
+STORED_FILES = ("plan.json", "phases.csv", "bom.csv")
+#: First line of a plan's stored inputs: the format, so that a later version knows what it reads.
+INPUTS_FORMAT = b"selffold.plan-inputs/1 pickle+lzma\n"
+
+
+def is_pipeline_plan(plan) -> bool:
+    """A :class:`planner.pipeline.Plan` (whose heavy files can be built later from it), not a stand-in."""
+    from planner.pipeline import Plan
+
+    return isinstance(plan, Plan)
+
+
+def plan_file_builders(plan) -> dict:
+    """Every file of :meth:`planner.pipeline.Plan.files`, by name in the same order, as a function
+    that builds that one file with the same writer (``tests/test_service.py`` checks the bytes)."""
+    from planner import drawings
+    from planner.fabrication import bom_csv, fabrication_dxf, fabrication_svg
+    from planner.folded_state import folded_state
+    from planner.formats.fold import write_motion_fold
+    from planner.formats.names import design_files, file_stem
+    from planner.formats.plan import phases_csv
+
+    def mesh(design, kind):
+        from planner.formats.mesh import glb_bytes, stl_bytes
+
+        return (stl_bytes if kind == "stl" else glb_bytes)(folded_state(design))
+
+    out = {
+        "plan.json": lambda: (json.dumps(plan.plan_json, indent=1) + "\n").encode(),
+        "phases.csv": lambda: phases_csv(plan).encode(),
+    }
+    for d in plan.designs:
+        out[f"crease-{file_stem(d.name)}.svg"] = lambda d=d: drawings.crease_pattern_svg(d).encode()
+    names = [d.name for d in plan.designs]
+    out["groups.svg"] = lambda: drawings.groups_svg(plan.group_plan, names=names).encode()
+    out["actuators.svg"] = lambda: drawings.actuators_svg(plan.group_plan).encode()
+    if plan.threading is not None:
+        out["threads.svg"] = lambda: drawings.threads_svg(plan.threading).encode()
+    for d, m in zip(plan.designs, plan.motions):
+        out[design_files(d.name)["motion"]] = lambda m=m: write_motion_fold(m).encode()
+    for d, ex in zip(plan.designs, plan.executions):
+        if ex is not None:
+            out[design_files(d.name)["execution"]] = lambda ex=ex: write_motion_fold(
+                ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()}).encode()
+    for d in plan.designs:
+        fn = design_files(d.name)
+        out[fn["stl"]] = lambda d=d: mesh(d, "stl")
+        out[fn["glb"]] = lambda d=d: mesh(d, "glb")
+    if plan.wiring is not None:
+        out["fabrication.dxf"] = lambda: fabrication_dxf(plan).encode()
+        out["fabrication.svg"] = lambda: fabrication_svg(plan).encode()
+        out["bom.csv"] = lambda: bom_csv(plan).encode()
+    return out
+
+
+def plan_inputs_bytes(plan) -> bytes:
+    """A pipeline plan in compact form: :data:`INPUTS_FORMAT`, then the plan pickled and
+    compressed (its motions and executions as float arrays, its designs, groups and wiring)."""
+    return INPUTS_FORMAT + lzma.compress(pickle.dumps(plan, protocol=5), preset=1)
+
+
+class _PlanUnpickler(pickle.Unpickler):
+    """Reads only what :func:`plan_inputs_bytes` writes: the planner's classes, numpy arrays and
+    a few builtins — never an arbitrary callable, whatever the database holds."""
+
+    NUMPY = {"numpy": {"dtype", "ndarray"},
+             "numpy.core.multiarray": {"_reconstruct", "scalar"}, "numpy._core.multiarray": {"_reconstruct", "scalar"},
+             "numpy.core.numeric": {"_frombuffer"}, "numpy._core.numeric": {"_frombuffer"}}
+    BUILTINS = {"set", "frozenset", "complex", "slice", "range", "bytearray"}
+
+    def find_class(self, module, name):
+        if module == "planner" or module.startswith("planner."):
+            obj = super().find_class(module, name)
+            if isinstance(obj, type):
+                return obj
+        elif name in self.NUMPY.get(module, ()) or (module == "builtins" and name in self.BUILTINS) or \
+                (module == "copyreg" and name == "_reconstructor"):
+            return super().find_class(module, name)
+        raise pickle.UnpicklingError(f"plan inputs: {module}.{name} is not allowed")
+
+
+def plan_from_inputs(blob: bytes):
+    """The :class:`planner.pipeline.Plan` of :func:`plan_inputs_bytes`."""
+    if not blob.startswith(INPUTS_FORMAT):
+        raise ValueError(f"plan inputs: not {INPUTS_FORMAT.decode().strip()!r}")
+    return _PlanUnpickler(io.BytesIO(lzma.decompress(blob[len(INPUTS_FORMAT):]))).load()
+
+
+def build_plan_file(db_path: str, plan_id: str, name: str, keep: bool = True,
+                    limit: int | None = None) -> bytes | None:
+    """One of a plan's files built on first download from its stored inputs (None if ``name`` is
+    not one of them); with ``keep``, stored for the next download if the plan's stored bytes stay
+    within ``limit`` (default: the output limit). Runs in a worker process of the server."""
+    limit = limits.MAX_PLAN_OUTPUT_BYTES if limit is None else limit
+    store = Store(db_path)
+    try:
+        data = store.plan_file(plan_id, name)
+        if data is not None:  # built meanwhile by another download
+            return data
+        blob = store.plan_inputs(plan_id)
+        if blob is None or not store.buildable(plan_id, name):
+            return None
+        builder = plan_file_builders(plan_from_inputs(blob)).get(name)
+        if builder is None:
+            return None
+        data = builder()
+        if keep:
+            store.cache_plan_file(plan_id, name, data, limit)
+        return data
+    finally:
+        store.close()
 
 
 #: The file a plan failed for want of a threading keeps: the conflict drawn on the crease pattern.
@@ -196,18 +332,26 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
                 **({"margins": True} if plan_fn == DEFAULT_PLAN_FN else {}),
             )
             report("writing files", PIPELINE_SHARE)
-            files = plan.files()
-            size = sum(len(b) for b in files.values())
+            inputs, buildable = None, []
+            if is_pipeline_plan(plan):  # heavy files: built on first download from the inputs
+                builders = plan_file_builders(plan)
+                files = {n: builders[n]() for n in STORED_FILES if n in builders}
+                buildable = [n for n in builders if n not in files]
+                inputs = plan_inputs_bytes(plan)
+            else:
+                files = plan.files()
+            size = sum(len(b) for b in files.values()) + len(inputs or b"")
             if size > output_limit:
-                raise _Stop(f"output limit: the plan's files take {size / 2**20:.1f} MB, more than the limit of "
-                            f"{output_limit / 2**20:.0f} MB per plan")
+                raise _Stop(f"output limit: the plan's stored files and inputs take {_size_text(size)}, more than "
+                            f"the limit of {_size_text(output_limit)} per plan")
             report("viewer data", 0.96)
             view = view_bytes(plan, req["model"])
             report("storing", 0.98)
             result = getattr(plan, "report", None)
             if result is not None and not isinstance(result, dict):
                 result = {"text": str(result)}
-            if not store.finish_plan(plan_id, dict(plan.metrics), result, files, view, owner=owner):
+            if not store.finish_plan(plan_id, dict(plan.metrics), result, files, view, owner=owner,
+                                     inputs=inputs, buildable=buildable):
                 return "abandoned"
             return "done"
         except _Stop as e:

@@ -162,7 +162,7 @@ class PlanOut(BaseModel):
 
 class FileOut(BaseModel):
     name: str
-    size: int
+    size: int | None = Field(description="bytes; null for a file built on its first download and not built yet")
     url: str
 
 

@@ -17,6 +17,12 @@ worker processes read while one of them writes. Every change is one transaction:
 One server per data directory: :class:`DataDirLock` holds an exclusive lock file beside the
 database for the server's lifetime.
 
+A plan's heavy files (motions and executions as FOLD, folded shapes as STL and GLB, drawings,
+fabrication DXF and SVG) are not stored when it finishes: its compact inputs are
+(:meth:`Store.plan_inputs`), with the names of the files they build (:meth:`Store.buildable`); a
+file built on its first download is kept (:meth:`Store.cache_plan_file`) while the plan's stored
+bytes stay within its output limit (:mod:`app.jobs`).
+
 Blobs are stored as given and returned byte for byte, which is what restart persistence means.
 """
 
@@ -87,9 +93,20 @@ CREATE TABLE IF NOT EXISTS design_motions (
     info TEXT NOT NULL,
     created REAL NOT NULL
 );
+CREATE TABLE IF NOT EXISTS plan_inputs (
+    plan_id TEXT PRIMARY KEY REFERENCES plans(id) ON DELETE CASCADE,
+    content BLOB NOT NULL
+);
+CREATE TABLE IF NOT EXISTS plan_built_files (
+    plan_id TEXT NOT NULL REFERENCES plans(id) ON DELETE CASCADE,
+    name TEXT NOT NULL,
+    PRIMARY KEY (plan_id, name)
+);
 """
-#: ``PRAGMA user_version`` of a database this code has migrated.
-SCHEMA_VERSION = 2
+#: ``PRAGMA user_version`` of a database this code has migrated (3: a plan's heavy files are
+#: built on first download from its stored inputs — ``plan_inputs``, the names in
+#: ``plan_built_files`` — and then kept in ``plan_files``).
+SCHEMA_VERSION = 3
 
 #: Columns added since the first schema: (name, declaration), added to older databases on open.
 _ADDED_COLUMNS = (("plans", "error_detail", "TEXT"), ("plans", "owner", "TEXT"), ("plans", "started", "REAL"))
@@ -332,8 +349,7 @@ class Store:
         row = db.execute("SELECT * FROM plans WHERE id = ?", (plan_id,)).fetchone()
         if row is None:
             return None
-        names = [r[0] for r in db.execute("SELECT name FROM plan_files WHERE plan_id = ? ORDER BY name", (plan_id,))]
-        return _plan(row, names)
+        return _plan(row, list(self.plan_files(plan_id)))
 
     def list_plans(self, status: str | None = None) -> list[PlanRecord]:
         q, args = "SELECT * FROM plans", ()
@@ -371,8 +387,11 @@ class Store:
         return row is not None
 
     def finish_plan(self, plan_id: str, metrics: dict, report: dict | None, files: dict[str, bytes],
-                    view: bytes | None = None, owner: str | None = None) -> bool:
-        """Files, viewer data, metrics and status ``done`` in one transaction.
+                    view: bytes | None = None, owner: str | None = None, inputs: bytes | None = None,
+                    buildable: "list[str] | tuple[str, ...]" = ()) -> bool:
+        """Files, viewer data, metrics and status ``done`` in one transaction; with ``inputs``, the
+        plan's compact inputs and the names of the files built from them on first download
+        (``buildable``, not in ``files``).
 
         Written only while the plan is still ``running`` (under ``owner`` if given); returns
         whether it was — a plan failed meanwhile (time limit, server restart) stays failed.
@@ -386,6 +405,12 @@ class Store:
                 "INSERT INTO plan_files VALUES (?,?,?)",
                 [(plan_id, name, bytes(content)) for name, content in files.items()],
             )
+            db.execute("DELETE FROM plan_inputs WHERE plan_id=?", (plan_id,))
+            db.execute("DELETE FROM plan_built_files WHERE plan_id=?", (plan_id,))
+            if inputs is not None:
+                db.execute("INSERT INTO plan_inputs VALUES (?,?)", (plan_id, bytes(inputs)))
+                db.executemany("INSERT INTO plan_built_files VALUES (?,?)",
+                               [(plan_id, str(n)) for n in buildable if n not in files])
             db.execute("DELETE FROM plan_views WHERE plan_id=?", (plan_id,))
             if view is not None:
                 db.execute("INSERT INTO plan_views VALUES (?,?)", (plan_id, bytes(view)))
@@ -459,12 +484,54 @@ class Store:
         ).fetchone()
         return None if row is None else bytes(row[0])
 
-    def plan_files(self, plan_id: str) -> dict[str, int]:
-        """``{name: size in bytes}`` of a plan's files."""
+    def plan_files(self, plan_id: str) -> dict[str, int | None]:
+        """``{name: size in bytes}`` of a plan's files, by name; a file built on first download
+        that has not been built yet has size None."""
         rows = self._conn().execute(
-            "SELECT name, length(content) FROM plan_files WHERE plan_id=? ORDER BY name", (plan_id,)
+            "SELECT name, length(content) FROM plan_files WHERE plan_id=? UNION "
+            "SELECT name, NULL FROM plan_built_files WHERE plan_id=? AND name NOT IN "
+            "(SELECT name FROM plan_files WHERE plan_id=?) ORDER BY name", (plan_id, plan_id, plan_id)
         ).fetchall()
-        return {r[0]: int(r[1]) for r in rows}
+        return {r[0]: None if r[1] is None else int(r[1]) for r in rows}
+
+    def plan_inputs(self, plan_id: str) -> bytes | None:
+        """The compact inputs a plan's heavy files are built from (:func:`app.jobs.plan_inputs_bytes`)."""
+        row = self._conn().execute("SELECT content FROM plan_inputs WHERE plan_id=?", (plan_id,)).fetchone()
+        return None if row is None else bytes(row[0])
+
+    def buildable(self, plan_id: str, name: str) -> bool:
+        """Whether ``name`` is one of the plan's files built from its inputs on first download."""
+        return self._conn().execute("SELECT 1 FROM plan_built_files WHERE plan_id=? AND name=?",
+                                    (plan_id, name)).fetchone() is not None
+
+    def plan_stored_bytes(self, plan_id: str) -> int:
+        """What a plan keeps in the database: its files (those built so far included), its inputs
+        and its viewer data."""
+        row = self._conn().execute(
+            "SELECT (SELECT coalesce(sum(length(content)), 0) FROM plan_files WHERE plan_id=:p) + "
+            "(SELECT coalesce(sum(length(content)), 0) FROM plan_inputs WHERE plan_id=:p) + "
+            "(SELECT coalesce(sum(length(content)), 0) FROM plan_views WHERE plan_id=:p)", {"p": plan_id}
+        ).fetchone()
+        return int(row[0])
+
+    def cache_plan_file(self, plan_id: str, name: str, content: bytes, limit: int | None = None) -> bool:
+        """Keep a file built on first download, if it is one of the plan's buildable files, not
+        kept yet, and (with ``limit``) the plan's files and inputs stay within ``limit`` bytes with
+        it. Returns whether it was kept."""
+        with self._tx() as db:
+            if db.execute("SELECT 1 FROM plan_built_files WHERE plan_id=? AND name=?", (plan_id, name)).fetchone() is None:
+                return False
+            if db.execute("SELECT 1 FROM plan_files WHERE plan_id=? AND name=?", (plan_id, name)).fetchone() is not None:
+                return False
+            if limit is not None:
+                used = db.execute(
+                    "SELECT (SELECT coalesce(sum(length(content)), 0) FROM plan_files WHERE plan_id=:p) + "
+                    "(SELECT coalesce(sum(length(content)), 0) FROM plan_inputs WHERE plan_id=:p)", {"p": plan_id}
+                ).fetchone()[0]
+                if used + len(content) > limit:
+                    return False
+            db.execute("INSERT INTO plan_files VALUES (?,?,?)", (plan_id, str(name), bytes(content)))
+        return True
 
     def plan_view(self, plan_id: str) -> bytes | None:
         row = self._conn().execute("SELECT content FROM plan_views WHERE plan_id=?", (plan_id,)).fetchone()

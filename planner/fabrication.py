@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import csv
 import io
+import threading
+from contextlib import contextmanager
 from html import escape
 
 import numpy as np
@@ -137,6 +139,29 @@ def fabrication_dxf(p, unit_mm: float = UNIT_MM, hinge_gap: float = HINGE_GAP) -
     import ezdxf
 
     geo = geometry(p, hinge_gap)
+    with _fixed_dxf_metadata():  # the same plan gives the same bytes (no clock, no random GUIDs)
+        return _fabrication_dxf(ezdxf, geo, unit_mm)
+
+
+_DXF_LOCK = threading.Lock()
+
+
+@contextmanager
+def _fixed_dxf_metadata():
+    """ezdxf stamps every document with the time and random GUIDs unless its option
+    ``write_fixed_meta_data_for_testing`` is set; set it while one drawing is written."""
+    import ezdxf
+
+    with _DXF_LOCK:
+        before = ezdxf.options.write_fixed_meta_data_for_testing
+        ezdxf.options.write_fixed_meta_data_for_testing = True
+        try:
+            yield
+        finally:
+            ezdxf.options.write_fixed_meta_data_for_testing = before
+
+
+def _fabrication_dxf(ezdxf, geo: dict, unit_mm: float) -> str:
     doc = ezdxf.new("R2010", setup=False)
     doc.units = ezdxf.units.MM
     msp = doc.modelspace()

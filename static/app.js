@@ -664,6 +664,7 @@ function designFiles(k, name) {
 }
 
 function sizeText(n) {
+  if (n == null) return "";  // built on its first download
   if (n < 1024) return `${n} B`;
   if (n < 1024 * 1024) return `${(n / 1024).toFixed(1)} kB`;
   return `${(n / 1024 / 1024).toFixed(1)} MB`;

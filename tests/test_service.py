@@ -434,3 +434,124 @@ def test_second_app_in_one_process_is_refused(tmp_path):
 def test_finite_limits():
     for k, v in limits.as_dict().items():
         assert v > 0 and math.isfinite(v), k
+
+
+# ------------------------------------------------- heavy files built on first download
+PLANNED: list = []
+
+
+def capturing_plan(designs, **kw):
+    """The real pipeline, keeping each Plan it returns (to compare downloads with Plan.files())."""
+    from planner.pipeline import plan
+
+    p = plan(designs, **kw)
+    PLANNED.append(p)
+    return p
+
+
+def _real_plan(c, designs, model="edge"):
+    PLANNED.clear()
+    final, _ = wait_plan(c, c.post("/api/plans", json={"designs": designs, "model": model}).json()["id"], timeout=300)
+    assert final["status"] == "done", final
+    return final["id"], PLANNED[-1]
+
+
+def test_heavy_files_are_built_on_first_download_with_the_same_bytes(tmp_path):
+    with make_client(tmp_path, plan_fn=capturing_plan) as c:
+        pid, plan = _real_plan(c, ["bench", "table", "tray8"])
+        store = c.app.state.store
+        expected = plan.files()
+        stored_before = store.plan_stored_bytes(pid)
+        listed = {f["name"]: f["size"] for f in c.get(f"/api/plans/{pid}/files").json()}
+        assert set(listed) == set(expected)  # every file listed, built or not
+        assert {n for n, s in listed.items() if s is not None} == {"plan.json", "phases.csv", "bom.csv"}
+        for heavy in ("motion-bench.fold", "execution-table.fold", "tray8.stl", "tray8.glb", "fabrication.dxf",
+                      "fabrication.svg", "groups.svg", "crease-table.svg"):
+            assert listed[heavy] is None, heavy
+        # the store keeps under half of what the files take
+        full = sum(len(b) for b in expected.values()) + len(store.plan_view(pid))
+        assert stored_before <= full / 2, (stored_before, full)
+        for name, data in expected.items():  # byte for byte what Plan.files() gives, first and second time
+            r = c.get(f"/api/plans/{pid}/files/{name}")
+            assert r.status_code == 200 and r.content == data, name
+        assert {f["name"]: f["size"] for f in c.get(f"/api/plans/{pid}/files").json()} == \
+            {n: len(b) for n, b in expected.items()}  # now kept, sizes known
+        for name in ("motion-bench.fold", "fabrication.dxf"):
+            assert c.get(f"/api/plans/{pid}/files/{name}").content == expected[name]
+        assert c.get(f"/api/plans/{pid}/files/nope.stl").status_code == 404
+
+
+def test_files_rebuilt_from_stored_inputs_match_plan_files_thread_model():
+    from app.jobs import plan_file_builders, plan_from_inputs, plan_inputs_bytes
+    from planner.pipeline import plan
+    from planner.samples import load_sample
+
+    p = plan([load_sample("tray"), load_sample("tray")], model="thread")
+    expected = p.files()
+    assert "threads.svg" in expected and "fabrication.dxf" in expected
+    again = plan_from_inputs(plan_inputs_bytes(p))
+    builders = plan_file_builders(again)
+    assert list(builders) == list(expected)
+    assert {n: b() for n, b in builders.items()} == expected
+
+
+def test_stored_inputs_refuse_anything_but_the_plan():
+    import lzma
+    import pickle
+
+    from app.jobs import INPUTS_FORMAT, plan_from_inputs
+
+    evil = INPUTS_FORMAT + lzma.compress(pickle.dumps(os.system))  # a callable, not a planner class
+    with pytest.raises(pickle.UnpicklingError, match="posix.system is not allowed"):
+        plan_from_inputs(evil)
+    with pytest.raises(ValueError):
+        plan_from_inputs(b"not inputs")
+
+
+def test_built_files_are_kept_only_within_the_output_limit(tmp_path, monkeypatch):
+    with make_client(tmp_path, plan_fn=capturing_plan) as c:
+        pid, plan = _real_plan(c, ["tray"])
+        store = c.app.state.store
+        expected = plan.files()
+        # an output limit that the stored inputs fit in, but not the inputs and the motion
+        monkeypatch.setattr(c.app.state.jobs, "output_limit", store.plan_stored_bytes(pid) + 10)
+        r = c.get(f"/api/plans/{pid}/files/motion-tray.fold")
+        assert r.status_code == 200 and r.content == expected["motion-tray.fold"]  # served, not kept
+        assert {f["name"]: f["size"] for f in c.get(f"/api/plans/{pid}/files").json()}["motion-tray.fold"] is None
+        monkeypatch.setattr(c.app.state.jobs, "output_limit", limits.MAX_PLAN_OUTPUT_BYTES)
+        assert c.get(f"/api/plans/{pid}/files/motion-tray.fold").content == expected["motion-tray.fold"]
+        assert store.plan_files(pid)["motion-tray.fold"] == len(expected["motion-tray.fold"])
+
+
+def test_read_only_server_builds_but_does_not_keep(tmp_path):
+    with make_client(tmp_path, plan_fn=capturing_plan) as c:
+        pid, plan = _real_plan(c, ["tray"])
+        expected = plan.files()
+    with make_client(tmp_path, plan_fn=capturing_plan, read_only=True) as c:
+        r = c.get(f"/api/plans/{pid}/files/tray.glb")
+        assert r.status_code == 200 and r.content == expected["tray.glb"]
+        assert c.app.state.store.plan_files(pid)["tray.glb"] is None
+
+
+def test_plan_output_limit_counts_stored_inputs(tmp_path, monkeypatch):
+    monkeypatch.setattr(limits, "MAX_PLAN_OUTPUT_BYTES", 50_000)  # plan.json and the inputs of a tray exceed it
+    with make_client(tmp_path, plan_fn=capturing_plan) as c:
+        final, _ = wait_plan(c, c.post("/api/plans", json={"designs": ["tray"]}).json()["id"], timeout=300)
+        assert final["status"] == "failed" and final["error"].startswith("output limit"), final
+        assert "limit of 0 MB" not in final["error"]
+        assert c.get(f"/api/plans/{final['id']}/files").json() == []
+
+
+def test_heavy_file_built_in_a_worker_process(tmp_path):
+    """As ``selffold serve`` runs: the file is built in an upload worker process, off the server's GIL."""
+    from app.jobs import plan_from_inputs
+
+    with make_client(tmp_path, jobs_mode="process", workers=1, plan_fn="planner.pipeline:plan") as c:
+        final, _ = wait_plan(c, c.post("/api/plans", json={"designs": ["tray"]}).json()["id"], timeout=300)
+        assert final["status"] == "done", final
+        store = c.app.state.store
+        expected = plan_from_inputs(store.plan_inputs(final["id"])).files()
+        for name in ("execution-tray.fold", "tray.stl", "fabrication.svg"):
+            r = c.get(f"/api/plans/{final['id']}/files/{name}")
+            assert r.status_code == 200 and r.content == expected[name], name
+            assert store.plan_files(final["id"])[name] == len(expected[name])

@@ -178,3 +178,21 @@ def test_schema_rejects_bad_status(store):
     with pytest.raises(sqlite3.IntegrityError):
         with store._tx() as db:
             db.execute("INSERT INTO plans (id, request, status, created) VALUES ('x', '{}', 'weird', 0)")
+
+
+def test_files_built_on_first_download_are_listed_then_kept_within_a_limit(store):
+    rec = store.add_plan({})
+    store.start_plan(rec.id)
+    assert store.finish_plan(rec.id, {}, None, {"plan.json": b"{}"}, b"view", inputs=b"i" * 100,
+                             buildable=["a.stl", "b.fold", "plan.json"])
+    assert store.plan_files(rec.id) == {"a.stl": None, "b.fold": None, "plan.json": 2}
+    assert store.get_plan(rec.id).files == ["a.stl", "b.fold", "plan.json"]
+    assert store.buildable(rec.id, "a.stl") and not store.buildable(rec.id, "plan.json")
+    assert store.plan_inputs(rec.id) == b"i" * 100
+    assert store.plan_stored_bytes(rec.id) == 2 + 100 + 4
+    assert not store.cache_plan_file(rec.id, "a.stl", b"x" * 50, limit=120)  # 102 + 50 > 120
+    assert store.cache_plan_file(rec.id, "a.stl", b"x" * 10, limit=120)
+    assert not store.cache_plan_file(rec.id, "a.stl", b"y" * 10)  # kept once
+    assert not store.cache_plan_file(rec.id, "other.stl", b"y")  # not one of the plan's files
+    assert store.plan_file(rec.id, "a.stl") == b"x" * 10
+    assert store.plan_files(rec.id) == {"a.stl": 10, "b.fold": None, "plan.json": 2}

@@ -1,7 +1,8 @@
 """``/api/plans``: submit a plan, follow its progress, read its files, view and animations.
 
 A plan runs in the worker pool of :mod:`app.jobs`; this router only queues it and reads what the
-worker stored (docs/design.md §5).
+worker stored (docs/design.md §5). A heavy file not stored with the plan is built on its first
+download, in a worker process (:func:`app.jobs.build_plan_file`), and kept for the next one.
 """
 
 from __future__ import annotations
@@ -12,11 +13,16 @@ import mimetypes
 from pathlib import Path
 from typing import Annotated
 
-from fastapi import APIRouter, Depends, HTTPException, Query, Response
+import anyio.from_thread
+from fastapi import APIRouter, Depends, HTTPException, Query, Request, Response
+
+from planner import limits
 
 from .. import models
-from ..deps import AnimationCache, PlanDep, RunnerDep, StoreDep, get_animations
+from ..deps import AnimationCache, PlanDep, RunnerDep, StoreDep, get_animations, get_uploads
+from ..jobs import build_plan_file
 from ..store import Store
+from ..uploads import UploadChecker
 from ..viewer import ViewPlan, animation_html
 from .common import ERRORS, content_disposition, design_json_bytes, load_sample, safe_name, sample_names
 
@@ -107,15 +113,37 @@ def get_plan(rec: PlanDep, store: StoreDep):
 
 @router.get("/{plan_id}/files", response_model=list[models.FileOut], responses={404: ERRORS[404]})
 def list_plan_files(rec: PlanDep, store: StoreDep):
+    """The plan's files; ``size`` is null for a file built on its first download and not built yet."""
     return [models.FileOut(name=n, size=s, url=f"/api/plans/{rec.id}/files/{n}")
             for n, s in store.plan_files(rec.id).items()]
 
 
+def _build_file(request: Request, uploads: UploadChecker, store: Store, rec, name: str) -> bytes | None:
+    """A file built from the plan's stored inputs in a worker process (kept unless read-only)."""
+    keep = not getattr(request.app.state, "read_only", False)
+    limit = getattr(getattr(request.app.state, "jobs", None), "output_limit", limits.MAX_PLAN_OUTPUT_BYTES)
+    try:
+        return anyio.from_thread.run(lambda: uploads.run(build_plan_file, str(store.path), rec.id, name, keep,
+                                                         limit, seconds=limits.MAX_PLAN_SECONDS))
+    except TimeoutError:
+        raise HTTPException(503, f"plan {rec.id}: building {name!r} took longer than the limit of "
+                                 f"{limits.MAX_PLAN_SECONDS:g} s; try again later") from None
+    except Exception as e:  # inputs written by another version, a writer's bug
+        raise HTTPException(410, f"plan {rec.id}: {name!r} could not be built from the plan's stored inputs "
+                                 f"({type(e).__name__}: {e}); re-run the plan: POST /api/plans/{rec.id}/rerun") from None
+
+
 @router.get("/{plan_id}/files/{name}", response_class=Response, response_model=None,
-            responses={404: ERRORS[404], 200: {"description": "one of the plan's files",
+            responses={404: ERRORS[404], 410: ERRORS[404], 503: ERRORS[404],
+                       200: {"description": "one of the plan's files",
                              "content": {t: {} for t in sorted(set(MEDIA_TYPES.values()))}}})
-def get_plan_file(rec: PlanDep, name: str, store: StoreDep):
+def get_plan_file(rec: PlanDep, name: str, store: StoreDep, request: Request,
+                  uploads: Annotated[UploadChecker, Depends(get_uploads)]):
+    """One of the plan's files; a heavy one is built on its first download (the same bytes as when
+    the plan was made) and kept for the next."""
     data = store.plan_file(rec.id, name)
+    if data is None and store.buildable(rec.id, name):
+        data = _build_file(request, uploads, store, rec, name)
     if data is None:
         why = "" if rec.status == "done" else f" (the plan is {rec.status})"
         raise HTTPException(404, f"plan {rec.id}: no file {name!r}{why}")
