@@ -1,13 +1,18 @@
 """Load test of the web service (docs/design.md §5): run by hand, prints latency percentiles.
 
-    .venv/bin/python bench/bench_service.py [--clients 8] [--seconds 10] [--plans airplane,boat,table]
+    .venv/bin/python bench/bench_service.py [--clients 8] [--seconds 900] [--plans SPEC,SPEC,…]
 
 Starts the app (``app.server.create_app`` under uvicorn, the real planner in worker processes,
-no viewer) on a fresh data directory and a free port, queues the plans given (sample names; each
-a separate plan), and while they run ``--clients`` threads poll ``GET /api/health`` and
-``GET /api/plans/{id}`` as fast as they answer for ``--seconds`` (or until every plan is done).
-Prints, per route, the number of requests, p50 / p95 / max latency and errors, and how long the
-plans took. The target is p95 ≤ 100 ms for health while plans run.
+no viewer) on a fresh data directory and a free port, queues the plans given, all at once, and
+while they run ``--clients`` threads poll ``GET /api/health`` and ``GET /api/plans/{id}`` as fast
+as they answer for ``--seconds`` (or until every plan is done). Prints, per route, the number of
+requests, p50 / p95 / max latency and errors, each plan's status and time, and the time until all
+were done. The target is p95 ≤ 100 ms for health while plans run.
+
+A plan SPEC is one or more designs joined by ``+``, each a sample name, optionally refined:
+``tray8:2`` is the tray8 sample with every hinge split in two (16 × 16; uploaded as a design
+first). The default, :data:`MIX`, is 30 plans of mixed samples and sizes: single designs of every
+sample at 4 × 4 and 8 × 8 (twice), six samples refined to 16 × 16, and eight plans of 2–3 designs.
 """
 
 from __future__ import annotations
@@ -29,6 +34,14 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 TARGET_P95_MS = 100.0
+
+#: 30 plans of mixed samples and sizes (see the module docstring).
+MIX = ",".join(
+    ["airplane", "boat", "table", "tray", "cup", "bench", "elephant", "tray8"] * 2
+    + ["tray:2", "tray8:2", "bench:2", "table:2", "airplane:2", "cup:2"]
+    + ["airplane+boat", "table+tray8", "bench+table", "tray+tray8", "cup+elephant", "airplane+bench+table",
+       "boat+cup", "tray:2+table"]
+)
 
 SERVER = """
 import sys, uvicorn
@@ -64,6 +77,36 @@ def wait_up(base: str, proc: subprocess.Popen, timeout: float = 60.0) -> None:
     raise SystemExit("server did not start")
 
 
+def upload_json(base: str, filename: str, data: bytes) -> dict:
+    """POST /api/designs with one file (multipart, by hand: urllib has no encoder)."""
+    boundary = "selffold-bench-boundary"
+    body = (f"--{boundary}\r\nContent-Disposition: form-data; name=\"file\"; filename=\"{filename}\"\r\n"
+            "Content-Type: application/json\r\n\r\n").encode() + data + f"\r\n--{boundary}--\r\n".encode()
+    req = urllib.request.Request(base + "/api/designs", data=body,
+                                 headers={"Content-Type": f"multipart/form-data; boundary={boundary}"})
+    with urllib.request.urlopen(req, timeout=120) as r:
+        return json.loads(r.read())
+
+
+def design_refs(base: str, spec: str, uploaded: dict) -> list[str]:
+    """The designs of one plan SPEC as the API takes them: sample names, or the ids of refined
+    samples (uploaded once each)."""
+    refs = []
+    for part in spec.split("+"):
+        name, _, times = part.partition(":")
+        if not times or int(times) == 1:
+            refs.append(name)
+            continue
+        if part not in uploaded:
+            from planner.formats.design_json import write_design_json
+            from planner.samples import load_sample
+
+            d = load_sample(name).refined(int(times))
+            uploaded[part] = upload_json(base, f"{name}-x{times}.json", write_design_json(d).encode())["id"]
+        refs.append(uploaded[part])
+    return refs
+
+
 def percentile(xs: list[float], q: float) -> float:
     if not xs:
         return float("nan")
@@ -74,8 +117,9 @@ def percentile(xs: list[float], q: float) -> float:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--clients", type=int, default=8, help="concurrent polling threads")
-    ap.add_argument("--seconds", type=float, default=10.0, help="longest polling time")
-    ap.add_argument("--plans", default="airplane,boat,table", help="comma-separated sample names, one plan each")
+    ap.add_argument("--seconds", type=float, default=900.0, help="longest polling time")
+    ap.add_argument("--plans", default=MIX, help="comma-separated plan specs (sample[:refine][+sample…]), one plan "
+                                                 "each; default: 30 plans of mixed samples and sizes")
     ap.add_argument("--workers", type=int, default=2, help="planning worker processes")
     args = ap.parse_args(argv)
 
@@ -86,8 +130,12 @@ def main(argv=None) -> int:
     proc = subprocess.Popen([sys.executable, "-c", SERVER, data, str(port), str(args.workers)], cwd=ROOT, env=env)
     try:
         wait_up(base, proc)
+        specs = [p for p in args.plans.split(",") if p]
+        uploaded: dict[str, str] = {}
+        bodies = [{"designs": design_refs(base, spec, uploaded)} for spec in specs]  # uploads before the clock
         t_plans = time.perf_counter()
-        ids = [request(base + "/api/plans", {"designs": [name]})[1]["id"] for name in args.plans.split(",") if name]
+        ids = [request(base + "/api/plans", body)[1]["id"] for body in bodies]
+        spec_of = dict(zip(ids, specs))
         lat: dict[str, list[float]] = {"health": [], "plan status": []}
         errors = {k: 0 for k in lat}
         done_at: dict[str, float] = {}
@@ -124,16 +172,24 @@ def main(argv=None) -> int:
             th.join()
         elapsed = time.perf_counter() - t0
 
-        print(f"{args.clients} clients for {elapsed:.1f} s while {len(ids)} plan(s) ran ({args.plans}), "
-              f"{args.workers} workers")
+        print(f"{args.clients} clients for {elapsed:.1f} s while {len(ids)} plan(s) ran, {args.workers} workers")
         print(f"{'route':<12s} {'requests':>8s} {'p50 ms':>8s} {'p95 ms':>8s} {'max ms':>8s} {'errors':>6s}")
         for route, xs in lat.items():
             print(f"{route:<12s} {len(xs):8d} {statistics.median(xs) if xs else float('nan'):8.1f} "
                   f"{percentile(xs, 0.95):8.1f} {max(xs, default=float('nan')):8.1f} {errors[route]:6d}")
+        counts: dict[str, int] = {}
         for pid in ids:
             status = request(f"{base}/api/plans/{pid}")[1]
+            counts[status.get("status")] = counts.get(status.get("status"), 0) + 1
             took = f"{done_at[pid]:.1f} s" if pid in done_at else "still running"
-            print(f"plan {pid}: {status.get('status')} ({took})")
+            err = f" — {status.get('error')}" if status.get("error") else ""
+            sheet = (status.get("metrics") or {}).get("sheet") or ""
+            print(f"plan {pid} {spec_of[pid]:<22s} {status.get('status')} ({took}){' ' + str(sheet) if sheet else ''}{err}")
+        if len(done_at) == len(ids):
+            print(f"all {len(ids)} plans finished {max(done_at.values()):.1f} s after they were queued: "
+                  + ", ".join(f"{n} {k}" for k, n in sorted(counts.items())))
+        else:
+            print(f"{len(done_at)} of {len(ids)} plans finished within {args.seconds:g} s")
         p95 = percentile(lat["health"], 0.95)
         print(f"health p95 {p95:.1f} ms (target ≤ {TARGET_P95_MS:g} ms; here / target {p95 / TARGET_P95_MS:.2f})")
     finally:
