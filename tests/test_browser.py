@@ -8,6 +8,7 @@ blank). Needs Debian's /usr/bin/chromium (never ``playwright install``); skipped
 import contextlib
 import io
 import json
+import re
 import socket
 import threading
 import time
@@ -782,4 +783,111 @@ def test_viewer_canvas_is_drawn_and_frames_the_whole_sheet(live_app, browser, wi
     page.locator(".viewer-wrap").screenshot(path=str(SHOTS / f"viewer-frame-{width}.png"))
     if width == 420:
         page.screenshot(path=str(SHOTS / "page-420.png"), full_page=True)
+    assert page.errors == []
+
+
+# ------------------------------------------------------------------ user strings are text everywhere
+def test_markup_in_design_names_is_text_on_the_page_in_the_viewer_and_the_animation(live_app, browser):
+    """Designs named ``<iframe src=x>``, ``<img src=x onerror=…>``, ``<script>…``, a markdown
+    ``javascript:`` link, and an SVG upload whose <title> is ``<svg onload=…>``: uploaded through the
+    page, planned, and shown — the design list, the plan list and summary, the download names, the
+    drawings, the viewer's panel for each design and the offline animation — as the same text,
+    with no element made of it and no script run (tests/test_escaping.py checks the files)."""
+    from test_escaping import ALL_NAMES, NASTY_NAMES, nasty_svg_upload
+
+    from test_api import design_doc
+
+    url, viewer = live_app
+    files = [{"name": f"d{k}.json", "type": "application/json",
+              "text": design_doc(n, creases=(((1 + k % 3, 0), (1 + k % 3, 4), 90),)).decode()}
+             for k, n in enumerate(NASTY_NAMES)]
+    files.append({"name": "title.svg", "type": "image/svg+xml", "text": nasty_svg_upload().decode()})
+    page = _page(browser)
+    dialogs = []
+    page.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+    page.add_init_script("window.alert = (m) => { window.__alerted = (window.__alerted || 0) + 1; };")
+    page.goto(url + "/")
+    page.evaluate("""(files) => {
+        const dt = new DataTransfer();
+        for (const f of files) dt.items.add(new File([f.text], f.name, {type: f.type}));
+        const dz = document.getElementById("dropzone");
+        for (const type of ["dragenter", "dragover", "drop"])
+            dz.dispatchEvent(new DragEvent(type, {dataTransfer: dt, bubbles: true, cancelable: true}));
+    }""", files)
+    page.wait_for_function("() => document.querySelectorAll('#designs .design-item').length === 5", timeout=60_000)
+    page.wait_for_function("() => document.querySelectorAll('#upload-messages li.ok').length === 5")
+    names = page.eval_on_selector_all("#designs b.name", "els => els.map((e) => e.textContent)")
+    assert sorted(names) == sorted(ALL_NAMES)
+    messages = page.inner_text("#upload-messages")
+    assert all(n in messages for n in ALL_NAMES), messages
+
+    def no_markup(where: str, scope: str = "body"):
+        bad = page.evaluate("""(scope) => [...document.querySelectorAll(scope + ' iframe:not(#viewer), ' + scope +
+            ' img[src=x], ' + scope + ' script:not([src]):not([type]), ' + scope + ' a[href^="javascript:" i]')]
+            .filter((e) => !e.closest('head')).map((e) => e.outerHTML.slice(0, 80))""", scope)
+        assert bad == [], f"{where}: {bad}"
+        assert page.evaluate("() => window.__alerted") is None and dialogs == [], where
+
+    no_markup("the design list")
+    for box in page.locator("#designs input[type=checkbox]").all():
+        box.check()
+    page.select_option("#objective", "none")
+    page.click("#run")
+    page.wait_for_selector("#results:not([hidden])", timeout=180_000)
+    summary = page.inner_text("#plan-summary")
+    assert " + ".join(ALL_NAMES) in summary or all(n in summary for n in ALL_NAMES), summary
+    plans = page.inner_text("#plans")
+    assert any(n in plans for n in ALL_NAMES), plans
+    downloads = page.inner_text("#downloads")
+    for a in page.locator("#downloads a[download]").all():
+        assert re.fullmatch(r"[A-Za-z0-9._-]+", a.get_attribute("download")), a.get_attribute("download")
+    assert all(n in downloads for n in ALL_NAMES), downloads  # each design's row is labelled with its name
+    # the drawings shown inline: the crease pattern of each design and the groups legend
+    options = page.eval_on_selector_all("#svg-file option", "els => els.map((e) => e.textContent)")
+    crease = [o for o in options if o.startswith("crease-")]
+    assert len(crease) == len(ALL_NAMES), options
+    shown = []
+    for option in crease + ["groups.svg"]:
+        page.select_option("#svg-file", label=option)
+        page.wait_for_function("(n) => (document.querySelector('#svg-view svg title') || {}).textContent !== n",
+                               arg=shown[-1][1] if shown else "")
+        page.wait_for_timeout(200)
+        shown.append((option, page.text_content("#svg-view svg title"), page.inner_text("#svg-view")))
+        no_markup(f"the drawing {option}")
+    assert sorted(t for o, t, _ in shown if o.startswith("crease-")) == sorted(ALL_NAMES)  # each its own title
+    assert all(n in shown[-1][2] for n in ALL_NAMES), shown[-1][2]  # the groups legend names every design
+    no_markup("the plan page")
+    # the viewer's panel, one design after another
+    pid = page.inner_text("#plan-id")
+    before = set()
+    page.locator("#viewer").scroll_into_view_if_needed()
+    cv = _wait_client(viewer, before)
+    assert cv.plan_id == pid
+    fl = page.frame_locator("#viewer")
+    fl.locator("canvas").first.wait_for()
+    for k, name in enumerate(ALL_NAMES):
+        with cv.lock:
+            cv.k = k
+            cv._sync_track_options()
+            cv._rebuild_scene()
+        # the panel's title (viser markdown) holds the name as a text node (attached: the panel may be folded)
+        fl.locator("body").get_by_text(name, exact=False).first.wait_for(state="attached", timeout=20_000)
+        inside = fl.locator("body").evaluate(
+            """(b) => [...b.querySelectorAll("iframe, img[src=x], script:not([src]), a[href^='javascript:' i]")]
+                .map((e) => e.outerHTML.slice(0, 120))""")
+        assert inside == [], f"viewer, design {k}: injected elements {inside}"
+    assert page.evaluate("() => window.__alerted") is None and dialogs == []
+    # the offline animation of each design
+    for k, name in enumerate(ALL_NAMES):
+        anim = _page(browser)
+        anim.on("dialog", lambda d: (dialogs.append(d.message), d.dismiss()))
+        anim.add_init_script("window.alert = (m) => { window.__alerted = (window.__alerted || 0) + 1; };")
+        status, html_bytes = _get(f"{url}/api/plans/{pid}/animation/{k}")  # served as a download
+        assert status == 200
+        anim.set_content(html_bytes.decode(), wait_until="load")
+        anim.wait_for_selector("canvas", timeout=30_000)
+        time.sleep(1)  # its caption ("<name> · phase 1 of …") is drawn by WebGL, as text, not in the DOM
+        assert anim.evaluate("() => document.querySelectorAll('iframe, img[src=x], a[href^=\"javascript:\" i]').length") == 0
+        assert anim.evaluate("() => window.__alerted") is None and dialogs == [], f"animation {k}"
+        anim.close()
     assert page.errors == []
