@@ -29,7 +29,6 @@ from __future__ import annotations
 import base64
 import importlib
 import io
-import json
 import logging
 import lzma
 import multiprocessing
@@ -49,6 +48,7 @@ from planner import limits
 from planner.errors import SelffoldError
 from planner.formats import read_design_bytes
 from planner.motion import Motion
+from planner.pipeline import Plan
 from planner.user_motion import motion_arrays
 
 from .store import INTERRUPTED, Store
@@ -132,52 +132,13 @@ INPUTS_FORMAT = b"selffold.plan-inputs/1 pickle+lzma\n"
 
 def is_pipeline_plan(plan) -> bool:
     """A :class:`planner.pipeline.Plan` (whose heavy files can be built later from it), not a stand-in."""
-    from planner.pipeline import Plan
-
     return isinstance(plan, Plan)
 
 
 def plan_file_builders(plan) -> dict:
     """Every file of :meth:`planner.pipeline.Plan.files`, by name in the same order, as a function
     that builds that one file with the same writer (``tests/test_service.py`` checks the bytes)."""
-    from planner import drawings
-    from planner.fabrication import bom_csv, fabrication_dxf, fabrication_svg
-    from planner.folded_state import folded_state
-    from planner.formats.fold import write_motion_fold
-    from planner.formats.names import design_files, file_stem
-    from planner.formats.plan import phases_csv
-
-    def mesh(design, kind):
-        from planner.formats.mesh import glb_bytes, stl_bytes
-
-        return (stl_bytes if kind == "stl" else glb_bytes)(folded_state(design))
-
-    out = {
-        "plan.json": lambda: (json.dumps(plan.plan_json, indent=1) + "\n").encode(),
-        "phases.csv": lambda: phases_csv(plan).encode(),
-    }
-    for d in plan.designs:
-        out[f"crease-{file_stem(d.name)}.svg"] = lambda d=d: drawings.crease_pattern_svg(d).encode()
-    names = [d.name for d in plan.designs]
-    out["groups.svg"] = lambda: drawings.groups_svg(plan.group_plan, names=names).encode()
-    out["actuators.svg"] = lambda: drawings.actuators_svg(plan.group_plan).encode()
-    if plan.threading is not None:
-        out["threads.svg"] = lambda: drawings.threads_svg(plan.threading).encode()
-    for d, m in zip(plan.designs, plan.motions):
-        out[design_files(d.name)["motion"]] = lambda m=m: write_motion_fold(m).encode()
-    for d, ex in zip(plan.designs, plan.executions):
-        if ex is not None:
-            out[design_files(d.name)["execution"]] = lambda ex=ex: write_motion_fold(
-                ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()}).encode()
-    for d in plan.designs:
-        fn = design_files(d.name)
-        out[fn["stl"]] = lambda d=d: mesh(d, "stl")
-        out[fn["glb"]] = lambda d=d: mesh(d, "glb")
-    if plan.wiring is not None:
-        out["fabrication.dxf"] = lambda: fabrication_dxf(plan).encode()
-        out["fabrication.svg"] = lambda: fabrication_svg(plan).encode()
-        out["bom.csv"] = lambda: bom_csv(plan).encode()
-    return out
+    return plan.file_builders()
 
 
 def plan_inputs_bytes(plan) -> bytes:

@@ -193,19 +193,24 @@ def actuators_svg(group_plan, unit: float | None = None) -> str:
     return cv.svg("edge actuators")
 
 
-def plan_drawings(plan, file_stem: Callable[[str], str]) -> dict[str, str]:
-    """Every drawing of a :class:`planner.pipeline.Plan` by file name; ``file_stem`` makes a
-    design name safe as a file name (the plan's own naming, passed in so that this module does
-    not import the pipeline)."""
-    out = {}
+def drawing_builders(plan, file_stem: Callable[[str], str]) -> dict[str, Callable[[], str]]:
+    """Every drawing of a :class:`planner.pipeline.Plan` by file name, as a function that draws
+    it; ``file_stem`` makes a design name safe as a file name (the plan's own naming, passed in so
+    that this module does not import the pipeline)."""
+    out: dict[str, Callable[[], str]] = {}
     for d in plan.designs:
-        out[f"crease-{file_stem(d.name)}.svg"] = crease_pattern_svg(d)
+        out[f"crease-{file_stem(d.name)}.svg"] = lambda d=d: crease_pattern_svg(d)
     names = [d.name for d in plan.designs]
-    out["groups.svg"] = groups_svg(plan.group_plan, names=names)
-    out["actuators.svg"] = actuators_svg(plan.group_plan)
+    out["groups.svg"] = lambda: groups_svg(plan.group_plan, names=names)
+    out["actuators.svg"] = lambda: actuators_svg(plan.group_plan)
     if plan.threading is not None:
-        out["threads.svg"] = threads_svg(plan.threading)
+        out["threads.svg"] = lambda: threads_svg(plan.threading)
     return out
+
+
+def plan_drawings(plan, file_stem: Callable[[str], str]) -> dict[str, str]:
+    """Every drawing of a plan by file name (:func:`drawing_builders`, drawn)."""
+    return {name: draw() for name, draw in drawing_builders(plan, file_stem).items()}
 
 
 def threads_svg(th, scale: float | None = None) -> str:

@@ -301,10 +301,16 @@ def bom_csv(p, unit_mm: float = UNIT_MM) -> str:
     return buf.getvalue()
 
 
+def fabrication_builders(p) -> dict:
+    """``fabrication.dxf``, ``fabrication.svg`` and ``bom.csv`` of a wired plan, each as a
+    function that writes it (bytes)."""
+    return {
+        "fabrication.dxf": lambda: fabrication_dxf(p).encode(),
+        "fabrication.svg": lambda: fabrication_svg(p).encode(),
+        "bom.csv": lambda: bom_csv(p).encode(),
+    }
+
+
 def fabrication_files(p) -> dict[str, bytes]:
     """``fabrication.dxf``, ``fabrication.svg`` and ``bom.csv`` of a wired plan."""
-    return {
-        "fabrication.dxf": fabrication_dxf(p).encode(),
-        "fabrication.svg": fabrication_svg(p).encode(),
-        "bom.csv": bom_csv(p).encode(),
-    }
+    return {name: write() for name, write in fabrication_builders(p).items()}

@@ -25,7 +25,7 @@ from .design import Design
 from .discrete import DEFAULT_EPSILON, PhasePlan, phase_plan
 from .errors import DesignError, PlanningError
 from .execution import Execution, commands_of
-from .fabrication import fabrication_files
+from .fabrication import fabrication_builders
 from .folded_state import folded_state
 from .formats.fold import write_motion_fold
 from .formats.names import design_files, file_stem
@@ -86,32 +86,41 @@ class Plan:
         """Every design's simulated execution reaches it (True when execution was not simulated)."""
         return all(ex is None or ex.reached for ex in self.executions)
 
-    def files(self) -> dict[str, bytes]:
-        """Every output file by name: plan.json, phases.csv, SVG drawings, each design's motion
-        as a FOLD animation and its folded shape as STL and GLB (docs/design.md §4)."""
-        from .formats.mesh import glb_bytes, stl_bytes  # trimesh: ~200 ms, only when files are written
-
-        out: dict[str, bytes] = {
-            "plan.json": (json.dumps(self.plan_json, indent=1) + "\n").encode(),
-            "phases.csv": phases_csv(self).encode(),
+    def file_builders(self) -> dict[str, Callable[[], bytes]]:
+        """Every output file by name, as a function that writes it: plan.json, phases.csv, the
+        SVG drawings, each design's motion and simulated execution as FOLD animations and its
+        folded shape as STL and GLB, and for a wired plan the fabrication drawings and bill of
+        materials (docs/design.md §4). The web app builds heavy files only when downloaded."""
+        out: dict[str, Callable[[], bytes]] = {
+            "plan.json": lambda: (json.dumps(self.plan_json, indent=1) + "\n").encode(),
+            "phases.csv": lambda: phases_csv(self).encode(),
         }
-        for name, svg in drawings.plan_drawings(self, file_stem).items():
-            out[name] = svg.encode()
+        for name, draw in drawings.drawing_builders(self, file_stem).items():
+            out[name] = lambda draw=draw: draw().encode()
         for d, m in zip(self.designs, self.motions):
-            out[design_files(d.name)["motion"]] = write_motion_fold(m).encode()
+            out[design_files(d.name)["motion"]] = lambda m=m: write_motion_fold(m).encode()
         for d, ex in zip(self.designs, self.executions):
             if ex is not None:
-                out[design_files(d.name)["execution"]] = write_motion_fold(
+                out[design_files(d.name)["execution"]] = lambda ex=ex: write_motion_fold(
                     ex.as_motion(), {"selffold:phase": ex.phase_of_frame.tolist()}
                 ).encode()
         for d in self.designs:
             names = design_files(d.name)
-            state = folded_state(d)
-            out[names["stl"]] = stl_bytes(state)
-            out[names["glb"]] = glb_bytes(state)
+            out[names["stl"]] = lambda d=d: _mesh_bytes(d, "stl")
+            out[names["glb"]] = lambda d=d: _mesh_bytes(d, "glb")
         if self.wiring is not None:  # fabrication drawings and bill of materials (docs/design.md §3.11)
-            out.update(fabrication_files(self))
+            out.update(fabrication_builders(self))
         return out
+
+    def files(self) -> dict[str, bytes]:
+        """Every output file by name (:meth:`file_builders`, written)."""
+        return {name: write() for name, write in self.file_builders().items()}
+
+
+def _mesh_bytes(design: Design, kind: str) -> bytes:
+    from .formats.mesh import glb_bytes, stl_bytes  # trimesh: ~200 ms, only when meshes are written
+
+    return (stl_bytes if kind == "stl" else glb_bytes)(folded_state(design))
 
 
 def execution_file(name: str) -> str:
