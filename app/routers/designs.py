@@ -60,26 +60,37 @@ def design_out(rec, include_design: bool = False, motion=None) -> dict:
     return out
 
 
-@router.post("", status_code=201, response_model=models.DesignDetail,
-             responses={400: ERRORS[400], 413: ERRORS[413]})
-async def upload_design(store: StoreDep, uploads: Annotated[UploadChecker, Depends(get_uploads)],
-                        file: UploadFile = File(..., description="a design: JSON, FOLD or SVG")):
-    name = upload_name(file.filename)
+async def _read_upload(file: UploadFile, name: str) -> bytes:
+    """The uploaded bytes, or a 413 over the size limit / a 400 for an empty file."""
     cap = limits.MAX_UPLOAD_BYTES
     data = await file.read(cap + 1)
     if len(data) > cap:
         raise HTTPException(413, f"{name}: upload is larger than the limit of {cap} bytes")
     if not data.strip():
         raise HTTPException(400, f"{name}: the file is empty")
+    return data
+
+
+async def _checked_in_worker(name: str, what: str, check):
+    """``await check(seconds)`` in the upload workers, its time limit and a crashed worker as 422s."""
     seconds = limits.MAX_UPLOAD_SECONDS
     try:
-        checked = await uploads.check(data, name, seconds)
+        return await check(seconds)
     except TimeoutError:
-        raise HTTPException(422, f"{name}: reading and checking the design took longer than the limit of "
+        raise HTTPException(422, f"{name}: reading and checking the {what} took longer than the limit of "
                                  f"{seconds:g} s") from None
     except BrokenProcessPool:
-        raise HTTPException(422, f"{name}: reading the design stopped its worker process (too large to "
+        raise HTTPException(422, f"{name}: reading the {what} stopped its worker process (too large to "
                                  "read?); nothing was stored") from None
+
+
+@router.post("", status_code=201, response_model=models.DesignDetail,
+             responses={400: ERRORS[400], 413: ERRORS[413]})
+async def upload_design(store: StoreDep, uploads: Annotated[UploadChecker, Depends(get_uploads)],
+                        file: UploadFile = File(..., description="a design: JSON, FOLD or SVG")):
+    name = upload_name(file.filename)
+    data = await _read_upload(file, name)
+    checked = await _checked_in_worker(name, "design", lambda seconds: uploads.check(data, name, seconds))
     rec = await anyio.to_thread.run_sync(store.add_design, checked.name, name, checked.nx, checked.ny, data,
                                          checked.canonical, checked.validation)
     return design_out(rec, include_design=True)
@@ -125,21 +136,10 @@ async def upload_motion(rec: DesignDep, store: StoreDep, uploads: Annotated[Uplo
     crossing tiles) in a worker process; a refused motion is a 4xx naming the frame and the
     vertex or tiles, and nothing is stored. Plans of this design then use it instead of planning."""
     name = upload_name(file.filename, "the motion", "motion.fold or motion.csv")
-    cap = limits.MAX_UPLOAD_BYTES
-    data = await file.read(cap + 1)
-    if len(data) > cap:
-        raise HTTPException(413, f"{name}: upload is larger than the limit of {cap} bytes")
-    if not data.strip():
-        raise HTTPException(400, f"{name}: the file is empty")
-    seconds = limits.MAX_UPLOAD_SECONDS
-    try:
-        checked = await uploads.run(check_motion_upload, data, name, rec.design_json, rec.name, seconds=seconds)
-    except TimeoutError:
-        raise HTTPException(422, f"{name}: reading and checking the motion took longer than the limit of "
-                                 f"{seconds:g} s") from None
-    except BrokenProcessPool:
-        raise HTTPException(422, f"{name}: reading the motion stopped its worker process (too large to "
-                                 "read?); nothing was stored") from None
+    data = await _read_upload(file, name)
+    checked = await _checked_in_worker(
+        name, "motion",
+        lambda seconds: uploads.run(check_motion_upload, data, name, rec.design_json, rec.name, seconds=seconds))
     m = await anyio.to_thread.run_sync(store.set_motion, rec.id, name, data, checked.motion, checked.info)
     if m is None:
         raise HTTPException(404, f"design {rec.id!r} was deleted while its motion was checked")
