@@ -82,29 +82,10 @@ def _sweep(lo: np.ndarray, hi: np.ndarray, group: np.ndarray | None = None):
     Sweep and prune along the axis of largest spread; groups (e.g. samples of a motion) are
     laid side by side on that axis, so one sort serves them all.
     """
-    empty = (np.zeros(0, dtype=np.int64),) * 2
-    if len(lo) < 2:
-        return empty
-    ax = int(np.argmax(hi.max(axis=0) - lo.min(axis=0)))
-    rest = [k for k in range(3) if k != ax]
-    x0, x1 = lo[:, ax], hi[:, ax]
-    if group is not None:
-        shift = group * (float(x1.max() - x0.min()) + 1.0)
-        x0, x1 = x0 + shift, x1 + shift
-    order = np.argsort(x0, kind="stable")
-    xs = x0[order]
-    end = np.searchsorted(xs, x1[order], side="right")
-    start = np.arange(len(order)) + 1
-    count = np.maximum(end - start, 0)
-    total = int(count.sum())
-    if total == 0:
-        return empty
-    a = np.repeat(np.arange(len(order)), count)
-    b = np.arange(total) - np.repeat(np.cumsum(count) - count - start, count)
-    i, j = order[a], order[b]
-    r0, r1 = rest
-    keep = (lo[i, r0] <= hi[j, r0]) & (lo[j, r0] <= hi[i, r0]) & (lo[i, r1] <= hi[j, r1]) & (lo[j, r1] <= hi[i, r1])
-    return i[keep], j[keep]
+    parts = list(_sweep_batches(lo, hi, group, max_pairs=2**62))  # one batch: every candidate
+    if not parts:
+        return (np.zeros(0, dtype=np.int64),) * 2
+    return parts[0] if len(parts) == 1 else tuple(np.concatenate(x) for x in zip(*parts))
 
 
 def _shared_vertices(sheet: Sheet, pairs: np.ndarray) -> np.ndarray:
