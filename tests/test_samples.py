@@ -228,15 +228,10 @@ def test_boat_is_a_hull_that_floats():
     assert np.allclose(np.ptp(st.vertices_coords, axis=0), [6, 2, 1])
 
 
-def _legs(state, z_below):
-    """Tiles reaching below ``z_below``, grouped into legs: connected through shared edges
-    (sheet adjacency), found by a plain flood fill over the tiles' corners."""
-    s = state.design.sheet
-    F = state.faces_coords
-    low = np.flatnonzero(F[..., 2].min(axis=1) < z_below)
-    key = {f: set(s.faces_vertices[f].tolist()) for f in low}
-    legs, seen = [], set()
-    for f in low:
+def _flood(items, linked) -> list[np.ndarray]:
+    """Connected groups of ``items`` under the relation ``linked(g, h)``: a plain flood fill."""
+    groups, seen = [], set()
+    for f in items:
         if f in seen:
             continue
         group, todo = [], [f]
@@ -244,12 +239,22 @@ def _legs(state, z_below):
         while todo:
             g = todo.pop()
             group.append(g)
-            for h in low:  # neighbours share two sheet vertices (a hinge)
-                if h not in seen and len(key[g] & key[h]) == 2:
+            for h in items:
+                if h not in seen and linked(g, h):
                     seen.add(h)
                     todo.append(h)
-        legs.append(np.array(sorted(group)))
-    return legs
+        groups.append(np.array(sorted(group)))
+    return groups
+
+
+def _legs(state, z_below):
+    """Tiles reaching below ``z_below``, grouped into legs: connected through shared edges
+    (sheet adjacency), found by a plain flood fill over the tiles' corners."""
+    s = state.design.sheet
+    F = state.faces_coords
+    low = np.flatnonzero(F[..., 2].min(axis=1) < z_below)
+    key = {f: set(s.faces_vertices[f].tolist()) for f in low}
+    return _flood(low, lambda g, h: len(key[g] & key[h]) == 2)  # neighbours share a hinge
 
 
 def _hanging_parts(state, z_below):
@@ -258,21 +263,7 @@ def _hanging_parts(state, z_below):
     F = state.faces_coords
     low = np.flatnonzero(F[..., 2].min(axis=1) < z_below)
     keys = {f: {tuple(p) for p in np.round(F[f], 6).tolist() if p[2] < z_below} for f in low}
-    parts, seen = [], set()
-    for f in low:
-        if f in seen:
-            continue
-        group, todo = [], [f]
-        seen.add(f)
-        while todo:
-            g = todo.pop()
-            group.append(g)
-            for h in low:
-                if h not in seen and keys[g] & keys[h]:
-                    seen.add(h)
-                    todo.append(h)
-        parts.append(np.array(sorted(group)))
-    return parts
+    return _flood(low, lambda g, h: bool(keys[g] & keys[h]))
 
 
 def _feet(state):
