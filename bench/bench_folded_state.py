@@ -15,7 +15,6 @@ from __future__ import annotations
 import os
 import statistics
 import time
-import tracemalloc
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
@@ -25,6 +24,8 @@ from planner.design import Crease, Design  # noqa: E402
 from planner.folded_state import folded_state, folded_state_reference  # noqa: E402
 from planner.kinematics import _facet_walk, facet_walk  # noqa: E402
 from planner.sheet import sheet_for  # noqa: E402
+
+from measure import peak_mib  # noqa: E402
 
 
 def pleated(n: int) -> Design:
@@ -57,15 +58,6 @@ def _cold(d: Design):
     return folded_state(d)
 
 
-def _peak_mib(fn) -> float:
-    tracemalloc.start()
-    try:
-        fn()
-        return tracemalloc.get_traced_memory()[1] / 2**20
-    finally:
-        tracemalloc.stop()
-
-
 ROWS = [("pleat", pleated, n) for n in (16, 64, 108, 128, 256)] + [("full", fully_creased, n) for n in (108, 128, 256)]
 
 
@@ -92,7 +84,7 @@ def main(rows=ROWS, repeats=15):
             t = time.perf_counter()
             folded_state_reference(d)
             ref.append(time.perf_counter() - t)
-        peak, cold_peak = _peak_mib(lambda: folded_state(d).faces_coords), _peak_mib(lambda: _cold(d).faces_coords)
+        peak, cold_peak = peak_mib(lambda: folded_state(d).faces_coords), peak_mib(lambda: _cold(d).faces_coords)
         facets = facet_walk(d.sheet, d.fold_angles != 0, d.root_tile).num
         med = statistics.median(times)
         target = 0.010 * len(d.sheet.hinges) / 34_776

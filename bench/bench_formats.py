@@ -15,9 +15,6 @@ scaled linearly in hinges.
 
 from __future__ import annotations
 
-import statistics
-import time
-import tracemalloc
 from pathlib import Path
 
 import numpy as np
@@ -28,16 +25,9 @@ from planner.formats import read_design_json, read_fold, read_svg, write_design_
 from planner.formats.mesh import glb_bytes, stl_bytes
 from planner.sheet import sheet_for
 
+from measure import median_time, peak_mib
+
 EXTERNAL = Path(__file__).resolve().parent.parent / "tests" / "data" / "external"
-
-
-def median_time(fn, runs: int = 5) -> float:
-    times = []
-    for _ in range(runs):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times)
 
 
 def random_design(n: int, seed: int = 0) -> Design:
@@ -47,15 +37,6 @@ def random_design(n: int, seed: int = 0) -> Design:
     h = rng.choice(s.hinges, len(s.hinges) // 3, replace=False)
     a[h] = rng.choice([-180.0, -90.0, 90.0, 180.0], len(h))
     return Design(f"random{n}", s, a)
-
-
-def peak_mib(fn) -> float:
-    tracemalloc.start()
-    try:
-        fn()
-        return tracemalloc.get_traced_memory()[1] / 2**20
-    finally:
-        tracemalloc.stop()
 
 
 def main() -> None:
