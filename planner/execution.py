@@ -36,7 +36,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from .collision import describe_penetration, motion_penetration
-from .continuous import _System, closure_error_batch, log_vee, sheet_linkage
+from .continuous import _Flow, _System, closure_error_batch, sheet_linkage
 from .design import Design
 from .errors import DesignError
 from .motion import Motion
@@ -205,44 +205,27 @@ def commands_from_json(design: Design, phases_json: Sequence[dict], where: str =
 
 # ----------------------------------------------------------------------------------------------
 class _Kinematics:
-    """Closure rows of the plan's hinges and the Newton corrector on a chosen free set."""
+    """Closure rows of the plan's hinges: the continuous planner's Newton corrector
+    (:meth:`planner.continuous._Flow.correct`) and the projection of an energy gradient."""
 
     def __init__(self, design: Design, hinges: np.ndarray, tol: float):
-        self.linkage = sheet_linkage(design.sheet)
-        self.system = _System(self.linkage, hinges)
+        linkage = sheet_linkage(design.sheet)
+        self.flow = _Flow(linkage, hinges, np.ones(linkage.num_edges), math.radians(MAX_STEP_DEG), tol=tol)
+        self.system = self.flow.system
         self.tol = tol
 
-    def residual(self, rho: np.ndarray) -> float:
-        F, _ = self.system.terms(rho)
-        return float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
+    def correct(self, rho: np.ndarray, free: np.ndarray):
+        """Newton on the full residual over ``free``; None when it does not converge."""
+        return self.flow.correct(rho, free)
 
-    def col_of(self, free: np.ndarray) -> np.ndarray:
-        c = np.full(self.linkage.num_edges, -1)
-        c[free] = np.arange(len(free))
-        return c
-
-    def correct(self, rho: np.ndarray, free: np.ndarray, max_newton: int = 12):
-        rho = rho.copy()
-        col = self.col_of(free)
-        last = np.inf
-        for _ in range(max_newton):
-            F, W = self.system.terms(rho)
-            err = float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0))
-            if err <= self.tol:
-                return rho
-            if len(free) == 0 or err > 0.5 or (err > 0.9 * last and err > 1e3 * self.tol):
-                return None
-            last = err
-            C = self.system.matrix(W, col, len(free))
-            rho[free] -= _System.min_norm(C, log_vee(F).ravel())
-        return rho if self.residual(rho) <= self.tol else None
+    def _matrix(self, rho: np.ndarray, free: np.ndarray):
+        _, Wk, _ = self.system.kernel(rho)
+        return self.system.build(Wk, self.system.plan(free))
 
     def projected(self, rho: np.ndarray, free: np.ndarray, g: np.ndarray):
-        """``−(I − C⁺C) g`` over ``free`` and the per-vertex multiplier sizes of ``g``'s blocked part."""
-        _, W = self.system.terms(rho)
-        C = self.system.matrix(W, self.col_of(free), len(free))
-        blocked = _System.min_norm(C, C @ g)
-        return -(g - blocked), C
+        """``−(I − C⁺C) g`` over ``free``, and the constraint matrix C."""
+        C = self._matrix(rho, free)
+        return -(g - _System.min_norm(C, C @ g)), C
 
     def straight_line(self, rho, free, d, to_target, max_step):
         """Samples of the straight path to the targets, when the flow is one.
@@ -270,8 +253,7 @@ class _Kinematics:
         """Vertices whose closure holds the gradient back most (largest Lagrange multipliers)."""
         if len(free) == 0:
             return ()
-        _, W = self.system.terms(rho)
-        C = self.system.matrix(W, self.col_of(free), len(free))
+        C = self._matrix(rho, free)
         Cg = C @ g
         A = C @ C.T
         A = A.toarray() if hasattr(A, "toarray") else A
