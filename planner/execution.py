@@ -38,7 +38,6 @@ from threadpoolctl import threadpool_limits
 from .collision import describe_penetration, motion_penetration
 from .continuous import _Flow, _System, closure_error_batch, sheet_linkage
 from .design import Design
-from .errors import DesignError
 from .motion import Motion
 
 #: A commanded hinge within this of where its actuator stops has reached (degrees).
@@ -164,43 +163,6 @@ class Execution:
 def commands_of(phase_plan) -> list[PhaseCommand]:
     """The commands of a :class:`planner.discrete.PhasePlan` (one per phase)."""
     return [PhaseCommand(np.asarray(ph.edges, np.int64), np.asarray(ph.angles, float)) for ph in phase_plan.phases]
-
-
-def commands_from_json(design: Design, phases_json: Sequence[dict], where: str = "plan") -> list[PhaseCommand]:
-    """Phase commands from plan.json's ``designs[i].phases`` (hinges by name, angles in degrees).
-
-    Raises :class:`DesignError` naming the phase and fold for a hinge off the sheet, a boundary
-    edge, or an angle out of [−180, 180].
-    """
-    sheet = design.sheet
-    out = []
-    for p, ph in enumerate(phases_json):
-        folds = ph.get("folds") if isinstance(ph, dict) else None
-        if not isinstance(folds, list):
-            raise DesignError("a phase must have a list of folds", f"{where}: phase {p}")
-        edges, angles = [], []
-        for k, f in enumerate(folds):
-            loc = f"{where}: phase {p} fold {k}"
-            try:
-                (a, b), (c, d) = f["hinge"]
-                p_, q_ = (int(a), int(b)), (int(c), int(d))
-            except (KeyError, TypeError, ValueError):
-                raise DesignError(f"fold {f!r} has no hinge [[i0, j0], [i1, j1]]", loc) from None
-            e = sheet.edge_at(p_, q_)
-            if e < 0 or not sheet.edges_is_hinge[e]:
-                raise DesignError(f"hinge {f['hinge']} is not a hinge of the {sheet.nx}×{sheet.ny} sheet", loc)
-            try:
-                ang = float(f["angle"])
-            except (KeyError, TypeError, ValueError):
-                raise DesignError(f"angle {f.get('angle')!r} is not a number", loc) from None
-            if not (math.isfinite(ang) and -180.0 <= ang <= 180.0):
-                raise DesignError(f"angle {ang:g} is outside [-180, 180]", loc)
-            edges.append(e)
-            angles.append(ang)
-        e = np.asarray(edges, np.int64)
-        order = np.argsort(e, kind="stable")
-        out.append(PhaseCommand(e[order], np.asarray(angles, float)[order]))
-    return out
 
 
 # ----------------------------------------------------------------------------------------------

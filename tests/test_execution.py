@@ -244,7 +244,7 @@ def test_cli_simulate_not_json(tmp_path, capsys):
     assert "not a JSON plan" in capsys.readouterr().err
 
 
-def test_commands_from_json_names_the_place():
+def test_plan_reader_names_the_place():
     doc = plan([load_design("tray")], objective="none", simulate=False).plan_json
     doc = json.loads(json.dumps(doc))
     doc["designs"][0]["phases"][0]["folds"][3]["angle"] = "ninety"

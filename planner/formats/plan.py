@@ -14,13 +14,14 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 from typing import Sequence
 
 import numpy as np
 
 from ..design import Design, snap_to_actuator_angle, tile_at
 from ..errors import DesignError
-from ..execution import PhaseCommand, commands_from_json
+from ..execution import PhaseCommand
 from ..sheet import Sheet, sheet_for
 from .names import design_files
 
@@ -134,6 +135,43 @@ def phases_csv(p) -> str:
                 for e, a in by_id[gid].folds:
                     w.writerow([pp.design.name, i, gid, s.edge_label(e, prefix=""), _num(a)])
     return buf.getvalue()
+
+
+def commands_from_json(design: Design, phases_json: Sequence[dict], where: str = "plan") -> list[PhaseCommand]:
+    """Phase commands from plan.json's ``designs[i].phases`` (hinges by name, angles in degrees).
+
+    Raises :class:`DesignError` naming the phase and fold for a hinge off the sheet, a boundary
+    edge, or an angle out of [−180, 180].
+    """
+    sheet = design.sheet
+    out = []
+    for p, ph in enumerate(phases_json):
+        folds = ph.get("folds") if isinstance(ph, dict) else None
+        if not isinstance(folds, list):
+            raise DesignError("a phase must have a list of folds", f"{where}: phase {p}")
+        edges, angles = [], []
+        for k, f in enumerate(folds):
+            loc = f"{where}: phase {p} fold {k}"
+            try:
+                (a, b), (c, d) = f["hinge"]
+                p_, q_ = (int(a), int(b)), (int(c), int(d))
+            except (KeyError, TypeError, ValueError):
+                raise DesignError(f"fold {f!r} has no hinge [[i0, j0], [i1, j1]]", loc) from None
+            e = sheet.edge_at(p_, q_)
+            if e < 0 or not sheet.edges_is_hinge[e]:
+                raise DesignError(f"hinge {f['hinge']} is not a hinge of the {sheet.nx}×{sheet.ny} sheet", loc)
+            try:
+                ang = float(f["angle"])
+            except (KeyError, TypeError, ValueError):
+                raise DesignError(f"angle {f.get('angle')!r} is not a number", loc) from None
+            if not (math.isfinite(ang) and -180.0 <= ang <= 180.0):
+                raise DesignError(f"angle {ang:g} is outside [-180, 180]", loc)
+            edges.append(e)
+            angles.append(ang)
+        e = np.asarray(edges, np.int64)
+        order = np.argsort(e, kind="stable")
+        out.append(PhaseCommand(e[order], np.asarray(angles, float)[order]))
+    return out
 
 
 def read_plan(doc, where: str = "plan.json") -> list[tuple[Design, list[PhaseCommand]]]:
