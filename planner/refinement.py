@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .collision import faces_coords
+from .continuous import folded_line_groups
 from .design import snap_to_actuator_angle
 from .discrete import Phase, PhasePlan
 from .execution import Execution, commands_of, simulate_execution
@@ -122,30 +122,14 @@ def _prefix(ex: Execution, k: int) -> Execution | None:
 
 # ----------------------------------------------------------------------------------------------
 def folded_lines(design, before_deg: np.ndarray, edges: np.ndarray) -> list[np.ndarray]:
-    """``edges`` grouped by the straight line of the folded sheet (at ``before_deg``) they lie on.
+    """``edges`` grouped by the straight line of the folded sheet (at ``before_deg``) they lie on
+    (:func:`planner.continuous.folded_line_groups`), in order of their first edge.
 
     In a flat stack made by ±180° folds, the hinges of every layer along one line of the stack
-    form one group. Groups are in order of their first edge.
+    form one group.
     """
-    F = faces_coords(design, before_deg)
-    sheet = design.sheet
-    fv, ef, ev = sheet.faces_vertices, sheet.edges_faces, sheet.edges_vertices
-    f = ef[edges, 0]
-    ka = np.argmax(fv[f] == ev[edges, 0][:, None], axis=1)
-    kb = np.argmax(fv[f] == ev[edges, 1][:, None], axis=1)
-    a, b = F[f, ka], F[f, kb]
-    u = b - a
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    lead = np.take_along_axis(u, np.argmax(np.abs(u), axis=1)[:, None], axis=1)
-    u *= np.sign(lead)
-    off = a - (a * u).sum(axis=1, keepdims=True) * u
-    scale = max(sheet.nx, sheet.ny)
-    key = np.round(np.concatenate([u, off / scale], axis=1) * 1e5).astype(np.int64)
-    _, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = inv.ravel()
-    groups = [edges[inv == g] for g in range(inv.max() + 1)] if len(edges) else []
-    groups.sort(key=lambda g: int(g[0]))
-    return groups
+    groups = folded_line_groups(design, np.deg2rad(before_deg), np.asarray(edges, np.int64))
+    return sorted((np.sort(g) for g in groups), key=lambda g: int(g[0]))
 
 
 def _folds_alone(design, before_rad: np.ndarray, edges: np.ndarray, signs: np.ndarray) -> bool:
