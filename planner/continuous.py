@@ -1208,6 +1208,21 @@ def continuous_plan(
     reached, and suggesting a user-supplied motion.
     Cost: O(steps × (vertices + solve)); a 1.5° cap gives ~120 steps per flat fold.
     """
+    s = design.coarsening() if weights is None else 1
+    if s > 1:
+        # the same mechanism on the coarsest grid its creases lie on (docs/design.md §1, §3.2)
+        try:
+            coarse = continuous_plan(
+                design.coarsened(s), progress=progress, max_step_deg=max_step_deg, max_steps=max_steps,
+                lookahead_steps=lookahead_steps, check_penetration=check_penetration, segments=segments,
+                time_limit=time_limit, unfold_time_limit=unfold_time_limit, release=release, rigid=rigid,
+                fallback=fallback, seed=seed,
+            )
+        except PlanningError:
+            pass  # plan the design itself, so that the error names its own hinges
+        else:
+            fine = coarse.refined(s)
+            return Motion(design, fine.times, fine.fold_angles, fine.closure, dict(coarse.info, coarsened=s))
     args = (
         design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
         time_limit, unfold_time_limit, release, rigid, fallback, seed,

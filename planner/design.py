@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Iterable, Sequence
 
 import numpy as np
@@ -140,8 +141,68 @@ class Design:
         root = None if self.root is None else refined_tile(self.sheet, self.root, s)
         return Design(self.name, fine, a, self.description, root)
 
+    def coarsening(self) -> int:
+        """The largest ``s`` for which this design is a design of the ``s``-times coarser grid
+        refined by ``s`` (every crease runs along a coarse hinge, all ``s`` fine hinges of a
+        coarse hinge fold alike), else 1.
+
+        Such a design is the same mechanism as its :meth:`coarsened` form: uncreased hinges stay
+        flat, so the fine tiles of one coarse tile move as one rigid piece, and a motion, an
+        execution or a penetration check of the coarse design, refined by ``s``, is one of this
+        design (docs/design.md §1). Cost: O(hinges) per divisor of gcd(nx, ny).
+        """
+        g = math.gcd(self.sheet.nx, self.sheet.ny)
+        if g == 1 or not len(self.creases):
+            return 1
+        a = self.fold_angles
+        creased = int(np.count_nonzero(a))
+        for s in sorted((d for d in range(2, g + 1) if g % d == 0), reverse=True):
+            vals = a[coarse_edges(self.sheet, s)]
+            if np.count_nonzero(vals) == creased and (vals == vals[:, :1]).all():
+                return s
+        return 1
+
+    def coarsened(self, s: int) -> "Design":
+        """This design on the ``s``-times coarser grid (``s`` from :meth:`coarsening`); the root is
+        the coarse tile that holds this design's root tile."""
+        if s == 1:
+            return self
+        nx, ny = self.sheet.nx // s, self.sheet.ny // s
+        if nx * s != self.sheet.nx or ny * s != self.sheet.ny:
+            raise ValueError(f"a {self.sheet.nx}×{self.sheet.ny} sheet is not refined by {s}")
+        coarse = sheet_for(nx, ny)
+        vals = self.fold_angles[coarse_edges(self.sheet, s)]
+        if np.count_nonzero(vals) != len(self.creases) or not (vals == vals[:, :1]).all():
+            raise ValueError(f"{self.name!r} is not a design of the {nx}×{ny} grid refined by {s}")
+        root = None
+        if self.root is not None:
+            centre = self.sheet.vertices_coords[self.sheet.faces_vertices[self.root]].mean(axis=0)
+            root = tile_containing(coarse, centre / s)
+        return Design(self.name, coarse, vals[:, 0].copy(), self.description, root)
+
     def with_angles(self, fold_angles: np.ndarray) -> "Design":
         return Design(self.name, self.sheet, fold_angles, self.description, self.root)
+
+
+def coarse_edges(fine: Sheet, s: int) -> np.ndarray:
+    """(E_coarse, s): the hinges of ``fine`` that make up each edge of the ``s``-times coarser
+    sheet (:meth:`Sheet.refinement_edges` of that sheet), cached per grid."""
+    return _coarse_edges(fine.nx, fine.ny, int(s))
+
+
+@lru_cache(maxsize=16)
+def _coarse_edges(nx: int, ny: int, s: int) -> np.ndarray:
+    out = sheet_for(nx // s, ny // s).refinement_edges(s)
+    out.setflags(write=False)
+    return out
+
+
+def fine_to_coarse(fine: Sheet, s: int) -> np.ndarray:
+    """(E_fine,): the coarse edge each hinge of ``fine`` lies on, −1 for hinges inside coarse tiles."""
+    idx = coarse_edges(fine, s)
+    out = np.full(fine.num_edges, -1, np.int64)
+    out[idx] = np.arange(len(idx))[:, None]
+    return out
 
 
 def tile_name(sheet: Sheet, f: int) -> list[list[int]]:

@@ -37,7 +37,7 @@ from threadpoolctl import threadpool_limits
 
 from .collision import describe_penetration, motion_penetration
 from .continuous import _Flow, _System, closure_error_batch, sheet_linkage
-from .design import Design
+from .design import Design, coarse_edges, fine_to_coarse
 from .motion import Motion
 
 #: A commanded hinge within this of where its actuator stops has reached (degrees).
@@ -270,7 +270,50 @@ def simulate_execution(design: Design, commands: Sequence[PhaseCommand], **optio
     """
     # multithreaded BLAS on these small dense systems is many times slower on a busy machine
     with threadpool_limits(limits=1, user_api="blas"):
-        return _simulate(design, commands, **options)
+        coarse = _coarse_execution(design, commands, options)
+        return coarse if coarse is not None else _simulate(design, commands, **options)
+
+
+def _coarse_execution(design: Design, commands: Sequence[PhaseCommand], options: dict) -> Execution | None:
+    """The execution simulated on the coarsest grid the design and every command lie on
+    (:meth:`Design.coarsening`), refined back; None when there is no coarser grid, when the run
+    continues a ``prefix`` or a ``start``, when actuators get random errors (``seed``: each fine
+    hinge has its own actuator), or when the coarse run fails (the design's own run then names
+    its own hinges). Uncreased, uncommanded hinges are held flat, so the fine tiles of a coarse
+    tile move as one rigid piece and both runs are the same mechanism."""
+    if any(options.get(k) is not None for k in ("seed", "start", "prefix")):
+        return None
+    s = design.coarsening()
+    if s == 1:
+        return None
+    f2c = fine_to_coarse(design.sheet, s)
+    coarse_cmds = []
+    for cmd in commands:
+        edges, angles = np.asarray(cmd.edges, np.int64), np.asarray(cmd.angles, float)
+        ce = f2c[edges]
+        if (ce < 0).any() or len(np.unique(edges)) != len(edges):
+            return None
+        u, inv, counts = np.unique(ce, return_inverse=True, return_counts=True)
+        lo = np.full(len(u), np.inf)
+        hi = np.full(len(u), -np.inf)
+        np.minimum.at(lo, inv, angles)
+        np.maximum.at(hi, inv, angles)
+        if (counts != s).any() or (lo != hi).any():
+            return None
+        coarse_cmds.append(PhaseCommand(u, lo))
+    ex = _simulate(design.coarsened(s), coarse_cmds, **options)
+    if not ex.reached:
+        return None
+    idx = coarse_edges(design.sheet, s)
+    A = np.zeros((len(ex.fold_angles), design.sheet.num_edges))
+    A[:, idx] = ex.fold_angles[:, :, None]
+    phases = tuple(
+        PhaseExecution(r.phase, np.asarray(cmd.edges, np.int64), np.asarray(cmd.angles, float), r.reached,
+                       r.max_error, r.frames, r.reason, r.status, r.blocking_vertices)
+        for r, cmd in zip(ex.phases, commands)
+    )
+    return Execution(design, A, ex.phase_of_frame, ex.energy, ex.closure, phases, ex.holding, ex.shortfall,
+                     dict(ex.info, coarsened=s))
 
 
 def _simulate(

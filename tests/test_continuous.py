@@ -456,3 +456,15 @@ def test_pieces_equal_scipy_components():
             want = connected_components(adj, directed=False)
             got = _pieces(d, cut)
             assert got[0] == want[0] and np.array_equal(got[1], want[1])
+
+
+def test_a_refined_design_is_planned_on_its_coarse_grid_and_the_motion_holds_on_the_fine_one():
+    from planner.user_motion import validate_motion
+
+    d = load_sample("tray").refined(4)  # 16 × 16, 20 creases of 4 hinges
+    m = continuous_plan(d)
+    assert m.info["coarsened"] == 4 and m.design is d
+    # the project's validator recomputes closure at every fine vertex and checks fine tiles for crossing
+    v = validate_motion(d, m.times, m.fold_angles)
+    assert v.closure.max() <= 1e-9
+    assert np.array_equal(m.fold_angles[-1], d.fold_angles) and not m.fold_angles[0].any()

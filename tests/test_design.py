@@ -141,3 +141,34 @@ def test_tile_names_round_trip_and_bad_roots():
         tile_at(s, [(0, 0), (1, 0), (0, 1)], "here")
     with pytest.raises(DesignError, match="root tile 12 is not a tile of the 3×2 sheet"):
         Design("x", s, np.zeros(s.num_edges), root=12)
+
+
+@pytest.mark.parametrize("name, s", [("tray", 2), ("tray", 3), ("airplane", 4), ("boat", 2)])
+def test_coarsening_finds_the_refinement_and_undoes_it(name, s):
+    d = load_sample(name)
+    fine = d.refined(s)
+    k = fine.coarsening()
+    assert k % s == 0 and d.coarsening() == k // s  # the coarsest grid, not just the one refined from
+    coarse = fine.coarsened(k)
+    assert np.array_equal(coarse.refined(k).fold_angles, fine.fold_angles)
+    # the coarse root holds the fine root: both place the folded sheet the same way, scaled by k
+    a = folded_state(coarse).vertices_coords * k
+    b = folded_state(fine).vertices_coords[fine.sheet.vertex_index(*(coarse.sheet.vertices_coords * k).T)]
+    assert np.abs(a - b).max() < 1e-9
+
+
+def test_coarsening_is_one_when_a_crease_breaks_the_coarse_grid():
+    fine = load_sample("tray").refined(2)
+    assert fine.coarsening() == 2
+    a = np.array(fine.fold_angles)
+    h = int(fine.coarsened(2).refined(2).creases[0])
+    a[h] = -a[h] if a[h] != 0 else 90.0  # one sub-hinge of a coarse hinge folds the other way
+    assert fine.with_angles(a).coarsening() == 1
+    b = np.array(fine.fold_angles)
+    s = fine.sheet
+    inner = next(e for e in s.hinges if b[e] == 0 and not s.edges_is_diagonal[e]
+                 and (s.vertices_coords[s.edges_vertices[e]] % 2 == 1).all(axis=1).any())
+    b[inner] = 90.0  # a hinge off the coarse grid
+    assert fine.with_angles(b).coarsening() == 1
+    with pytest.raises(ValueError):
+        fine.with_angles(b).coarsened(2)

@@ -284,3 +284,26 @@ def test_random_simple_fold_plans_execute(n, seed):
     (ex,) = result.executions
     assert ex.reached, [(r.phase, r.status, r.reason) for r in ex.phases]
     _rules(ex, [PhaseCommand(ph.edges, ph.angles) for ph in result.phases[0].phases])
+
+
+def test_a_refined_design_executes_on_its_coarse_grid_as_it_does_on_its_own():
+    from planner.execution import _simulate
+    from planner.samples import load_sample
+
+    d = load_sample("tray").refined(3)  # 12 × 12
+    commands = commands_of(phase_plan(continuous_plan(d)))
+    ex = simulate_execution(d, commands)
+    assert ex.info["coarsened"] == 3 and ex.reached and ex.design is d
+    own = _simulate(d, commands)  # the same commands on every fine hinge, no coarsening
+    assert own.reached and "coarsened" not in own.info
+    # both flows stop once every hinge is within the reach tolerance; their steps differ (the
+    # fine run's energy counts each coarse hinge 3 times), so the stops agree to that tolerance
+    assert np.abs(ex.fold_angles[-1] - own.fold_angles[-1]).max() < REACH_TOL_DEG
+    for a, b in zip(ex.phases, own.phases):
+        assert np.array_equal(a.commanded, b.commanded) and a.status == b.status
+        assert a.max_error <= REACH_TOL_DEG and b.max_error <= REACH_TOL_DEG
+    # every frame closes on the fine sheet
+    assert ex.closure.max() <= 1e-9
+    assert max(vertex_closure(d.sheet, np.deg2rad(f)).max() for f in ex.fold_angles[:: max(1, len(ex.fold_angles) // 10)]) <= 1e-9
+    # random actuator errors give each fine hinge its own stop: simulated on the fine sheet
+    assert "coarsened" not in simulate_execution(d, commands, shortfall=0.2, seed=1).info
