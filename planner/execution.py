@@ -274,12 +274,23 @@ def simulate_execution(design: Design, commands: Sequence[PhaseCommand], **optio
         return coarse if coarse is not None else _simulate(design, commands, **options)
 
 
-def _coarse_execution(design: Design, commands: Sequence[PhaseCommand], options: dict) -> Execution | None:
+def execution_reaches(design: Design, commands: Sequence[PhaseCommand], **options) -> bool:
+    """``simulate_execution(design, commands, **options).reached``, with failing runs too on the
+    coarsest grid the design lies on (only the outcome is returned, so no hinge needs naming):
+    what the margin's bisection asks many times (docs/design.md §3.9)."""
+    with threadpool_limits(limits=1, user_api="blas"):
+        coarse = _coarse_execution(design, commands, options, failures=True)
+        return (coarse if coarse is not None else _simulate(design, commands, **options)).reached
+
+
+def _coarse_execution(design: Design, commands: Sequence[PhaseCommand], options: dict,
+                      failures: bool = False) -> Execution | None:
     """The execution simulated on the coarsest grid the design and every command lie on
     (:meth:`Design.coarsening`), refined back; None when there is no coarser grid, when the run
     continues a ``prefix`` or a ``start``, when actuators get random errors (``seed``: each fine
     hinge has its own actuator), or when the coarse run fails (the design's own run then names
-    its own hinges). Uncreased, uncommanded hinges are held flat, so the fine tiles of a coarse
+    its own hinges; with ``failures`` a failed coarse run is returned as it is, for callers that
+    only read ``reached``). Uncreased, uncommanded hinges are held flat, so the fine tiles of a coarse
     tile move as one rigid piece and both runs are the same mechanism."""
     if any(options.get(k) is not None for k in ("seed", "start", "prefix")):
         return None
@@ -303,7 +314,7 @@ def _coarse_execution(design: Design, commands: Sequence[PhaseCommand], options:
         coarse_cmds.append(PhaseCommand(u, lo))
     ex = _simulate(design.coarsened(s), coarse_cmds, **options)
     if not ex.reached:
-        return None
+        return ex if failures else None
     idx = coarse_edges(design.sheet, s)
     A = np.zeros((len(ex.fold_angles), design.sheet.num_edges))
     A[:, idx] = ex.fold_angles[:, :, None]

@@ -18,7 +18,7 @@ import time
 from typing import Sequence
 
 from .design import Design
-from .execution import HOLDING, Execution, PhaseCommand, simulate_execution
+from .execution import HOLDING, Execution, PhaseCommand, execution_reaches, simulate_execution
 
 #: Upper end of the margin search (degrees).
 MARGIN_HI = 3.0
@@ -53,7 +53,7 @@ def margin_for(
     simulate_options.pop("seed", None)
 
     def folds(delta: float) -> bool:
-        return _folds(simulate_execution(design, commands, holding=holding, shortfall=delta, **simulate_options))
+        return execution_reaches(design, commands, holding=holding, shortfall=delta, **simulate_options)
 
     if exact is None:
         exact = simulate_execution(design, commands, holding=holding, **simulate_options)

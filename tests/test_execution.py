@@ -307,3 +307,17 @@ def test_a_refined_design_executes_on_its_coarse_grid_as_it_does_on_its_own():
     assert max(vertex_closure(d.sheet, np.deg2rad(f)).max() for f in ex.fold_angles[:: max(1, len(ex.fold_angles) // 10)]) <= 1e-9
     # random actuator errors give each fine hinge its own stop: simulated on the fine sheet
     assert "coarsened" not in simulate_execution(d, commands, shortfall=0.2, seed=1).info
+
+
+def test_execution_reaches_gives_the_outcome_of_the_fine_run_for_failures_too():
+    from planner.execution import _simulate, execution_reaches
+    from planner.samples import load_sample
+
+    d = load_sample("tray").refined(2)
+    commands = commands_of(phase_plan(continuous_plan(d)))
+    for shortfall in (0.0, 0.3):  # 0.3° short locks the tray's corners at 135° (README: margin 0°)
+        own = _simulate(d, commands, shortfall=shortfall).reached
+        assert execution_reaches(d, commands, shortfall=shortfall) is own
+        assert own is (shortfall == 0.0)
+    # a failed run is still reported on the design's own grid, with its own hinge names
+    assert "coarsened" not in simulate_execution(d, commands, shortfall=0.3).info
