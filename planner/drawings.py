@@ -16,6 +16,13 @@ Colours come from :mod:`planner.colours`.
 The sheet's y axis points up (lattice j), SVG's down, so y is flipped. Every element carries a
 ``class`` naming what it is (``crease mountain``, ``group g3``, ``actuator bidirectional``…) so
 the drawings can be styled and tested.
+
+Size: the unused grid is one ``<path class="grid">`` whose subpaths are the grid's maximal
+straight lines (rows, columns and diagonals), not one element per hinge, so a drawing grows with
+the sheet's side, not its area. On sheets of more than 16 × 16 squares (:data:`PER_HINGE_SQUARES`)
+the creases (and the folds of each group) are drawn as maximal straight runs of equal angle, one
+``<line>`` with its ``<title>`` per run; smaller sheets keep one line per hinge. Actuator bars stay
+one per actuator (physical parts), grouped by kind under a ``<g>`` that carries their stroke.
 """
 
 from __future__ import annotations
@@ -28,6 +35,7 @@ import numpy as np
 
 from .colours import BIDIRECTIONAL, BOUNDARY, GRID, MOUNTAIN, VALLEY, group_colours
 from .design import Design
+from .segments import lattice_runs
 from .sheet import Sheet, hinge_text
 
 __all__ = [
@@ -39,6 +47,39 @@ __all__ = [
     "threading_conflict_svg",
     "threads_svg",
 ]
+
+
+#: Sheets of more than this many squares draw creases and group folds as maximal straight runs
+#: (one line per run) instead of one line per hinge.
+PER_HINGE_SQUARES = 16 * 16
+
+
+def _per_hinge(sheet: Sheet) -> bool:
+    return sheet.nx * sheet.ny <= PER_HINGE_SQUARES
+
+
+def _num(v: float) -> str:
+    """A coordinate with at most 2 decimals, trailing zeros dropped."""
+    s = f"{v:.2f}".rstrip("0").rstrip(".")
+    return "0" if s == "-0" else s
+
+
+def _path_d(x0, y0, x1, y1) -> str:
+    """Path data of straight segments (x0, y0)–(x1, y1), one ``M…L…`` subpath each."""
+    return "".join(f"M{_num(a)} {_num(b)}L{_num(c)} {_num(d)}" for a, b, c, d in
+                   zip(np.asarray(x0).tolist(), np.asarray(y0).tolist(), np.asarray(x1).tolist(), np.asarray(y1).tolist()))
+
+
+def _grid_runs(sheet: Sheet):
+    """The sheet's hinges merged into maximal straight lines: (P, Q) lattice endpoints."""
+    c = sheet.vertices_coords
+    ev = sheet.edges_vertices[sheet.hinges]
+    P, Q, _ = lattice_runs(c[ev[:, 0]], c[ev[:, 1]])
+    return P, Q
+
+
+def _run_text(p, q) -> str:
+    return hinge_text(((int(round(p[0])), int(round(p[1]))), (int(round(q[0])), int(round(q[1])))))
 
 
 class _Canvas:
@@ -62,12 +103,20 @@ class _Canvas:
             f'stroke="{stroke}" stroke-width="{width:.2f}" stroke-linecap="round"{d}>{t}</line>'
         )
 
+    def xy_arrays(self, P: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        P = np.asarray(P, float).reshape(-1, 2)
+        return self.margin + P[:, 0] * self.unit, self.margin + (self.sheet.ny - P[:, 1]) * self.unit
+
     def grid(self):
+        """The unused grid as one path of maximal straight lines (the same picture as a line
+        per hinge, round caps and all), then the boundary."""
         s = self.sheet
-        c = s.vertices_coords
-        for e in s.hinges:
-            u, v = s.edges_vertices[e]
-            self.line(c[u], c[v], "grid", GRID, 0.6)
+        P, Q = _grid_runs(s)
+        (x0, y0), (x1, y1) = self.xy_arrays(P), self.xy_arrays(Q)
+        self.parts.append(
+            f'<path class="grid" d="{_path_d(x0, y0, x1, y1)}" fill="none" stroke="{GRID}" stroke-width="0.60" '
+            f'stroke-linecap="round"/>'
+        )
         x0, y0 = self.xy((0, s.ny))
         self.parts.append(
             f'<rect class="boundary" x="{x0:.2f}" y="{y0:.2f}" width="{s.nx * self.unit:.2f}" '
@@ -108,12 +157,19 @@ def crease_pattern_svg(design: Design, unit: float | None = None, title: str | N
     cv = _Canvas(s, u, 20.0)
     cv.grid()
     c = s.vertices_coords
-    for e in design.creases:
-        a = float(design.fold_angles[e])
-        p, q = c[s.edges_vertices[e]]
+    creases = np.asarray(design.creases)
+    angles = np.asarray(design.fold_angles, float)[creases]
+    if _per_hinge(s):
+        runs = [(c[s.edges_vertices[e, 0]], c[s.edges_vertices[e, 1]], float(a), s.edge_label(int(e)))
+                for e, a in zip(creases.tolist(), angles.tolist())]
+    else:  # maximal straight runs of equal angle, one line each
+        ev = s.edges_vertices[creases]
+        P, Q, src = lattice_runs(c[ev[:, 0]], c[ev[:, 1]], angles)
+        runs = [(p, q, float(angles[k]), f"crease {_run_text(p, q)}") for p, q, k in zip(P, Q, src.tolist())]
+    for p, q, a, label in runs:
         kind = "mountain" if a < 0 else "valley"
         cv.line(p, q, f"crease {kind}", MOUNTAIN if a < 0 else VALLEY, 2.4,
-                None if abs(a) > 135 else "5 3", title=f"{s.edge_label(e)} {a:g}°")
+                None if abs(a) > 135 else "5 3", title=f"{label} {a:g}°")
     cv.text(20, 14, title or f"{design.name} — mountain red, valley blue, ±90° dashed", size=11)
     return cv.svg(title or design.name)
 
@@ -135,13 +191,25 @@ def groups_svg(group_plan, unit: float | None = None, names: Sequence[str] | Non
     for k, g in enumerate(gs):
         for e, a in g.folds:
             per_edge.setdefault(e, []).append((k, a))
-    for e, items in per_edge.items():
-        p, q = c[s.edges_vertices[e]]
+    # (edge, group index, angle, offset) of every fold drawn, a hinge in n groups n times side by side
+    folds = [(e, k, a, off) for e, items in per_edge.items() for off, (k, a) in zip(_offsets(len(items), 3.2), items)]
+    if _per_hinge(s):
+        runs = [(c[s.edges_vertices[e, 0]], c[s.edges_vertices[e, 1]], k, a, off, s.edge_label(e))
+                for e, k, a, off in folds]
+    elif folds:  # maximal straight runs of one group, angle and offset, one line each
+        keys: dict[tuple, int] = {}
+        label = np.array([keys.setdefault((k, a, off), len(keys)) for _, k, a, off in folds], float)
+        ev = s.edges_vertices[np.array([f[0] for f in folds])]
+        P, Q, src = lattice_runs(c[ev[:, 0]], c[ev[:, 1]], label)
+        runs = [(p, q, folds[i][1], folds[i][2], folds[i][3], f"crease {_run_text(p, q)}")
+                for p, q, i in zip(P, Q, src.tolist())]
+    else:
+        runs = []
+    for p, q, k, a, off, name in runs:
         d = (q - p).astype(float)
         normal = np.array([d[1], d[0]]) / np.hypot(*d)  # perpendicular in SVG coordinates (y flipped)
-        for off, (k, a) in zip(_offsets(len(items), 3.2), items):
-            cv.line(p, q, f"group g{gs[k].id}", colours[k], 2.6, None if abs(a) > 135 else "5 3",
-                    offset=tuple(off * normal), title=f"group {gs[k].id}: {s.edge_label(e)} {a:g}°")
+        cv.line(p, q, f"group g{gs[k].id}", colours[k], 2.6, None if abs(a) > 135 else "5 3",
+                offset=tuple(off * normal), title=f"group {gs[k].id}: {name} {a:g}°")
     for e in group_plan.bidirectional_edges:
         p, q = c[s.edges_vertices[int(e)]]
         cv.ring(p, q, "bidirectional", 0.22 * u)
@@ -171,7 +239,10 @@ def actuators_svg(group_plan, unit: float | None = None) -> str:
             if a != 0:
                 signs.setdefault(e, set()).add(a > 0)
     bi = set(int(e) for e in group_plan.bidirectional_edges)
-    counts = {"valley": 0, "mountain": 0, "bidirectional": 0, "unfold": 0}
+    kinds = ("valley", "mountain", "bidirectional", "unfold")
+    colours = {"valley": VALLEY, "mountain": MOUNTAIN, "bidirectional": BIDIRECTIONAL, "unfold": "#555555"}
+    bars: dict[str, list[str]] = {kind: [] for kind in kinds}
+    rings = []
     for e in group_plan.edge_actuators:
         e = int(e)
         p, q = c[s.edges_vertices[e]]
@@ -179,11 +250,18 @@ def actuators_svg(group_plan, unit: float | None = None) -> str:
         p2, q2 = p + 0.18 * d, q - 0.18 * d  # a bar inside the hinge, clear of the vertices
         sg = signs.get(e, set())
         kind = "bidirectional" if e in bi else ("valley" if sg == {True} else "mountain" if sg == {False} else "unfold")
-        counts[kind] += 1
-        colour = {"valley": VALLEY, "mountain": MOUNTAIN, "bidirectional": BIDIRECTIONAL, "unfold": "#555555"}[kind]
-        cv.line(p2, q2, f"actuator {kind}", colour, 0.16 * u, title=f"actuator {s.edge_label(e)} ({kind})")
+        (x0, y0), (x1, y1) = cv.xy(p2), cv.xy(q2)
+        bars[kind].append(f'<line class="actuator {kind}" x1="{_num(x0)}" y1="{_num(y0)}" x2="{_num(x1)}" '
+                          f'y2="{_num(y1)}"><title>actuator {s.edge_label(e)} ({kind})</title></line>')
         if kind == "bidirectional":
-            cv.ring(p, q, "bidirectional", 0.22 * u)
+            rings.append((p, q))
+    counts = {kind: len(bars[kind]) for kind in kinds}
+    for kind in kinds:  # the bars of one kind share their stroke (one per actuator, physical parts)
+        if bars[kind]:
+            cv.parts.append(f'<g class="actuator-bars" data-kind="{kind}" stroke="{colours[kind]}" '
+                            f'stroke-width="{0.16 * u:.2f}" stroke-linecap="round">' + "".join(bars[kind]) + "</g>")
+    for p, q in rings:
+        cv.ring(p, q, "bidirectional", 0.22 * u)
     x = s.nx * u + 2 * 20.0 + 8
     cv.text(x, 24, f"{len(group_plan.edge_actuators)} edge actuators", weight="bold")
     for k, (kind, colour) in enumerate((("valley", VALLEY), ("mountain", MOUNTAIN), ("bidirectional", BIDIRECTIONAL))):
@@ -242,12 +320,12 @@ def threads_svg(th, scale: float | None = None) -> str:
     x0, y0 = xy(c[ev[:, 0]])
     x1, y1 = xy(c[ev[:, 1]])
     hinge = s.edges_is_hinge
-    lines = []
-    for k in range(s.num_edges):
-        stroke = GRID if hinge[k] else BOUNDARY
-        w = 0.01 * scale if hinge[k] else 0.03 * scale
-        lines.append(f'<line x1="{x0[k]:.2f}" y1="{y0[k]:.2f}" x2="{x1[k]:.2f}" y2="{y1[k]:.2f}" stroke="{stroke}" stroke-width="{w:.2f}"/>')
-    out.append('<g id="grid">' + "".join(lines) + "</g>")
+    grid = []  # the hinges, then the boundary, each as one path of maximal straight lines
+    for sel, stroke, w in ((hinge, GRID, 0.01 * scale), (~hinge, BOUNDARY, 0.03 * scale)):
+        P, Q, _ = lattice_runs(c[ev[sel, 0]], c[ev[sel, 1]])
+        (gx0, gy0), (gx1, gy1) = xy(P), xy(Q)
+        grid.append(f'<path d="{_path_d(gx0, gy0, gx1, gy1)}" fill="none" stroke="{stroke}" stroke-width="{w:.2f}"/>')
+    out.append('<g id="grid">' + "".join(grid) + "</g>")
     creases = []
     for e, a in zip(th.folds_edge.tolist(), th.folds_angle.tolist()):
         colour = VALLEY if a > 0 else MOUNTAIN

@@ -13,6 +13,14 @@ DXF and flipped in the SVG, in the layers of :data:`LAYERS`:
 * ``PADS`` — the actuator pads and connector pins the nets end on; ``WIRES-1`` … ``WIRES-L`` —
   the traces of each layer; ``VIAS``; ``LABELS`` — group of each pin, title.
 
+Written for large sheets (10⁵ entities at 128 × 128): tile insets are computed for all tiles at
+once; the DXF's lines, polylines and circles are written straight into the ENTITIES section of a
+document ezdxf makes (header, layer table, objects, texts), in ezdxf's own R2010 layout with
+handles reserved from it, coordinates rounded to :data:`DXF_DECIMALS` decimals of a millimetre;
+the SVG draws each layer as one ``<path>`` (the wires one per net) with :data:`SVG_DECIMALS`
+decimals. The two drawings of :func:`fabrication_builders` share one :func:`geometry`, and the
+same plan always gives the same bytes.
+
 ``bom.csv`` has the header ``section,item,group,kind,quantity,length_units,length_mm,detail``:
 actuators per group and kind, every thread with its length (hole to hole through the holes it
 passes), every pin with its group, every net's trace length, and totals that equal the plan's
@@ -54,20 +62,22 @@ _ACI = {"TILES": 7, "HINGES": 8, "HOLES": 6, "ACTUATORS": 30, "PADS": 2, "VIAS":
 _WIRE_ACI = (1, 5, 3, 6, 4, 2, 30, 9)
 
 
-def _inset_triangle(P: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """Triangle ``P`` (3, 2, ccw) with side k (P[k]→P[k+1]) moved inward by ``offsets[k]``."""
-    Q = np.roll(P, -1, axis=0)
-    d = Q - P
-    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.linalg.norm(d, axis=1)[:, None]
-    base = P + offsets[:, None] * n
-    out = []
-    for k in range(3):  # corner k is where side k-1 meets side k
-        a, da = base[k - 1], d[k - 1]
-        b, db = base[k], d[k]
-        M = np.array([da, -db]).T
-        t = np.linalg.solve(M, b - a)
-        out.append(a + t[0] * da)
-    return np.array(out)
+def _inset_triangles(P: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Triangles ``P`` (F, 3, 2, counter-clockwise) with side k (``P[:, k]`` → ``P[:, k+1]``)
+    moved inward by ``offsets[:, k]``, all at once.
+
+    Corner k is where the moved sides k−1 and k meet: ``P[:, k] + w`` with ``n_{k−1}·w = o_{k−1}``
+    and ``n_k·w = o_k`` (``n`` the sides' inward unit normals), solved by Cramer's rule, so a
+    corner between two boundary sides (offsets 0) stays exactly where it was.
+    """
+    P = np.asarray(P, float)
+    d = np.roll(P, -1, axis=1) - P
+    n = np.stack([-d[..., 1], d[..., 0]], -1) / np.linalg.norm(d, axis=-1)[..., None]
+    na, oa = np.roll(n, 1, axis=1), np.roll(offsets, 1, axis=1)  # side k-1
+    nb, ob = n, offsets  # side k
+    det = na[..., 0] * nb[..., 1] - na[..., 1] * nb[..., 0]
+    w = np.stack([oa * nb[..., 1] - ob * na[..., 1], na[..., 0] * ob - nb[..., 0] * oa], -1) / det[..., None]
+    return P + w
 
 
 def geometry(p, hinge_gap: float = HINGE_GAP) -> dict:
@@ -84,12 +94,10 @@ def geometry(p, hinge_gap: float = HINGE_GAP) -> dict:
     fv, fe = s.faces_vertices, s.faces_edges
     out: dict[str, list] = {name: [] for name in layer_names(w.layers)}
     hinge = s.edges_is_hinge
-    for f in range(s.num_faces):
-        off = np.where(hinge[fe[f]], hinge_gap / 2, 0.0)
-        out["TILES"].append(("polyline", _inset_triangle(X[fv[f]], off), True))
-    for e in s.hinges:
-        a, b = X[s.edges_vertices[e]]
-        out["HINGES"].append(("line", a, b))
+    tiles = _inset_triangles(X[fv], np.where(hinge[fe], hinge_gap / 2, 0.0))
+    out["TILES"] = [("polyline", t, True) for t in tiles]
+    ends = X[s.edges_vertices[s.hinges]]
+    out["HINGES"] = [("line", a, b) for a, b in ends]
     if p.threading is not None:
         for c in hole_centres(s).reshape(-1, 2):
             out["HOLES"].append(("circle", c, HOLE_RADIUS))
@@ -104,10 +112,10 @@ def geometry(p, hinge_gap: float = HINGE_GAP) -> dict:
             inset = 0.12
             p2, q2 = pu + inset * (c - pu), pv + inset * (c - pv)
             out["ACTUATORS"].append(("polyline", _bar(p2 + 0.12 * (q2 - p2), p2 + 0.5 * (q2 - p2), 0.05), True))
-    else:
-        for e in p.group_plan.edge_actuators:
-            a, b = X[s.edges_vertices[int(e)]]
-            out["ACTUATORS"].append(("polyline", _bar(a + 0.18 * (b - a), b - 0.18 * (b - a), 0.16), True))
+    elif len(p.group_plan.edge_actuators):
+        ends = X[s.edges_vertices[np.asarray(p.group_plan.edge_actuators, dtype=np.int64)]]
+        a, b = ends[:, 0], ends[:, 1]
+        out["ACTUATORS"] = [("polyline", q, True) for q in _bars(a + 0.18 * (b - a), b - 0.18 * (b - a), 0.16)]
     for n in w.nets:
         for pad in n["pads"]:
             out["PADS"].append(("circle", np.array(pad["at"]), PAD_RADIUS))
@@ -130,15 +138,25 @@ def _bar(a, b, width):
     return np.array([a + n, b + n, b - n, a - n])
 
 
+def _bars(a, b, width):
+    """:func:`_bar` of every row of ``a``, ``b`` (N, 2): (N, 4, 2)."""
+    d = (b - a) / np.linalg.norm(b - a, axis=1)[:, None]
+    n = np.stack([-d[:, 1], d[:, 0]], 1) * width / 2
+    return np.stack([a + n, b + n, b - n, a - n], 1)
+
+
 def _square(c, h):
     return c + np.array([[-h, -h], [h, -h], [h, h], [-h, h]]) / 2
 
 
 def fabrication_dxf(p, unit_mm: float = UNIT_MM, hinge_gap: float = HINGE_GAP) -> str:
     """The drawing as DXF text (R2010, millimetres), one DXF layer per drawing layer."""
+    return _fabrication_dxf_text(geometry(p, hinge_gap), unit_mm)
+
+
+def _fabrication_dxf_text(geo: dict, unit_mm: float) -> str:
     import ezdxf
 
-    geo = geometry(p, hinge_gap)
     with _fixed_dxf_metadata():  # the same plan gives the same bytes (no clock, no random GUIDs)
         return _fabrication_dxf(ezdxf, geo, unit_mm)
 
@@ -161,41 +179,132 @@ def _fixed_dxf_metadata():
             ezdxf.options.write_fixed_meta_data_for_testing = before
 
 
+#: Decimals of DXF coordinates (millimetres: 0.1 µm) and of SVG coordinates (1 µm).
+DXF_DECIMALS = 4
+SVG_DECIMALS = 3
+
+# The entities as ezdxf writes them in R2010 (type, handle, owner, layer, then the values); ``%s``
+# of a Python float is its shortest repr, as ezdxf writes it.
+def _dxf_head(kind: str, owner: str, layer: str) -> str:
+    """An entity's common tags, its handle left as ``%X``."""
+    return f"  0\n{kind}\n  5\n%X\n330\n{owner}\n100\nAcDbEntity\n  8\n{layer}\n"
+
+
+_DXF_LINE = "100\nAcDbLine\n 10\n%s\n 20\n%s\n 30\n0.0\n 11\n%s\n 21\n%s\n 31\n0.0\n"
+_DXF_CIRCLE = "100\nAcDbCircle\n 10\n%s\n 20\n%s\n 30\n0.0\n 40\n%s\n"
+_DXF_POLY = "100\nAcDbPolyline\n 90\n%d\n 70\n%d\n"
+_DXF_VERTEX = " 10\n%s\n 20\n%s\n"
+_DXF_ENTITIES = "  0\nSECTION\n  2\nENTITIES\n"
+
+
+def _runs(items: list):
+    """Consecutive items of one kind (polylines: of one vertex count and closure) as
+    ``(kind, items)``; texts one by one."""
+    out: list = []
+    key = None
+    for it in items:
+        k = (it[0], len(it[1]), it[2]) if it[0] == "polyline" else (it[0], id(it) if it[0] == "text" else 0)
+        if k != key:
+            out.append((it[0], []))
+            key = k
+        out[-1][1].append(it)
+    return out
+
+
+def _rounded(values: np.ndarray, decimals: int) -> list:
+    """``values`` rounded (no negative zero), as nested Python lists."""
+    return (np.round(values, decimals) + 0.0).tolist()
+
+
+def _dxf_entities(geo: dict, u: float, owner: str, first_handle: int) -> tuple[list[str], int]:
+    """Every line, polyline and circle of ``geo`` as DXF entity text, handles from
+    ``first_handle`` on, in the drawing's order; returns the text pieces and the next handle."""
+    parts: list[str] = []
+    h = first_handle
+    dec = DXF_DECIMALS
+    for name, items in geo.items():
+        for kind, run in _runs(items):
+            if kind == "line":
+                rows = _rounded(np.array([(a[0], a[1], b[0], b[1]) for _, a, b in run], float) * u, dec)
+                body = _dxf_head("LINE", owner, name) + _DXF_LINE
+                parts.extend(body % (h + k, *r) for k, r in enumerate(rows))
+            elif kind == "circle":
+                rows = _rounded(np.array([(c[0], c[1], r) for _, c, r in run], float) * u, dec)
+                body = _dxf_head("CIRCLE", owner, name) + _DXF_CIRCLE
+                parts.extend(body % (h + k, *r) for k, r in enumerate(rows))
+            elif kind == "polyline":
+                pts = np.stack([q for _, q, _ in run]).astype(float) * u  # (N, k, 2)
+                rows = _rounded(pts.reshape(len(run), -1), dec)
+                n = pts.shape[1]
+                body = _dxf_head("LWPOLYLINE", owner, name) + _DXF_POLY % (n, 1 if run[0][2] else 0) + _DXF_VERTEX * n
+                parts.extend(body % (h + k, *r) for k, r in enumerate(rows))
+            else:
+                continue  # texts: written by ezdxf
+            h += len(run)
+    return parts, h
+
+
 def _fabrication_dxf(ezdxf, geo: dict, unit_mm: float) -> str:
+    """ezdxf writes the document (header, tables with the layers, objects) and the texts; the
+    many lines, polylines and circles are written straight into its ENTITIES section, in ezdxf's
+    own R2010 layout, with handles reserved from the document (ezdxf takes about a millisecond
+    per entity; a 128 × 128 sheet has ~10⁵)."""
     doc = ezdxf.new("R2010", setup=False)
     doc.units = ezdxf.units.MM
     msp = doc.modelspace()
-    for k, name in enumerate(geo):
+    for name in geo:
         colour = _ACI.get(name, _WIRE_ACI[(int(name.split("-")[1]) - 1) % len(_WIRE_ACI)] if name.startswith("WIRES") else 7)
         doc.layers.add(name, color=colour)
     u = float(unit_mm)
+    first = int(str(doc.entitydb.handles), 16)
+    entities, after = _dxf_entities(geo, u, msp.layout_key, first)
+    doc.entitydb.handles.reset("%X" % after)  # the handles written above are taken
     for name, items in geo.items():
         attribs = {"layer": name}
         for it in items:
-            if it[0] == "line":
-                msp.add_line(tuple(it[1] * u), tuple(it[2] * u), dxfattribs=attribs)
-            elif it[0] == "polyline":
-                msp.add_lwpolyline([tuple(q) for q in it[1] * u], close=it[2], dxfattribs=attribs)
-            elif it[0] == "circle":
-                msp.add_circle(tuple(it[1] * u), it[2] * u, dxfattribs=attribs)
-            else:
-                msp.add_text(it[2], height=it[3] * u, dxfattribs=attribs).set_placement(tuple(it[1] * u))
+            if it[0] == "text":
+                at = tuple(np.round(np.asarray(it[1], float) * u, DXF_DECIMALS) + 0.0)
+                msp.add_text(it[2], height=it[3] * u, dxfattribs=attribs).set_placement(at)
+    # ezdxf registers a CLASS per entity type in use in the order of a set of names, which
+    # follows the string hash seed: register them now, sorted, so every process writes the same.
+    doc.classes.add_required_classes(doc.dxfversion)
+    classes = sorted(doc.classes.classes.items())
+    doc.classes.classes.clear()
+    doc.classes.classes.update(classes)
     buf = io.StringIO()
     doc.write(buf)
-    return buf.getvalue()
+    text = buf.getvalue()
+    i = text.index(_DXF_ENTITIES) + len(_DXF_ENTITIES)
+    return text[:i] + "".join(entities) + text[i:]
+
+
+def _svg_num(v: float) -> str:
+    s = f"{v:.{SVG_DECIMALS}f}".rstrip("0").rstrip(".")
+    return "0" if s == "-0" else s
 
 
 def fabrication_svg(p, unit_mm: float = UNIT_MM, hinge_gap: float = HINGE_GAP) -> str:
-    """The drawing as SVG in millimetres, one ``<g>`` layer per drawing layer (Inkscape layers)."""
-    geo = geometry(p, hinge_gap)
+    """The drawing as SVG in millimetres, one ``<g>`` layer per drawing layer (Inkscape layers),
+    each layer's lines, outlines and circles one ``<path>`` (the wires one per net), its texts
+    ``<text>``."""
+    return _fabrication_svg(p, geometry(p, hinge_gap), unit_mm)
+
+
+def _fabrication_svg(p, geo: dict, unit_mm: float) -> str:
     s = p.sheet
     u = float(unit_mm)
     m = 0.5  # margin, lattice units
     W, H = (s.nx + 2 * m) * u, (s.ny + 2 * m + 0.3) * u
+    top = s.ny + m + 0.3
 
     def xy(q):
-        return (q[0] + m) * u, (s.ny + m + 0.3 - q[1]) * u
+        return (q[0] + m) * u, (top - q[1]) * u
 
+    def pts(a: np.ndarray) -> np.ndarray:  # (..., 2) lattice → SVG millimetres
+        a = np.asarray(a, float)
+        return np.stack([(a[..., 0] + m) * u, (top - a[..., 1]) * u], -1)
+
+    f = _svg_num
     wires = group_colours(len(p.wiring.nets))
     net_of_seg = {}
     for k, n in enumerate(p.wiring.nets):
@@ -210,31 +319,48 @@ def fabrication_svg(p, unit_mm: float = UNIT_MM, hinge_gap: float = HINGE_GAP) -
         f'width="{W:.3f}mm" height="{H:.3f}mm" viewBox="0 0 {W:.3f} {H:.3f}">',
         f"<title>fabrication drawing, {s.nx}x{s.ny} sheet</title>",
     ]
+
+    def path(d: list[str], colour: str, width: float, extra: str = "") -> str:
+        return (f'<path d="{"".join(d)}" stroke="{colour}" stroke-width="{width:.3f}" stroke-linecap="round"'
+                f'{extra}/>')
+
     for name, items in geo.items():
         colour, width = style.get(name, ("#000000", TRACE_WIDTH * u))
         parts.append(f'<g id="{name}" class="layer" inkscape:groupmode="layer" inkscape:label="{name}" fill="none">')
-        for it in items:
-            if it[0] == "line":
-                (x0, y0), (x1, y1) = xy(it[1]), xy(it[2])
-                c, extra = colour, ""
-                if name.startswith("WIRES"):
-                    layer = int(name.split("-")[1])
-                    k = net_of_seg.get((tuple(it[1].tolist()), tuple(it[2].tolist()), layer), 0)
-                    c, extra = wires[k], dashes[(layer - 1) % len(dashes)]
-                parts.append(f'<line x1="{x0:.3f}" y1="{y0:.3f}" x2="{x1:.3f}" y2="{y1:.3f}" stroke="{c}" '
-                             f'stroke-width="{width:.3f}" stroke-linecap="round"{extra}/>')
-            elif it[0] == "polyline":
-                pts = " ".join(f"{a:.3f},{b:.3f}" for a, b in (xy(q) for q in it[1]))
-                tag = "polygon" if it[2] else "polyline"
-                parts.append(f'<{tag} points="{pts}" stroke="{colour}" stroke-width="{width:.3f}"/>')
-            elif it[0] == "circle":
-                cx, cy = xy(it[1])
-                parts.append(f'<circle cx="{cx:.3f}" cy="{cy:.3f}" r="{it[2] * u:.3f}" stroke="{colour}" '
-                             f'stroke-width="{width:.3f}"/>')
+        if name.startswith("WIRES"):  # one path per net: its colour, the layer's dash
+            layer = int(name.split("-")[1])
+            per_net: dict[int, list] = {}
+            for it in items:
+                k = net_of_seg.get((tuple(it[1].tolist()), tuple(it[2].tolist()), layer), 0)
+                per_net.setdefault(k, []).append(it)
+            for k, its in per_net.items():
+                segs = _rounded(pts(np.array([(a, b) for _, a, b in its])).reshape(-1, 4), SVG_DECIMALS)
+                d = [f"M{f(x0)} {f(y0)}L{f(x1)} {f(y1)}" for x0, y0, x1, y1 in segs]
+                parts.append(path(d, wires[k], width, dashes[(layer - 1) % len(dashes)]))
+            parts.append("</g>")
+            continue
+        d: list[str] = []
+        texts: list[str] = []
+        for kind, run in _runs(items):
+            if kind == "line":
+                segs = _rounded(pts(np.array([(a, b) for _, a, b in run])).reshape(-1, 4), SVG_DECIMALS)
+                d.extend(f"M{f(x0)} {f(y0)}L{f(x1)} {f(y1)}" for x0, y0, x1, y1 in segs)
+            elif kind == "polyline":
+                close = "Z" if run[0][2] else ""
+                for q in _rounded(pts(np.stack([q for _, q, _ in run])), SVG_DECIMALS):
+                    d.append("M" + "L".join(f"{f(x)} {f(y)}" for x, y in q) + close)
+            elif kind == "circle":  # two half arcs
+                for (cx, cy), r in zip(_rounded(pts(np.array([c for _, c, _ in run])), SVG_DECIMALS),
+                                       _rounded(np.array([r for _, _, r in run], float) * u, SVG_DECIMALS)):
+                    d.append(f"M{f(cx - r)} {f(cy)}a{f(r)} {f(r)} 0 1 0 {f(2 * r)} 0a{f(r)} {f(r)} 0 1 0 {f(-2 * r)} 0Z")
             else:
-                x, y = xy(it[1])
-                parts.append(f'<text x="{x:.3f}" y="{y:.3f}" font-family="sans-serif" font-size="{it[3] * u:.3f}" '
-                             f'fill="{colour}">{escape(it[2])}</text>')
+                for it in run:
+                    x, y = xy(it[1])
+                    texts.append(f'<text x="{x:.3f}" y="{y:.3f}" font-family="sans-serif" font-size="{it[3] * u:.3f}" '
+                                 f'fill="{colour}">{escape(it[2])}</text>')
+        if d:
+            parts.append(path(d, colour, width))
+        parts.extend(texts)
         parts.append("</g>")
     parts.append("</svg>")
     return "\n".join(parts) + "\n"
@@ -303,10 +429,20 @@ def bom_csv(p, unit_mm: float = UNIT_MM) -> str:
 
 def fabrication_builders(p) -> dict:
     """``fabrication.dxf``, ``fabrication.svg`` and ``bom.csv`` of a wired plan, each as a
-    function that writes it (bytes)."""
+    function that writes it (bytes); the two drawings share one :func:`geometry`, computed when
+    the first of them is written."""
+    cache: dict = {}
+    lock = threading.Lock()
+
+    def geo() -> dict:
+        with lock:
+            if "geo" not in cache:
+                cache["geo"] = geometry(p)
+            return cache["geo"]
+
     return {
-        "fabrication.dxf": lambda: fabrication_dxf(p).encode(),
-        "fabrication.svg": lambda: fabrication_svg(p).encode(),
+        "fabrication.dxf": lambda: _fabrication_dxf_text(geo(), UNIT_MM).encode(),
+        "fabrication.svg": lambda: _fabrication_svg(p, geo(), UNIT_MM).encode(),
         "bom.csv": lambda: bom_csv(p).encode(),
     }
 

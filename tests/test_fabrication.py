@@ -118,3 +118,81 @@ def test_hinge_gap_must_leave_the_crossings_straight(pleat_plan):
 
     with pytest.raises(PlanningError, match="hinge gap"):
         fabrication.geometry(pleat_plan, hinge_gap=0.2)
+
+
+def _inset_triangle_reference(P: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """One triangle's inset, side by side solved (the per-tile code the vectorised inset replaced)."""
+    Q = np.roll(P, -1, axis=0)
+    d = Q - P
+    n = np.stack([-d[:, 1], d[:, 0]], 1) / np.linalg.norm(d, axis=1)[:, None]
+    base = P + offsets[:, None] * n
+    out = []
+    for k in range(3):  # corner k is where side k-1 meets side k
+        a, da, b, db = base[k - 1], d[k - 1], base[k], d[k]
+        t = np.linalg.solve(np.array([da, -db]).T, b - a)
+        out.append(a + t[0] * da)
+    return np.array(out)
+
+
+def test_vectorised_tile_inset_equals_the_per_tile_inset():
+    from planner.sheet import sheet_for
+
+    s = sheet_for(4, 4)
+    X = s.vertices_coords.astype(float)
+    P = X[s.faces_vertices]
+    rng = np.random.default_rng(5)
+    for off in (np.where(s.edges_is_hinge[s.faces_edges], fabrication.HINGE_GAP / 2, 0.0),
+                rng.uniform(0, 0.08, (s.num_faces, 3))):
+        got = fabrication._inset_triangles(P, off)
+        want = np.stack([_inset_triangle_reference(P[f], off[f]) for f in range(s.num_faces)])
+        assert np.allclose(got, want, atol=1e-12)
+    # boundary corners stay exactly on the sheet's outline
+    got = fabrication._inset_triangles(P, np.zeros((s.num_faces, 3)))
+    assert np.array_equal(got, P)
+
+
+def test_fabrication_files_are_deterministic_compact_and_valid(pleat_plan):
+    """Same bytes twice; the DXF's handles are unique and below $HANDSEED and ezdxf's audit finds
+    nothing; the SVG draws each layer as one path (the tiles: one closed subpath per tile)."""
+    import xml.etree.ElementTree as ET
+
+    a, b = fabrication.fabrication_files(pleat_plan), fabrication.fabrication_files(pleat_plan)
+    assert a == b
+    doc = ezdxf.read(io.StringIO(a["fabrication.dxf"].decode()))
+    assert doc.dxfversion == "AC1024" and doc.units == ezdxf.units.MM
+    assert not doc.audit().has_errors
+    handles = [int(e.dxf.handle, 16) for e in doc.modelspace()]
+    assert len(handles) == len(set(handles))
+    assert max(handles) < int(doc.header["$HANDSEED"], 16)
+    assert {layer.dxf.name: layer.color for layer in doc.layers}["TILES"] == 7
+    root = ET.fromstring(a["fabrication.svg"].decode())
+    ns = "{http://www.w3.org/2000/svg}"
+    layers = {g.get("id"): g for g in root.iter(ns + "g") if g.get("class") == "layer"}
+    (tiles,) = list(layers["TILES"])
+    assert tiles.tag == ns + "path" and tiles.get("d").count("Z") == pleat_plan.sheet.num_faces
+    assert len(list(layers["HINGES"])) == 1 and layers["HINGES"][0].get("d").count("M") == len(pleat_plan.sheet.hinges)
+    wires = [el for name, g in layers.items() if name.startswith("WIRES") for el in g]
+    assert all(el.tag == ns + "path" for el in wires) and len(wires) <= 2 * len(pleat_plan.wiring.nets)
+
+
+def test_dxf_bytes_do_not_depend_on_the_hash_seed(pleat_plan):
+    """ezdxf orders its CLASS records by a set of names; two processes with different string
+    hash seeds still write the same DXF."""
+    import hashlib
+    import os
+    import subprocess
+    import sys
+
+    script = (
+        "import hashlib, sys; from planner.formats import load_design; from planner.pipeline import plan; "
+        f"p = plan([load_design({str(DATA / 'pleat.cp')!r})], simulate=False); "
+        "sys.stdout.write(hashlib.sha256(p.file_builders()['fabrication.dxf']()).hexdigest())"
+    )
+    root = Path(__file__).resolve().parent.parent
+    digests = {
+        subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True, cwd=root,
+                       env={**os.environ, "PYTHONHASHSEED": seed}).stdout
+        for seed in ("1", "2", "3")
+    }
+    assert len(digests) == 1
+    assert hashlib.sha256(fabrication.fabrication_dxf(pleat_plan).encode()).hexdigest() in digests

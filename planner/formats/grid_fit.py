@@ -22,6 +22,9 @@ import numpy as np
 
 from ..design import Design
 from ..errors import DesignError, FormatError
+from ..segments import AXES as _AXES
+from ..segments import direction_class as _direction_class
+from ..segments import merge_collinear as _merge_collinear
 from ..sheet import MAX_SIDE, Sheet, sheet_for
 
 #: Absolute coordinate noise tolerated (file units): the difference of two coordinates written
@@ -60,53 +63,6 @@ class GridFit:
 
     def to_lattice(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, float) - self.origin) / self.unit
-
-
-def _direction_class(d: np.ndarray, tol: float) -> np.ndarray:
-    """0 horizontal, 1 vertical, 2 along (1, 1), 3 along (1, -1), -1 none; ``d`` (N, 2)."""
-    ax, ay = np.abs(d[:, 0]), np.abs(d[:, 1])
-    out = np.full(len(d), -1)
-    out[ay <= tol] = 0
-    out[(ax <= tol) & (out < 0)] = 1
-    diag = (np.abs(ax - ay) <= 2 * tol) & (out < 0)
-    out[diag & (d[:, 0] * d[:, 1] > 0)] = 2
-    out[diag & (d[:, 0] * d[:, 1] < 0)] = 3
-    return out
-
-
-_AXES = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0], [1.0, -1.0]])
-_NORMALS = np.array([[0.0, 1.0], [1.0, 0.0], [1.0, -1.0], [1.0, 1.0]])
-
-
-def _merge_collinear(P, Q, cls, angle, tol):
-    """Merge touching collinear pieces of equal angle into maximal segments (vectorised).
-
-    Returns (P, Q, cls, index of one source segment) of the merged segments.
-    """
-    if not len(P):
-        return P.reshape(0, 2), Q.reshape(0, 2), np.zeros(0, int), np.zeros(0, int)
-    d = _AXES[cls]
-    dd = (d * d).sum(1)
-    t0, t1 = (P * d).sum(1) / dd, (Q * d).sum(1) / dd
-    lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
-    offset = (P * _NORMALS[cls]).sum(1)
-    line = np.round(offset / (4 * tol))
-    # Sort by line (class, angle, offset), then along it; a run restarts where the line changes
-    # or a piece starts beyond everything before it on the line.
-    order = np.lexsort((lo, line, angle, cls))
-    c, a, ln, l, h = cls[order], angle[order], line[order], lo[order], hi[order]
-    new_line = np.r_[True, (c[1:] != c[:-1]) | (a[1:] != a[:-1]) | (ln[1:] != ln[:-1])]
-    group = np.cumsum(new_line) - 1
-    span = float(max(np.abs(lo).max(), np.abs(hi).max()) * 2 + 1)
-    reach = np.maximum.accumulate(h + group * span) - group * span
-    start = new_line | np.r_[True, l[1:] > reach[:-1] + 2 * tol]
-    first = np.flatnonzero(start)
-    run_lo = l[first]
-    run_hi = np.maximum.reduceat(h, first)
-    src = order[first]
-    base = P[src] - t0[src, None] * d[src]  # the line's point at parameter 0
-    dc = d[src]
-    return base + run_lo[:, None] * dc, base + run_hi[:, None] * dc, cls[src], src
 
 
 def _angle_text(d: np.ndarray) -> str:
