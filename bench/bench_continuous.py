@@ -33,6 +33,9 @@ from planner.collision import motion_penetration  # noqa: E402
 from planner.continuous import continuous_plan, simple_fold_design  # noqa: E402
 from planner.errors import PlanningError  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from measure import Row, peak_mib  # noqa: E402
+
 PAPER_TABLE_I = "0.8–8.4 s per 8 × 8 design (paper, Table I)"
 
 STACKS = [
@@ -65,7 +68,9 @@ def target(name: str, sheet: str):
     return None
 
 
-def run(name, design, penetration=True, stepwise=False, repeat=5):
+def run(name, design, penetration=True, stepwise=False, repeat=5, peak=False):
+    """The bench's measurements of one design (a dict); ``peak``: also the peak traced memory of one
+    more planning + check (tracemalloc; not part of the timed runs)."""
     plans, checks = [], []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -73,7 +78,7 @@ def run(name, design, penetration=True, stepwise=False, repeat=5):
             m = continuous_plan(design, check_penetration=False)
         except PlanningError as e:
             return {"name": name, "sheet": f"{design.sheet.nx}x{design.sheet.ny}", "error": str(e)[:90],
-                    "plan": time.perf_counter() - t}
+                    "plan": time.perf_counter() - t, "hinges": len(design.sheet.hinges)}
         plans.append(time.perf_counter() - t)
         if penetration:
             t = time.perf_counter()
@@ -86,6 +91,14 @@ def run(name, design, penetration=True, stepwise=False, repeat=5):
         q = _collision.motion_penetration_stepwise(m)
         ref_t = time.perf_counter() - t
         assert (q is None) == (p is None) and (q is None or q.sample == p.sample), (name, p, q)
+    traced = None
+    if peak:
+        def once():
+            mm = continuous_plan(design, check_penetration=False)
+            if penetration:
+                motion_penetration(mm)
+
+        traced = peak_mib(once)
     return {
         "name": name,
         "sheet": f"{design.sheet.nx}x{design.sheet.ny}",
@@ -99,7 +112,35 @@ def run(name, design, penetration=True, stepwise=False, repeat=5):
         "ref_t": ref_t,
         "releases": len(m.info["releases"]),
         "backtracks": m.info["backtracks"],
+        "hinges": len(design.sheet.hinges),
+        "peak": traced,
     }
+
+
+def rows_of(r) -> list[Row]:
+    """:class:`~measure.Row` s of one :func:`run` result: the planning time (every design but the 8 × 8
+    samples, whose target times planning + check), planning + check where that is the target, and
+    for the stacks the penetration check alone. Stacks share the case ``stack`` (one size each)."""
+    nx, ny = (int(x) for x in r["sheet"].split("x"))
+    n = nx if nx == ny else None
+    stack = r["name"].startswith("stack")
+    case = "stack" if stack else r["name"]
+    if "error" in r:
+        return [Row("continuous plan", case, n, r["hinges"], float("nan"), None, None,
+                    f"{r['name']} FAILED after {r['plan']:.2f} s: {r['error']}")]
+    tg = target(r["name"], r["sheet"])
+    note = f"{r['samples']} samples, {r['creases']} creases; check {r['pen_t']:.3f} s"
+    out = []
+    if tg is None or tg[1] == "plan" or stack:
+        out.append(Row("continuous plan", case, n, r["hinges"], r["plan"], tg[0] if tg and tg[1] == "plan" else None,
+                       r["peak"], note))
+    if tg is not None and tg[1] == "plan+check" and r["pen_t"] == r["pen_t"]:
+        out.append(Row("continuous plan + check", case, n, r["hinges"], r["plan"] + r["pen_t"], tg[0], r["peak"],
+                       note + (f" ({r['name']})" if stack else "")))
+    if stack and r["pen_t"] == r["pen_t"]:
+        out.append(Row("penetration check (motion)", case, n, r["hinges"], r["pen_t"], None, None,
+                       f"{r['samples']} samples, crossing {r['pen']}"))
+    return out
 
 
 def _ratio_cols(r):
@@ -118,7 +159,9 @@ def _ratio_cols(r):
     return f"{here:7.3f} {goal:>7} {ratio:>6} {was:>8} " + (f"{float(was) / here:6.1f}x" if was != "-" else "      -")
 
 
-def main(argv):
+def bench_rows(argv, peak=False) -> list[Row]:
+    """Runs the bench as ``argv`` asks, prints its table and returns its :class:`~measure.Row` s
+    (:func:`rows_of`); ``peak``: each design's peak traced memory too (one more run each)."""
     rows = []
     pen, ref = "--no-penetration" not in argv, "--stepwise" in argv
     repeat = int(argv[argv.index("--repeat") + 1]) if "--repeat" in argv else 5
@@ -126,11 +169,11 @@ def main(argv):
         from planner.samples import load_sample, sample_names
 
         for n in sample_names():
-            rows.append(run(n, load_sample(n), pen, ref, repeat))
+            rows.append(run(n, load_sample(n), pen, ref, repeat, peak))
     for name, n, folds in STACKS:
         if n > 16 and "--big" not in argv and name != "stack32":
             continue
-        rows.append(run(name, simple_fold_design(name, n, n, folds), pen, ref, repeat if n < 32 else min(repeat, 3)))
+        rows.append(run(name, simple_fold_design(name, n, n, folds), pen, ref, repeat if n < 32 else min(repeat, 3), peak))
     print(f"medians of {repeat} runs (32 × 32: {min(repeat, 3)}); 'here' is what the target times "
           "(planning, plus the penetration check for 8 × 8 designs); 'before' the same before the fused kernel")
     head = (
@@ -162,6 +205,11 @@ def main(argv):
     for r in big:
         print(f"32 × 32 design {r['name']}: {r['plan']:.2f} s planning / 5 s target / ratio {r['plan'] / 5:.2f}, "
               f"{r['pen_t']:.2f} s penetration check")
+    return [x for r in rows for x in rows_of(r)]
+
+
+def main(argv):
+    bench_rows(argv)
     return 0
 
 

@@ -37,6 +37,9 @@ from planner.groups import group_plan, scaled_phase_plans  # noqa: E402
 from planner.motion import Motion  # noqa: E402
 from planner.orientation import OBJECTIVES, brute_force_orientations, orientation_search  # noqa: E402
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from measure import Row, peak_mib  # noqa: E402
+
 
 def timed(fn, repeat: int) -> tuple[float, object]:
     """Median wall time in ms over ``repeat`` runs (after one warm-up) and the last result."""
@@ -123,7 +126,11 @@ def sample_motions(names: list[str] | None) -> list[Motion] | None:
 
 
 # ------------------------------------------------------------------------------ tables
-def table_discrete(motions, repeat):
+def _n(sheet):
+    return sheet.nx if sheet.nx == sheet.ny else None
+
+
+def table_discrete(motions, repeat, rows=None, peak=False):
     print("\nTable II — discrete planner per design (paper: 22–27 ms; target ≤ 2 ms per 8 × 8)")
     print("  (sweep: greedy_segments as the planner calls it; scalar: the same with the sample-by-sample")
     print("   sweep, method='rows', the reference the fast paths must equal — they do, checked here)")
@@ -141,44 +148,61 @@ def table_discrete(motions, repeat):
         target = 2.0 * len(s.hinges) / 176  # 2 ms per 8 × 8 design, linear in hinges
         print(f"{m.design.name:<16s} {f'{s.nx}×{s.ny}':>7s} {m.num_samples:7d} {len(pp.steps.edges):7d} "
               f"{int(pp.steps.steps.sum()):6d} {pp.num_phases:6d} {sweep_ms:9.3f} {scalar_ms:9.3f} {ms:8.3f} {target:7.2f} {ms / target:6.2f}")
+        if rows is not None:
+            rows.append(Row("discrete plan", m.design.name, _n(s), len(s.hinges), ms / 1e3, target / 1e3,
+                            peak_mib(lambda: phase_plan(m)) if peak else None,
+                            f"{m.num_samples} samples, {pp.num_phases} phases"))
     return plans
 
 
-def table_multi(plans, repeat, names, triple):
+def table_multi(plans, repeat, names, triple, rows=None, peak=False):
     print("\nTable III — multi-design planner (paper: 1.6 ms; 45–73 ms with orientation optimisation)")
-    _, _, scaled = scaled_phase_plans([plans[i] for i in triple])
+    sheet, _, scaled = scaled_phase_plans([plans[i] for i in triple])
     ms, gp = timed(lambda: group_plan(scaled), repeat)
     print(f"groups of {' + '.join(names[i] for i in triple)}: {ms:.3f} ms, target 1 ms, ratio {ms / 1.0:.2f}; metrics {gp.metrics}")
+    three = "+".join(names[i] for i in triple)
+    if rows is not None:
+        rows.append(Row("groups", three, _n(sheet), len(sheet.hinges), ms / 1e3, 0.001,
+                        peak_mib(lambda: group_plan(scaled)) if peak else None,
+                        ", ".join(f"{k} {v}" for k, v in gp.metrics.items())))
     print(f"\n{'k':>2s} {'objective':<10s} {'best':>5s} {'worst':>6s} {'nodes':>7s} {'space':>7s} {'ms':>9s} {'target':>7s} {'ratio':>6s}  best orientations")
     for k in (3, 6):
         idx = (list(triple) + [i for i in range(len(plans)) if i not in triple])[:k]
         if len(idx) < k:
             idx = (idx * k)[:k]
-        _, _, sc = scaled_phase_plans([plans[i] for i in idx])
-        total = 0.0
+        sheet_k, _, sc = scaled_phase_plans([plans[i] for i in idx])
+        total, each = 0.0, []
         for obj in OBJECTIVES:
             ms, r = timed(lambda: orientation_search(sc, obj), max(1, repeat // 4))
             total += ms
+            each.append(f"{obj} {ms:.1f}")
             target = 10.0 / 3 if k == 3 else 1000.0
             print(f"{k:2d} {obj:<10s} {r.best_value:5d} {r.worst_value:6d} {r.nodes:7d} {r.combinations:7d} {ms:9.2f} {target:7.1f} {ms / target:6.2f}  {' '.join(r.best)}")
         target = 10.0 if k == 3 else 3000.0
         print(f"   all three objectives, best and worst: {total:.1f} ms, target {target:.0f} ms, ratio {total / target:.2f}")
+        if rows is not None:
+            rows.append(Row(f"orientation search k={k} (3 obj.)", "+".join(names[i] for i in idx), _n(sheet_k), len(sheet_k.hinges),
+                            total / 1e3, target / 1e3, None, "best and worst of each objective, ms: " + ", ".join(each)))
     _, _, sc = scaled_phase_plans([plans[i] for i in triple])
     t0 = time.perf_counter()
     brute = brute_force_orientations(sc)
-    print(f"brute force over 8^3 (the paper's method), all objectives: {(time.perf_counter() - t0) * 1e3:.1f} ms → {brute}")
+    brute_s = time.perf_counter() - t0
+    print(f"brute force over 8^3 (the paper's method), all objectives: {brute_s * 1e3:.1f} ms → {brute}")
+    if rows is not None:
+        rows.append(Row("orientation brute force 8^3", three, _n(sheet), len(sheet.hinges), brute_s, None, None,
+                        "one run, all objectives (the paper's method)"))
     print("\nTable V — best / worst per objective (paper, airplane+boat+table: actuators 76–92, groups 5–7, biedges 10–26)")
     for obj in OBJECTIVES:
         r = orientation_search(sc, obj)
         print(f"  {obj:<10s} best {r.best_value:4d} ({' '.join(r.best)})   worst {r.worst_value:4d} ({' '.join(r.worst)})")
 
 
-def table_scaling(repeat):
+def table_scaling(repeat, rows=None, peak=False, sizes=(8, 16, 32, 64, 128)):
     print("\nScaling — staged pleat designs, three per sheet (target: 64 × 64 within 70× of 8 × 8)")
     print(f"{'sheet':>7s} {'samples':>7s} {'hinges':>7s} {'creases':>8s} {'discrete ms':>12s} {'groups ms':>10s} {'search ms':>10s} "
           f"{'total':>9s} {'× 8×8':>7s} {'target ×':>9s} {'ratio':>6s}")
     base = None
-    for n, T in ((8, 360), (16, 360), (32, 360), (64, 360), (128, 90)):
+    for n, T in ((n, 360 if n < 128 else 90) for n in sizes):
         rng = np.random.default_rng(n)
         motions = synthetic_set(n, rng, k=3)
         if T != 360:  # fewer samples on the largest sheet (memory); scaled back to 360 below
@@ -194,9 +218,17 @@ def table_scaling(repeat):
         target = 70.0 * hinges / 12160  # 70× at 64 × 64 (12,160 hinges), linear in hinges
         print(f"{f'{n}×{n}':>7s} {T:7d} {hinges:7d} {creases:8d} {d_ms:12.2f} {g_ms:10.2f} {s_ms:10.2f} {total:9.2f} "
               f"{total / base:7.1f} {target:9.1f} {total / base / target:6.2f}")
+        if rows is not None:
+            rows.append(Row("discrete + groups + search ×3", "staged pleats", n, hinges, total / 1e3, target * base / 1e3,
+                            peak_mib(lambda: [phase_plan(m) for m in motions]) if peak else None,
+                            f"{total / base:.1f}× the 8×8 time, target {target:.1f}×; {T} samples"
+                            + (" (discrete time scaled to 360)" if T != 360 else "")))
 
 
-def main(argv=None):
+def bench_rows(argv=None, peak=False, scaling_sizes=(8, 16, 32, 64, 128)) -> list[Row]:
+    """Runs the bench as ``argv`` asks (None: the command line), prints its tables and returns their
+    :class:`~measure.Row` s; ``peak``: the peak traced memory of one more run of the cheap stages."""
+    rows: list[Row] = []
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=20)
     ap.add_argument("--synthetic", action="store_true", help="use staged simple-fold motions, not the samples")
@@ -210,10 +242,15 @@ def main(argv=None):
     triple = [names.index(n) for n in ("airplane", "boat", "table") if n in names]
     if len(triple) < 3:
         triple = [0, 1, 2][: len(motions)]
-    plans = table_discrete(motions, args.repeat)
+    plans = table_discrete(motions, args.repeat, rows, peak)
     if len(plans) >= 3:
-        table_multi(plans, args.repeat, names, triple)
-    table_scaling(args.repeat)
+        table_multi(plans, args.repeat, names, triple, rows, peak)
+    table_scaling(args.repeat, rows, peak, scaling_sizes)
+    return rows
+
+
+def main(argv=None):
+    bench_rows(argv)
 
 
 if __name__ == "__main__":

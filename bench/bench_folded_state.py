@@ -25,7 +25,7 @@ from planner.folded_state import folded_state, folded_state_reference  # noqa: E
 from planner.kinematics import _facet_walk, facet_walk  # noqa: E402
 from planner.sheet import sheet_for  # noqa: E402
 
-from measure import peak_mib  # noqa: E402
+from measure import Row, peak_mib  # noqa: E402
 
 
 def pleated(n: int) -> Design:
@@ -61,9 +61,11 @@ def _cold(d: Design):
 ROWS = [("pleat", pleated, n) for n in (16, 64, 108, 128, 256)] + [("full", fully_creased, n) for n in (108, 128, 256)]
 
 
-def main(rows=ROWS, repeats=15):
+def bench_rows(rows=ROWS, repeats=15) -> list[Row]:
     """Median warm time (walk cached per crease pattern), one cold fold (walk built), the peak
-    traced memory (tracemalloc) of a warm and a cold fold, the target and the reference."""
+    traced memory (tracemalloc) of a warm and a cold fold, the target and the reference: prints
+    the table and returns one :class:`~measure.Row` per design."""
+    out = []
     print(f"{'design':>6s} {'sheet':>9s} {'hinges':>7s} {'creased':>8s} {'facets':>7s} {'median ms':>10s} {'target':>7s} "
           f"{'ratio':>6s} {'+corners':>9s} {'ref ×':>6s} {'cold ms':>8s} {'peak MiB':>9s} {'cold MiB':>9s} {'closure':>9s}")
     for kind, build, n in rows:
@@ -92,6 +94,14 @@ def main(rows=ROWS, repeats=15):
               f"{1e3 * med:>10.2f} {1e3 * target:>7.1f} {med / target:>6.2f} {1e3 * statistics.median(corners):>9.2f} "
               f"{statistics.median(ref) / statistics.median(corners):>6.1f} {1e3 * cold:>8.1f} "
               f"{peak:>9.1f} {cold_peak:>9.1f} {state.max_closure:>9.1e}")
+        out.append(Row("folded state", kind, n, len(d.sheet.hinges), med, target, peak,
+                       f"{facets} facets; +corners {1e3 * statistics.median(corners):.1f} ms; cold {1e3 * cold:.1f} ms; "
+                       f"first implementation ×{statistics.median(ref) / statistics.median(corners):.1f}"))
+    return out
+
+
+def main(rows=ROWS, repeats=15):
+    bench_rows(rows, repeats)
 
 
 if __name__ == "__main__":

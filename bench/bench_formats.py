@@ -25,7 +25,7 @@ from planner.formats import read_design_json, read_fold, read_svg, write_design_
 from planner.formats.mesh import glb_bytes, stl_bytes
 from planner.sheet import sheet_for
 
-from measure import median_time, peak_mib
+from measure import Row, median_time, peak_mib
 
 EXTERNAL = Path(__file__).resolve().parent.parent / "tests" / "data" / "external"
 
@@ -39,9 +39,12 @@ def random_design(n: int, seed: int = 0) -> Design:
     return Design(f"random{n}", s, a)
 
 
-def main() -> None:
+def bench_rows(sizes=(16, 64, 128, 256), external: bool = True) -> list[Row]:
+    """Prints the table and returns its rows: a write and a read row per size and format, a write
+    row per mesh format, a read row per external file."""
+    rows = []
     print(f"{'case':<34}{'format':<10}{'size':>10}{'write ms':>10}{'target':>8}{'ratio':>7}{'read ms':>10}{'target':>8}{'ratio':>7}{'peak MiB':>9}")
-    for n in (16, 64, 128, 256):
+    for n in sizes:
         d = random_design(n)
         per = len(d.sheet.hinges) / 34_776
         tw_target, tr_target = 0.340 * per, 0.060 * per
@@ -56,15 +59,21 @@ def main() -> None:
             assert back.sheet == d.sheet and np.array_equal(back.fold_angles, d.fold_angles)
             tw = median_time(lambda: write(d), 3)
             tr = median_time(lambda: read(text, f"bench.{name}"), 3)
-            peak = max(peak_mib(lambda: write(d)), peak_mib(lambda: read(text, f"bench.{name}")))
+            peak_w, peak_r = peak_mib(lambda: write(d)), peak_mib(lambda: read(text, f"bench.{name}"))
+            peak = max(peak_w, peak_r)
             print(f"{f'random {n}×{n} ({len(d.creases)} creases)':<34}{name:<10}{len(text) / 1024:>8.0f}kB{tw * 1e3:>10.1f}"
                   f"{tw_target * 1e3:>8.1f}{tw / tw_target:>7.2f}{tr * 1e3:>10.1f}{tr_target * 1e3:>8.1f}{tr / tr_target:>7.2f}{peak:>9.1f}")
+            note = f"{len(text) / 1024:.0f} kB, {len(d.creases)} creases"
+            rows.append(Row(f"write {name}", "random", n, len(d.sheet.hinges), tw, tw_target, peak_w, note))
+            rows.append(Row(f"read {name}", "random", n, len(d.sheet.hinges), tr, tr_target, peak_r, note))
         state = folded_state(d)
         for name, fn in (("stl", stl_bytes), ("glb", glb_bytes)):
             data = fn(state)
             tw = median_time(lambda: fn(state), 3)
-            print(f"{f'random {n}×{n}':<34}{name:<10}{len(data) / 1024:>8.0f}kB{tw * 1e3:>10.1f}{'—':>8}{'—':>7}{'':>10}{'':>8}{'':>7}{peak_mib(lambda: fn(state)):>9.1f}")
-    for path in sorted(EXTERNAL.glob("*/*")):
+            peak = peak_mib(lambda: fn(state))
+            print(f"{f'random {n}×{n}':<34}{name:<10}{len(data) / 1024:>8.0f}kB{tw * 1e3:>10.1f}{'—':>8}{'—':>7}{'':>10}{'':>8}{'':>7}{peak:>9.1f}")
+            rows.append(Row(f"write {name}", "random (folded)", n, len(d.sheet.hinges), tw, None, peak, f"{len(data) / 1024:.0f} kB"))
+    for path in sorted(EXTERNAL.glob("*/*")) if external else ():
         if path.suffix not in (".fold", ".svg"):
             continue
         text = path.read_text()
@@ -75,8 +84,15 @@ def main() -> None:
         except ValueError as e:
             result = "refused: " + str(e).split(": ", 1)[1][:40]
         tr = median_time(lambda: _try(read, text, path.name))
+        peak = peak_mib(lambda: _try(read, text, path.name))
         print(f"{path.name:<34}{path.suffix[1:]:<10}{len(text) / 1024:>8.0f}kB{'':>10}{'':>8}{'':>7}{tr * 1e3:>10.1f}{'':>8}{'':>7}"
-              f"{peak_mib(lambda: _try(read, text, path.name)):>9.1f}  {result}")
+              f"{peak:>9.1f}  {result}")
+        rows.append(Row(f"read {path.suffix[1:]} (external)", path.name, None, None, tr, None, peak, result))
+    return rows
+
+
+def main() -> None:
+    bench_rows()
 
 
 def _try(read, text, name):

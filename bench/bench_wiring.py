@@ -26,6 +26,12 @@ from planner.sheet import sheet_for  # noqa: E402
 from planner.threads import threading_plan  # noqa: E402
 from planner.wiring import Actuator, route_wiring  # noqa: E402
 
+sys.path.insert(0, str(ROOT / "bench"))
+from measure import Row, peak_mib  # noqa: E402
+
+#: The README's target for routing the sample combinations (8 × 8, every net routed).
+TARGET_S = 1.0
+
 
 def samples(names, n=8):
     designs = [load_design(x) for x in names]
@@ -86,7 +92,11 @@ def from_data(path):
     return s, acts, doc["model"] == "thread"
 
 
-def main(argv):
+def bench_rows(argv, peak=False) -> list[Row]:
+    """Runs the bench on ``argv``'s instances (see the module doc), prints its table and returns a
+    :class:`~measure.Row` per instance and layer count (routing time; target :data:`TARGET_S` on
+    8 × 8 sheets); ``peak``: one more traced routing each."""
+    rows: list[Row] = []
     data = "--data" in argv
     argv = [a for a in argv if a != "--data"]
     cases = [(Path(p).parent.name or p, lambda p=p: from_plan(p)) for p in argv]
@@ -115,7 +125,17 @@ def main(argv):
             print(f"{name:24} {layers:>2} {len(w.nets):>5} {len(acts):>5} {w.iterations:>6} {w.total_length:>8.2f} "
                   f"{len(w.pins):>5} {vias:>5} {graph * 1e3:>9.1f} {route * 1e3:>9.1f} "
                   f"{w.info.get('first_conflicts', 0):>5} {len(w.info.get('conflicted', ())):>4} {w.routed}")
+            traced = peak_mib(lambda: route_wiring(s, acts, layers=layers, holes=holes, find_fix=False)) if peak else None
+            rows.append(Row(f"wiring, {layers} layers", name, s.nx if s.nx == s.ny else None, len(s.hinges), route,
+                            TARGET_S if (s.nx, s.ny) == (8, 8) else None, traced,
+                            f"{len(w.nets)} nets, {len(acts)} actuators, {w.iterations} rounds, routed {w.routed}"
+                            + (f"; routing graph {graph * 1e3:.0f} ms (once per sheet)" if graph else "")))
             graph = 0.0
+    return rows
+
+
+def main(argv):
+    bench_rows(argv)
 
 
 if __name__ == "__main__":
