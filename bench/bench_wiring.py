@@ -2,7 +2,9 @@
 
 Without arguments: the README's sample combinations on one 8 × 8 sheet, with edge actuators on
 every crease and a group per design and fold direction (the shape of the planner's groups without
-running the continuous planner), and the thread model of tray + boat. With arguments: the
+running the continuous planner), the thread model of tray + boat, and the tray refined to
+128 × 128 with an actuator on every crease in one group (then the process's peak RSS, that
+instance's). With arguments: the
 actuators and groups of plan.json files written by ``selffold plan``. Prints one row per instance
 and layer count: nets, actuators, rounds of negotiation, total trace length, pins, vias, the
 routing graph's build time (once per sheet, cached after), the routing time, and the nets in
@@ -13,6 +15,7 @@ instances kept for the tests (tests/data/wiring: the actuators and groups of rea
 from __future__ import annotations
 
 import json
+import resource
 import sys
 import time
 from pathlib import Path
@@ -53,6 +56,14 @@ def threaded(names, n=8):
     acts = [Actuator("thread", int(a.edge), (th.group_ids[int(th.threads_group[a.thread])],), int(a.tile))
             for a in th.actuators]
     return s, acts, True
+
+
+def tray_refined(n=128):
+    """The tray refined to n × n with an edge actuator on every crease (640 at 128), all in one
+    group: the wiring of a one-group plan of the refined tray, without running the planner."""
+    d = load_design("tray")
+    d = d.refined(n // d.sheet.nx)
+    return d.sheet, [Actuator("edge", int(e), (1,)) for e in sorted(d.creases)], False
 
 
 def from_plan(path):
@@ -108,6 +119,7 @@ def bench_rows(argv, peak=False) -> list[Row]:
             ("tray+boat", lambda: samples(("tray", "boat"))),
             ("cup+bench+elephant", lambda: samples(("cup", "bench", "elephant"))),
             ("tray+boat thread", lambda: threaded(("tray", "boat"))),
+            ("tray 128x128 1 group", lambda: tray_refined(128)),
         ]
     print(f"{'instance':24} {'L':>2} {'nets':>5} {'acts':>5} {'rounds':>6} {'length':>8} {'pins':>5} {'vias':>5} "
           f"{'graph ms':>9} {'route ms':>9} {'conf1':>5} {'conf':>4} routed")
@@ -131,6 +143,8 @@ def bench_rows(argv, peak=False) -> list[Row]:
                             f"{len(w.nets)} nets, {len(acts)} actuators, {w.iterations} rounds, routed {w.routed}"
                             + (f"; routing graph {graph * 1e3:.0f} ms (once per sheet)" if graph else "")))
             graph = 0.0
+    # (the process's peak: the last and largest instance's, 128 × 128 without arguments)
+    print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MiB")
     return rows
 
 

@@ -407,3 +407,90 @@ def test_routes_do_not_depend_on_the_order_of_the_actuators():
     for na, nb in zip(a["nets"], b["nets"]):
         assert na["segments"] == nb["segments"] and na["vias"] == nb["vias"]
         assert sorted((p["at"], p["actuator"]) for p in na["pads"]) == sorted((p["at"], int(perm[p["actuator"]])) for p in nb["pads"])
+
+
+# ------------------------------------------------------------------------------ large sheets
+def test_routing_graph_of_a_64x64_sheet_takes_memory_linear_in_its_tiles():
+    """The graph of 8192 tiles: its arrays, the peak while it is built and while its two-layer
+    search graph is built, each within a constant per tile (tracemalloc, which sees numpy's
+    buffers). Tables of tiles × edges or tiles × local pairs² would take gigabytes here."""
+    import tracemalloc
+
+    sheet = sheet_for(64, 64)
+    F = sheet.num_faces
+    tracemalloc.start()
+    try:
+        g = wiring._routing_graph.__wrapped__(64, 64, wiring.DEFAULT_CLEARANCE, False)  # (not the cached one)
+        built, build_peak = tracemalloc.get_traced_memory()
+        tracemalloc.reset_peak()
+        lay = wiring._Layered(g, 2)
+        layered_peak = tracemalloc.get_traced_memory()[1] - built
+    finally:
+        tracemalloc.stop()
+    kept = sum(a.nbytes for a in vars(g).values() if isinstance(a, np.ndarray))
+    assert kept <= 5_000 * F, kept / F
+    assert build_peak <= 16_000 * F, build_peak / F
+    assert layered_peak <= 2 * 8_000 * F, layered_peak / F
+    assert lay.num_nodes == 2 * g.num_nodes
+
+
+def test_bounded_searches_on_sub_graphs_match_the_whole_graph():
+    """A search limited to a bound, run on the squares within the bound of its sources, gives
+    the distances and predecessors of scipy's search on the whole graph (ties included)."""
+    from scipy.sparse.csgraph import dijkstra
+
+    sheet = sheet_for(24, 24)
+    g = wiring.routing_graph(sheet)
+    lay = wiring._Layered(g, 2)
+    rng = np.random.default_rng(4)
+    cost = lay.length + wiring._DELTA
+    cost *= rng.choice([1.0, 1.0, 2.0, 3.0], size=len(cost))  # repeated values: ties
+    pins, _ = wiring._connector_ports(g, "left")
+    G = lay.search_graph(cost, pins, np.full(len(pins), wiring._DELTA))
+    used = 0
+    for trial in range(12):
+        start = int(rng.choice(np.flatnonzero(np.tile(g.node_valid, 2))))
+        sources = np.array([start])
+        if trial % 3:  # a path: a few steps along the graph
+            for _ in range(int(rng.integers(1, 6))):
+                nb = G.indices[G.indptr[sources[-1]]:G.indptr[sources[-1] + 1]]
+                sources = np.append(sources, rng.choice(nb))
+            sources = np.unique(sources)
+        if trial == 11:
+            sources = np.array([lay.num_nodes])  # the virtual source of the pins
+        limit = float(rng.uniform(0.5, 2.5))
+        region, d, p = lay.bounded_search(G, sources, limit)
+        full_d, full_p, _ = dijkstra(G, directed=True, indices=sources, min_only=True, return_predecessors=True,
+                                     limit=limit)
+        if region is None:
+            continue
+        used += 1
+        reached = np.isfinite(full_d)
+        assert reached[region].sum() == reached.sum()  # everything reached lies in the region
+        assert np.array_equal(d, full_d[region]) and np.array_equal(p, full_p[region])
+    assert used >= 11
+
+
+def test_conflicts_per_tile_class_match_the_conflict_matrix():
+    sheet = sheet_for(3, 2)
+    for holes in (False, True):
+        g = wiring.routing_graph(sheet, holes=holes)
+        C = g.conflicts
+        NE = g.num_elements
+        rng = np.random.default_rng(1)
+        usable = np.flatnonzero(np.concatenate([g.node_valid, np.ones(len(g.seg_u), bool)]))  # what routes use
+        els = np.unique(rng.choice(usable, size=80) + NE * rng.integers(0, 2, size=80))  # layer · NE + element
+        got = g.conflict_counts(els, NE, 2 * NE)
+        want = np.concatenate([np.asarray(C[els[els < NE]].sum(axis=0)).ravel(),
+                               np.asarray(C[els[els >= NE] - NE].sum(axis=0)).ravel()])
+        assert np.array_equal(got, want)
+
+
+def test_a_tray_refined_to_32x32_routes_every_net():
+    """An edge actuator on every crease of the tray refined by 8 (160), all in one group."""
+    tray = load_design("tray").refined(8)
+    sheet = tray.sheet
+    acts = [Actuator("edge", int(e), (1,)) for e in sorted(tray.creases)]
+    w = route_wiring(sheet, acts, find_fix=False)
+    assert w.routed and not w.problems, w.problems
+    check_wiring(w.to_json(), sheet, expected_nets(acts), boundary_value=(0, 0))
