@@ -4,12 +4,12 @@ Without arguments: the README's sample combinations on one 8 × 8 sheet, with ed
 every crease and a group per design and fold direction (the shape of the planner's groups without
 running the continuous planner), the thread model of tray + boat, and the tray refined to
 128 × 128 with an actuator on every crease in one group (then the process's peak RSS, that
-instance's). With arguments: the
-actuators and groups of plan.json files written by ``selffold plan``. Prints one row per instance
-and layer count: nets, actuators, rounds of negotiation, total trace length, pins, vias, the
-routing graph's build time (once per sheet, cached after), the routing time, and the nets in
-conflict after the first round (before negotiation) and at the end. ``--data`` adds the planner
-instances kept for the tests (tests/data/wiring: the actuators and groups of real plans).
+instance's). With arguments: the actuators and groups of plan.json files written by
+``selffold plan``. Prints one row per instance and layer count: nets, actuators, rounds of
+negotiation, total trace length, pins, vias, the routing graph's build time (once per sheet,
+cached after), the routing time, and the nets in conflict after the first round (before
+negotiation) and at the end. ``--data`` adds the planner instances kept for the tests
+(tests/data/wiring: the actuators and groups of real plans).
 """
 
 from __future__ import annotations

@@ -26,15 +26,15 @@ group … a standard wire-routing problem" (paper §4, step 5). This module rout
   route picks its pad and never passes through a terminal.
 * **Steiner trees.** Each net is routed by iterated shortest paths (Takahashi–Matsuyama): start
   from the pin candidates, repeatedly join the terminal nearest to the tree by a shortest path
-  (scipy's Dijkstra); the first join fixes the pin. Distances to the tree are kept as bounds,
-  updated incrementally from each new path (Dijkstra from the path, limited by the nearest
-  remaining terminal's bound), so a net of T terminals costs one complete search and T bounded
-  ones; a bounded search runs on the sub-graph of the lattice squares within its limit of the
-  path (an edge costs at least its length), which gives the same distances and predecessors as
-  on the whole graph at the cost of the region searched. Bounds beyond a search's limit keep
-  their older values, so a pick is the terminal of smallest bound, not always the nearest one.
-  Terminals are taken in an order of the sheet and the re-routing order is shuffled with a fixed
-  seed: the same wiring in every run and process.
+  (scipy's Dijkstra); the first join fixes the pin. Distances to the tree are updated
+  incrementally: each new path is searched from as far as :data:`REACH`, which keeps them exact
+  up to REACH, and a pick farther than that first searches the whole tree as far as it needs,
+  so every pick is the terminal nearest to the tree, and a net of T terminals costs T small
+  searches and a few larger ones. A search runs on the sub-graph of the lattice squares within
+  its limit of its sources (an edge costs at least its length), which gives the distances and
+  predecessors of a search on the whole graph at the cost of the region searched. Terminals are
+  taken in an order of the sheet and the re-routing order is shuffled with a fixed seed: the
+  same wiring in every run and process.
 * **Negotiated congestion** (PathFinder, McMurchie & Ebeling 1995). Nets are routed one after the
   other with element costs ``(length + δ) · (1 + history) · (1 + pressure · conflicts)`` where
   *conflicts* counts other nets' elements conflicting with the element; after each round the
@@ -106,8 +106,9 @@ BATCH = 0
 #: A bounded search runs on the nodes near its sources (rather than on the whole graph, which is
 #: as cheap on small sheets) when the sheet has _SUBGRAPH times as many nodes as its smallest region.
 _SUBGRAPH = 8
-#: First limit of the search from the pins (lattice units), grown fourfold until a terminal is reached.
-_FIRST_LIMIT = 2.0
+#: How far (in cost, ≥ lattice units) the distances to a Steiner tree are searched from each new
+#: path: picks nearer than this need no other search (``_steiner``).
+REACH = 2.0
 _DELTA = 0.02  # per-element cost on top of length: fewer bends at equal length
 _TINY = 1e-9
 
@@ -843,14 +844,17 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
     terminal is a sink, no route passes through it. Returns (tree nodes, tree edges, pad node per
     terminal, pin nodes used) or None when some terminal cannot be reached at all.
 
-    Distances to the tree are kept as upper bounds. The first search (from the pins) goes only
-    as far as the nearest terminal (its limit grown until one is reached); the one after the pin
-    is fixed is complete; afterwards each new path is searched from only as far as the nearest
-    remaining terminal's bound, on the tiles within that bound of the path
-    (:meth:`_Layered.bounded_search`). Whatever the path brings closer than that bound is found,
-    but bounds beyond it keep older values, so a pick is the terminal of smallest bound, which
-    is not always the nearest one (7–19 % of the picks on the bench's samples). Ties go to the
-    first terminal and the first candidate port: deterministic.
+    ``dist`` holds upper bounds of the distances to the tree, exact at every node whose distance
+    is at most ``exact``. Each new path is searched from as far as :data:`REACH`, which keeps
+    ``exact`` at least REACH: a node whose distance to the grown tree is at most REACH is within
+    REACH of the new path or was as near the older tree. A pick whose bound is at most ``exact``
+    is the nearest terminal; otherwise the tree is searched from anew as far as that bound (at
+    least twice as far as before), after which it is. So every pick is the terminal nearest to
+    the tree, with searches of REACH around each path and a whole-tree search only where the
+    nearest terminal is farther (the first pick from the pins, jumps between clusters). A search
+    runs on the lattice squares within its limit of its sources only
+    (:meth:`_Layered.bounded_search`). Ties go to the first terminal and the first candidate
+    port: deterministic.
     """
     T = len(terminals)
     n0 = lay.num_nodes
@@ -863,49 +867,46 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
     cand_cost = node_cost[cand] + _TINY
     in_tree = np.zeros(n0 + 1, dtype=bool)
     in_tree[src] = True
-    if multi_pin or not T:
+    far = max(lay._nx, lay._ny)  # a limit beyond this searches the whole sheet
+
+    def search(sources, limit):  # distances from ``sources`` as far as ``limit``, merged into dist
+        region, d2, p2 = lay.bounded_search(G, sources, limit)
+        if region is None:
+            better = d2 < dist
+            dist[better] = d2[better]
+            pred[better] = p2[better]
+        else:
+            better = d2 < dist[region]
+            at = region[better]
+            dist[at] = d2[better]
+            pred[at] = p2[better]
+        dist[sources] = 0.0
+
+    if multi_pin:
         dist, pred = dijkstra(G, directed=True, indices=src, return_predecessors=True)
-    else:
-        # Only the nearest terminal counts before the pin is fixed: search from the pins as far as
-        # needed (nodes within the limit get the distances and predecessors of a complete search).
-        limit = _FIRST_LIMIT
-        while True:
-            region, d, p = lay.bounded_search(G, np.array([src]), limit)
-            if region is None:
-                dist, pred = d, p
-            else:
-                dist = np.full(n0 + 1, np.inf)
-                pred = np.full(n0 + 1, -9999, dtype=np.int32)
-                dist[region], pred[region] = d, p
-            if not np.isfinite(limit) or (dist[cand] + cand_cost).min() <= limit:
-                break
-            limit = limit * 4 if limit < max(lay._nx, lay._ny) else np.inf
-    horizon = np.inf
+        exact = np.inf
+    else:  # (the first pick searches from the pins as far as it needs)
+        dist = np.full(n0 + 1, np.inf)
+        pred = np.full(n0 + 1, -9999, dtype=np.int32)
+        exact = 0.0
     tree_edges: list[np.ndarray] = []
     pads = np.full(T, -1, dtype=np.int64)
     remaining = np.ones(T, dtype=bool)
     pins_used: list[int] = []
     for _ in range(T):
-        via = dist[cand] + cand_cost
-        via[~remaining[owner]] = np.inf
-        dv = np.minimum.reduceat(via, starts)
-        t = int(np.argmin(dv))  # the nearest terminal, the first of equals
-        if not np.isfinite(dv[t]) or dv[t] > horizon:
-            if not np.isfinite(horizon):
-                return None  # complete distances, and still out of reach
-            horizon = np.inf  # (not reached: the horizon is the nearest bound) search completely
-            new = np.flatnonzero(in_tree)
-            d2, p2, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True)
-            better = d2 < dist
-            dist[better] = d2[better]
-            pred[better] = p2[better]
-            dist[new] = 0.0
+        while True:
             via = dist[cand] + cand_cost
             via[~remaining[owner]] = np.inf
             dv = np.minimum.reduceat(via, starts)
-            t = int(np.argmin(dv))
-            if not np.isfinite(dv[t]):
-                return None
+            t = int(np.argmin(dv))  # the nearest terminal, the first of equals
+            if dv[t] <= exact:
+                break
+            if not np.isfinite(exact):
+                return None  # complete distances, and still out of reach
+            limit = max(2.0 * exact, 2.0 * REACH, float(dv[t]) * (1.0 + 1e-9) if np.isfinite(dv[t]) else 0.0)
+            limit = limit if limit < far else np.inf
+            search(np.flatnonzero(in_tree), limit)  # the whole tree (the pins' source before a pin is fixed)
+            exact = limit
         k = starts[t] + int(np.argmin(via[starts[t]:starts[t] + sizes[t]]))
         path = [int(cand[k])]  # back from the terminal's pad to the tree
         while not in_tree[path[-1]]:
@@ -923,29 +924,14 @@ def _steiner(lay: _Layered, cost: np.ndarray, node_cost: np.ndarray, pins: np.nd
         if not remaining.any():
             break
         if first and not multi_pin:
-            in_tree[src] = False  # the pin is fixed: grow from the tree only
-            new = np.flatnonzero(in_tree)
-            horizon = np.inf
-            # Complete, into fresh arrays: the distances to the tree replace those to the pins.
-            dist, pred, _ = dijkstra(G, directed=True, indices=new, min_only=True, return_predecessors=True)
-            dist[new] = 0.0
+            in_tree[src] = False  # the pin is fixed: distances to the tree replace those to the pins
+            dist = np.full(n0 + 1, np.inf)
+            pred = np.full(n0 + 1, -9999, dtype=np.int32)
+            search(path_arr, REACH)  # (the tree is this path)
+            exact = REACH
             continue
-        # Search the new path as far as the nearest remaining bound (docstring).
-        via = dist[cand] + cand_cost
-        via[~remaining[owner]] = np.inf
-        horizon = float(via.min()) * (1.0 + 1e-9)
-        new = path_arr
-        region, d2, p2 = lay.bounded_search(G, new, horizon)
-        if region is None:
-            better = d2 < dist
-            dist[better] = d2[better]
-            pred[better] = p2[better]
-        else:
-            better = d2 < dist[region]
-            at = region[better]
-            dist[at] = d2[better]
-            pred[at] = p2[better]
-        dist[new] = 0.0
+        search(path_arr, REACH)
+        exact = min(exact, REACH)
     nodes = np.flatnonzero(in_tree[:n0])
     edges = np.concatenate(tree_edges) if tree_edges else np.zeros(0, np.int64)
     return nodes, np.unique(edges), pads, pins_used

@@ -494,3 +494,42 @@ def test_a_tray_refined_to_32x32_routes_every_net():
     w = route_wiring(sheet, acts, find_fix=False)
     assert w.routed and not w.problems, w.problems
     check_wiring(w.to_json(), sheet, expected_nets(acts), boundary_value=(0, 0))
+
+
+def test_every_pick_of_the_steiner_heuristic_is_the_terminal_nearest_to_the_tree():
+    """Against Takahashi–Matsuyama done plainly (a complete search from the whole tree before each
+    pick), on costs without ties: the same tree, on a sheet large enough for sub-graph searches
+    and with terminals far apart (whole-tree searches) and close together."""
+    from scipy.sparse.csgraph import dijkstra
+
+    sheet = sheet_for(24, 24)
+    g = wiring.routing_graph(sheet)
+    lay = wiring._Layered(g, 2)
+    rng = np.random.default_rng(7)
+    pins, _ = wiring._connector_ports(g, "left")
+    for trial in range(3):
+        cost = (lay.length + wiring._DELTA) * rng.uniform(1.0, 1.5, size=len(lay.length))
+        node_cost = wiring._DELTA * rng.uniform(1.0, 1.5, size=lay.num_nodes)
+        hinges = rng.choice(sheet.hinges, size=12, replace=False) if trial else sheet.hinges[100:112]
+        terms = [(k, wiring._candidates(g, Actuator("edge", int(e), (1,)))) for k, e in enumerate(hinges)]
+        nodes, edges, pads, used = wiring._steiner(lay, cost, node_cost, pins, terms, False)
+        # plainly
+        G = lay.search_graph(cost, pins, node_cost[pins] + wiring._TINY)
+        src = lay.num_nodes
+        tree, left, ref_edges, ref_pads = {src}, set(range(len(terms))), [], {}
+        while left:
+            dist, pred, _ = dijkstra(G, indices=sorted(tree), min_only=True, return_predecessors=True)
+            best = min((dist[c] + node_cost[c] + wiring._TINY, k, int(c)) for k in left for c in terms[k][1])
+            _, k, c = best
+            path = [c]
+            while path[-1] not in tree:
+                path.append(int(pred[path[-1]]))
+            if path[-1] == src:
+                path.pop()
+                tree.discard(src)
+            ref_edges += lay.edge_ids(np.array(path[1:]), np.array(path[:-1])).tolist()
+            ref_pads[k] = c
+            tree |= set(path)
+            left.discard(k)
+        assert sorted(set(ref_edges)) == edges.tolist()
+        assert [ref_pads[k] for k in range(len(terms))] == pads.tolist()
