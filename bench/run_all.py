@@ -253,6 +253,10 @@ def run_scale(quick, maze):
     return [r for r in rows if not (r.stage == "folded state" and r.case in ("pleat", "full"))]
 
 
+def run_plan(quick, maze):
+    return _bench("bench_plan").bench_rows(quick=quick, repeat=1 if quick else 3)
+
+
 #: (name, runner, in --quick): the order they run in.
 BENCHES = [
     ("folded_state", run_folded_state, True),
@@ -264,6 +268,7 @@ BENCHES = [
     ("threading", run_threading, True),
     ("wiring", run_wiring, True),
     ("scale", run_scale, True),
+    ("plan", run_plan, True),
 ]
 
 
