@@ -10,10 +10,11 @@ its place in the file) or the vertex it concerns.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
-from typing import Iterable, Sequence
+from typing import Iterable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -72,23 +73,29 @@ class Design:
         must agree on its angle.
         """
         sheet = sheet_for(nx, ny)
-        angles = np.zeros(sheet.num_edges)
-        owner = np.full(sheet.num_edges, -1)
         prefix = f"{where}: " if where else ""
-        for k, c in enumerate(creases):
+        creases = list(creases)
+        loc = lambda k, c: f"{prefix}crease {k} ({_pt(c.start)}-{_pt(c.end)})"  # noqa: E731
+        P, Q, A, first_bad = _crease_arrays(creases)
+        angles, problem = crease_angles(sheet, P[:first_bad], Q[:first_bad], A[:first_bad])
+        if problem is not None:
+            k = problem.crease
+            c = creases[k] if isinstance(creases[k], Crease) else Crease(*creases[k])
+            if problem.edge is None:  # the crease is not a run of hinges: say why
+                unit_hinges(sheet, _lattice_point(c.start, ""), _lattice_point(c.end, ""), loc(k, c))
+            raise DesignError(
+                f"{sheet.edge_label(problem.edge)} is given angle {problem.previous_angle:g} by crease "
+                f"{problem.previous_crease} and {float(A[k]):g} by crease {k}: inconsistent angles",
+                loc(k, c),
+            )
+        if first_bad < len(creases):  # raises what the crease-by-crease reading raised there
+            c = creases[first_bad]
             if not isinstance(c, Crease):
                 c = Crease(*c)
-            loc = f"{prefix}crease {k} ({_pt(c.start)}-{_pt(c.end)})"
-            p, q = _lattice_point(c.start, loc), _lattice_point(c.end, loc)
-            angle = _angle(c.angle, loc)
-            for e in unit_hinges(sheet, p, q, loc):
-                if owner[e] >= 0 and angles[e] != angle:
-                    raise DesignError(
-                        f"{sheet.edge_label(e)} is given angle {angles[e]:g} by crease {owner[e]} "
-                        f"and {angle:g} by crease {k}: inconsistent angles",
-                        loc,
-                    )
-                angles[e], owner[e] = angle, k
+            _lattice_point(c.start, loc(first_bad, c))
+            _lattice_point(c.end, loc(first_bad, c))
+            _angle(c.angle, loc(first_bad, c))
+            raise AssertionError(f"crease {first_bad} was refused but passes every check")  # pragma: no cover
         return cls(name=name, sheet=sheet, fold_angles=angles, description=description)
 
     # -------------------------------------------------------------- queries
@@ -330,6 +337,151 @@ def unit_hinges(sheet: Sheet, p: tuple[int, int], q: tuple[int, int], loc: str) 
             raise DesignError(f"segment ({a[0]},{a[1]})-({b[0]},{b[1]}) lies on the sheet boundary", loc)
         out.append(int(e))
     return out
+
+
+# ---------------------------------------------------------------- creases → unit hinges, vectorised
+_NUMBER_TYPES = (int, float, np.integer, np.floating)
+#: Unit hinges handled at once by :func:`crease_angles` (creases are taken in chunks of about
+#: this many pieces, so a file of many long overlapping creases does not need gigabytes).
+CHUNK_UNITS = 1 << 21
+
+
+class CreaseProblem(NamedTuple):
+    """The first crease :func:`crease_angles` refuses: ``edge`` None when the crease is not a run
+    of hinges (:func:`unit_hinges` says why), else the hinge it gives an angle other than
+    ``previous_angle``, which ``previous_crease`` (the last earlier crease on it) gave."""
+
+    crease: int
+    edge: int | None = None
+    previous_crease: int | None = None
+    previous_angle: float | None = None
+
+
+def _numeric(values) -> bool:
+    """Every value a plain number (int or float, numpy's included; no bool, no string)."""
+    return all(issubclass(t, _NUMBER_TYPES) and not issubclass(t, (bool, np.bool_)) for t in set(map(type, values)))
+
+
+def _crease_arrays(creases: list):
+    """``(P, Q, A, first_bad)`` of ``creases`` (Crease or ``(start, end, angle)``): endpoints
+    (N, 2) int64 and angles (N,) float, valid for the creases before ``first_bad``, the first
+    one whose endpoints are not lattice points or whose angle is not in [-180, 180] (N when
+    none is). Well-formed lists are checked as arrays; others crease by crease."""
+    n = len(creases)
+    fast = None
+    if set(map(type, creases)) <= {Crease, tuple, list} and all(
+        type(c) is Crease or len(c) == 3 for c in creases
+    ):
+        rows = [(c.start, c.end, c.angle) if type(c) is Crease else c for c in creases]
+        starts, ends, angs = (list(x) for x in zip(*rows)) if n else ([], [], [])
+        points = starts + ends
+        if (
+            set(map(type, points)) <= {tuple, list}
+            and set(map(len, points)) <= {2}
+            and _numeric(itertools.chain.from_iterable(points))
+            and _numeric(angs)
+        ):
+            try:
+                fast = np.array(points, float).reshape(2, n, 2), np.array(angs, float).reshape(n)
+            except (OverflowError, ValueError, TypeError):
+                fast = None
+    if fast is not None:
+        X, A = fast
+        ok = (np.isfinite(X) & (X == np.floor(X))).all(axis=(0, 2))
+        ok &= np.isfinite(A) & (A >= -180.0) & (A <= 180.0)
+        first_bad = int(np.argmin(ok)) if not ok.all() else n
+        X = np.clip(np.where(np.isfinite(X), X, -1.0), -1.0, 2.0**31).astype(np.int64)
+        return X[0], X[1], A, first_bad
+    P, Q, A = np.zeros((n, 2), np.int64), np.zeros((n, 2), np.int64), np.zeros(n)
+    for k, c in enumerate(creases):
+        try:
+            if not isinstance(c, Crease):
+                c = Crease(*c)
+            P[k] = np.clip(_lattice_point(c.start, ""), -1, 2**31)
+            Q[k] = np.clip(_lattice_point(c.end, ""), -1, 2**31)
+            A[k] = _angle(c.angle, "")
+        except Exception:  # noqa: BLE001 - the caller reruns this crease's checks and raises
+            return P, Q, A, k
+    return P, Q, A, n
+
+
+def split_creases(sheet: Sheet, P: np.ndarray, Q: np.ndarray):
+    """Every crease ``P[k]→Q[k]`` ((N, 2) lattice points) split into unit hinges at once.
+
+    Returns ``(edges, crease, bad)``: the sheet edge of every unit piece (M,) and its crease
+    (M,), crease by crease and along each from ``P[k]`` to ``Q[k]``; ``bad`` (N,) marks the
+    creases :func:`unit_hinges` refuses (off the sheet, zero length, not along a grid line or a
+    45° diagonal, a piece across a square's other diagonal or on the boundary; their pieces are
+    -1 or boundary edges).
+    """
+    P = np.asarray(P, np.int64).reshape(-1, 2)
+    Q = np.asarray(Q, np.int64).reshape(-1, 2)
+    N = len(P)
+    top = np.array([sheet.nx, sheet.ny])
+    on = ((P >= 0) & (P <= top) & (Q >= 0) & (Q <= top)).all(1)
+    d = np.where(on[:, None], Q - P, 0)
+    ad = np.abs(d)
+    n = ad.max(1)
+    shaped = on & (n > 0) & ((ad[:, 0] == 0) | (ad[:, 1] == 0) | (ad[:, 0] == ad[:, 1]))
+    count = np.where(shaped, n, 0)
+    crease = np.repeat(np.arange(N), count)
+    step = np.arange(len(crease)) - np.repeat(np.cumsum(count) - count, count)
+    s = np.sign(d)[crease]
+    a = P[crease] + step[:, None] * s
+    b = a + s
+    edges = sheet.edge_indices(sheet.vertex_index(a[:, 0], a[:, 1]), sheet.vertex_index(b[:, 0], b[:, 1]))
+    good = edges >= 0
+    good[good] = sheet.edges_is_hinge[edges[good]]
+    bad = ~shaped
+    bad[crease[~good]] = True
+    return edges, crease, bad
+
+
+def crease_angles(sheet: Sheet, P: np.ndarray, Q: np.ndarray, A: np.ndarray, chunk_units: int = CHUNK_UNITS):
+    """Fold angles (E,) of the creases ``P[k]→Q[k]`` at angles ``A[k]``, split into unit hinges
+    (vectorised :func:`unit_hinges`), and the first crease refused as a :class:`CreaseProblem`
+    (None when all are accepted).
+
+    Creases are taken in file order, as a crease-by-crease reading would: the problem is the
+    first crease that is not a run of hinges or gives a hinge an angle other than the one an
+    earlier crease gave it (the first such hinge along it); every hinge ends with the angle of
+    the last crease on it.
+    """
+    P = np.asarray(P, np.int64).reshape(-1, 2)
+    Q = np.asarray(Q, np.int64).reshape(-1, 2)
+    A = np.asarray(A, float).reshape(-1)
+    N = len(P)
+    angles = np.zeros(sheet.num_edges)
+    owner = np.full(sheet.num_edges, -1, np.int64)
+    on = ((P >= 0) & (P[:, :1] <= sheet.nx) & (P[:, 1:] <= sheet.ny)).all(1)
+    on &= ((Q >= 0) & (Q[:, :1] <= sheet.nx) & (Q[:, 1:] <= sheet.ny)).all(1)
+    units = np.where(on, np.abs(Q - P).max(1), 0)  # at most max(nx, ny) pieces per crease
+    ends = np.cumsum(units)
+    c0 = 0
+    while c0 < N:
+        c1 = max(c0 + 1, int(np.searchsorted(ends, (ends[c0 - 1] if c0 else 0) + chunk_units, "right")))
+        c1 = min(c1, N)
+        edges, crease, bad = split_creases(sheet, P[c0:c1], Q[c0:c1])
+        first_bad = c0 + int(np.argmax(bad)) if bad.any() else c1
+        keep = crease < first_bad - c0
+        e, k = edges[keep], crease[keep] + c0
+        a = A[k]
+        order = np.lexsort((k, e))  # by hinge, then crease: each entry's predecessor on its hinge
+        es, ks, as_ = e[order], k[order], a[order]
+        new = np.r_[True, es[1:] != es[:-1]]
+        prev_k = np.where(new, owner[es], np.r_[-1, ks[:-1]])
+        prev_a = np.where(new, angles[es], np.r_[0.0, as_[:-1]])
+        clash = (prev_k >= 0) & (prev_a != as_)
+        if clash.any():
+            i = int(order[clash].min())  # the first clash in file order
+            j = int(np.flatnonzero(order == i)[0])
+            return angles, CreaseProblem(int(k[i]), int(e[i]), int(prev_k[j]), float(prev_a[j]))
+        if first_bad < c1:
+            return angles, CreaseProblem(first_bad)
+        last = np.r_[es[1:] != es[:-1], True]
+        angles[es[last]], owner[es[last]] = as_[last], ks[last]
+        c0 = c1
+    return angles, None
 
 
 def design_from_angles(name: str, sheet: Sheet, hinge_angles: dict, description: str = "") -> Design:

@@ -14,13 +14,17 @@ of equal angle back into long creases, so a file stays short and reads back to t
 
 from __future__ import annotations
 
+import gc
+import itertools
 import json
 import math
 from collections import defaultdict
+from contextlib import contextmanager
+from operator import itemgetter
 
 import numpy as np
 
-from ..design import Design, tile_at, unit_hinges
+from ..design import Design, crease_angles, tile_at, unit_hinges
 from ..errors import DesignError, FormatError, SelffoldError
 from ..sheet import sheet_for
 
@@ -34,18 +38,39 @@ def _reject_constant(token: str):
 
 
 def _no_duplicates(pairs):
-    out = {}
-    for k, v in pairs:
-        if k in out:
-            raise ValueError(f"duplicate key {k!r}")
-        out[k] = v
+    out = dict(pairs)
+    if len(out) != len(pairs):
+        seen = set()
+        for k, _ in pairs:
+            if k in seen:
+                raise ValueError(f"duplicate key {k!r}")
+            seen.add(k)
     return out
+
+
+@contextmanager
+def gc_paused():
+    """The cyclic garbage collector paused while a file is parsed into many small objects.
+
+    Parsing allocates hundreds of thousands of lists and dicts and none of them is garbage, yet
+    each few hundred allocations start a collection that walks them all again: with the
+    collector on, reading a 256 × 256 FOLD file takes three times as long. Reference counting
+    still frees everything; the collector is switched back on (when it was on) at the end.
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
 
 
 def parse_json(text: str, filename: str) -> object:
     """``json.loads`` that refuses NaN/Infinity and duplicate keys, errors at ``file:line:col``."""
     try:
-        return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
+        with gc_paused():
+            return json.loads(text, parse_constant=_reject_constant, object_pairs_hook=_no_duplicates)
     except json.JSONDecodeError as e:
         raise FormatError(f"invalid JSON: {e.msg}", f"{filename}:{e.lineno}:{e.colno}") from None
     except ValueError as e:  # raised by the hooks above; json gives no position for them
@@ -68,6 +93,67 @@ def _point(p, where: str) -> tuple[int, int]:
     if not isinstance(p, list) or len(p) != 2:
         raise FormatError(f"expected a lattice point [i, j], got {json.dumps(p)}", where)
     return _int(p[0], where, "lattice coordinate"), _int(p[1], where, "lattice coordinate")
+
+
+_CREASE_KEYS = frozenset(("from", "to", "angle"))
+
+
+def _crease(c, loc: str) -> tuple[tuple[int, int], tuple[int, int], float]:
+    """One entry of ``creases``: ``(from, to, angle)``, or the error naming what is wrong."""
+    if not isinstance(c, dict):
+        raise FormatError('expected an object {"from", "to", "angle"}', loc)
+    for key in ("from", "to", "angle"):
+        if key not in c:
+            raise FormatError(f"missing required key {key!r}", loc)
+    extra = sorted(set(c) - {"from", "to", "angle"})
+    if extra:
+        raise FormatError(f"unknown key {extra[0]!r} (allowed: from, to, angle)", loc)
+    p, q = _point(c["from"], f"{loc}.from"), _point(c["to"], f"{loc}.to")
+    a = c["angle"]
+    if not _is_number(a) or not math.isfinite(a):
+        raise FormatError(f"angle must be a number of degrees, got {json.dumps(a)}", f"{loc}.angle")
+    a = float(a)
+    if not -180.0 <= a <= 180.0:
+        raise DesignError(f"fold angle {a:g} is outside [-180, 180]", f"{loc}.angle")
+    return p, q, a
+
+
+def _crease_arrays(creases: list):
+    """``(P, Q, A, first_bad)``: the endpoints (N, 2) int64 and angles (N,) of ``creases``,
+    valid before ``first_bad``, the first entry :func:`_crease` refuses (N when none is).
+
+    A list of well-formed objects is read as arrays at once; any other is read entry by entry
+    up to its first bad one.
+    """
+    n = len(creases)
+    if set(map(type, creases)) <= {dict} and set(map(frozenset, creases)) <= {_CREASE_KEYS}:
+        points = list(map(itemgetter("from"), creases)) + list(map(itemgetter("to"), creases))
+        angs = list(map(itemgetter("angle"), creases))
+        if (
+            set(map(type, points)) <= {list}
+            and set(map(len, points)) <= {2}
+            and set(map(type, itertools.chain.from_iterable(points))) <= {int, float}
+            and set(map(type, angs)) <= {int, float}
+        ):
+            try:
+                X = np.array(points, float).reshape(2, n, 2)
+                A = np.array(angs, float).reshape(n)
+            except (OverflowError, ValueError):
+                X = None
+            if X is not None:
+                ok = (np.isfinite(X) & (X == np.floor(X))).all(axis=(0, 2))
+                ok &= np.isfinite(A) & (A >= -180.0) & (A <= 180.0)
+                first_bad = int(np.argmin(ok)) if not ok.all() else n
+                X = np.clip(np.where(np.isfinite(X), X, -1.0), -1.0, 2.0**31).astype(np.int64)
+                return X[0], X[1], A, first_bad
+    P, Q, A = np.zeros((n, 2), np.int64), np.zeros((n, 2), np.int64), np.zeros(n)
+    for k, c in enumerate(creases):
+        try:
+            p, q, A[k] = _crease(c, "")
+        except Exception:  # noqa: BLE001 - the caller reruns this entry's checks and raises
+            return P, Q, A, k
+        P[k], Q[k] = np.clip(p, -1, 2**31), np.clip(q, -1, 2**31)
+    return P, Q, A, n
 
 
 def read_design_json(text: str, filename: str = "<design>") -> Design:
@@ -121,33 +207,23 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
     if not isinstance(creases, list):
         raise FormatError("creases must be a list", f"{filename}: creases")
 
-    angles = np.zeros(sheet.num_edges)
-    owner = np.full(sheet.num_edges, -1)
-    for k, c in enumerate(creases):
+    P, Q, A, first_bad = _crease_arrays(creases)
+    angles, problem = crease_angles(sheet, P[:first_bad], Q[:first_bad], A[:first_bad])
+    if problem is not None:
+        k = problem.crease
         loc = f"{filename}: creases[{k}]"
-        if not isinstance(c, dict):
-            raise FormatError('expected an object {"from", "to", "angle"}', loc)
-        for key in ("from", "to", "angle"):
-            if key not in c:
-                raise FormatError(f"missing required key {key!r}", loc)
-        extra = sorted(set(c) - {"from", "to", "angle"})
-        if extra:
-            raise FormatError(f"unknown key {extra[0]!r} (allowed: from, to, angle)", loc)
-        p, q = _point(c["from"], f"{loc}.from"), _point(c["to"], f"{loc}.to")
-        a = c["angle"]
-        if not _is_number(a) or not math.isfinite(a):
-            raise FormatError(f"angle must be a number of degrees, got {json.dumps(a)}", f"{loc}.angle")
-        a = float(a)
-        if not -180.0 <= a <= 180.0:
-            raise DesignError(f"fold angle {a:g} is outside [-180, 180]", f"{loc}.angle")
+        p, q, a = _crease(creases[k], loc)
         loc = f"{loc} ({p[0]},{p[1]})-({q[0]},{q[1]})"
-        for e in unit_hinges(sheet, p, q, loc):
-            if owner[e] >= 0 and angles[e] != a:
-                raise DesignError(
-                    f"{sheet.edge_label(e)} is given angle {angles[e]:g} by creases[{owner[e]}] and {a:g} here: inconsistent angles",
-                    loc,
-                )
-            angles[e], owner[e] = a, k
+        if problem.edge is None:  # not a run of hinges: unit_hinges says why
+            unit_hinges(sheet, p, q, loc)
+        raise DesignError(
+            f"{sheet.edge_label(problem.edge)} is given angle {problem.previous_angle:g} by "
+            f"creases[{problem.previous_crease}] and {a:g} here: inconsistent angles",
+            loc,
+        )
+    if first_bad < len(creases):  # raises what reading crease by crease raised there
+        _crease(creases[first_bad], f"{filename}: creases[{first_bad}]")
+        raise AssertionError(f"creases[{first_bad}] was refused but passes every check")  # pragma: no cover
     root = _root(doc["root"], sheet, f"{filename}: root") if "root" in doc else None
     return Design(name=name, sheet=sheet, fold_angles=angles, description=description, root=root)
 
