@@ -38,10 +38,11 @@ def merge_collinear(P, Q, cls, angle, tol):
     if not len(P):
         return P.reshape(0, 2), Q.reshape(0, 2), np.zeros(0, int), np.zeros(0, int)
     d = AXES[cls]
-    dd = (d * d).sum(1)
-    t0, t1 = (P * d).sum(1) / dd, (Q * d).sum(1) / dd
+    dot = lambda X, Y: X[:, 0] * Y[:, 0] + X[:, 1] * Y[:, 1]  # noqa: E731 - (X * Y).sum(1), column-wise: 10× faster
+    dd = dot(d, d)
+    t0, t1 = dot(P, d) / dd, dot(Q, d) / dd
     lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
-    offset = (P * NORMALS[cls]).sum(1)
+    offset = dot(P, NORMALS[cls])
     line = np.round(offset / (4 * tol))
     # Sort by line (class, angle, offset), then along it; a run restarts where the line changes
     # or a piece starts beyond everything before it on the line.

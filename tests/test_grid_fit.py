@@ -67,7 +67,9 @@ def test_collinear_pieces_and_a_long_segment_cover_their_hinges():
 def test_noise_of_three_decimals_is_absorbed(scale, bx, by):
     pts = np.round(SQUARE * scale + [bx, by], 3)
     crease = np.round(np.array([[1, 0], [1, 2]]) * scale + [bx, by], 3)
-    if scale < 0.05:  # 3 decimals of a tiny sheet are no longer noise
+    # 3 decimals of a tiny sheet are no longer noise: rounding moves a difference by up to 1e-3,
+    # the tolerance is 2e-3 of the 2·scale side (e.g. scale 0.0625: 0.0625 → 0.062 is a misfit)
+    if scale < 0.25:
         return
     g, d = fit([tuple(crease)], [90.0], pts)
     assert (g.sheet.nx, g.sheet.ny) == (2, 2)

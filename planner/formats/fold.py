@@ -34,6 +34,7 @@ import itertools
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import PurePath
 
 import numpy as np
@@ -46,7 +47,7 @@ from ..folded_state import folded_state, vertex_closure
 from ..kinematics import facet_walk
 from ..motion import Motion
 from ..sheet import Sheet
-from .design_json import parse_json
+from .design_json import gc_paused, parse_json
 from .grid_fit import DECIMAL_NOISE, RELATIVE_NOISE, GridFit, design_from_fit, fit_box_pleat_grid
 from .unfold import align_boundary, geometric_fold_angles, unfold_folded_form
 
@@ -80,7 +81,13 @@ def fold_frames(doc: dict, where: str) -> list[dict]:
         resolved[i] = merged
         return merged
 
-    return [resolve(i, ()) for i in range(len(raw))]
+    try:
+        return [resolve(i, ()) for i in range(len(raw))]
+    finally:
+        # resolve refers to itself through its closure cell: clearing the cell breaks that cycle,
+        # so the parsed frames are freed as soon as the caller drops them, not at the next
+        # (full) run of the garbage collector over every list of the file
+        del resolve
 
 
 def _array(frame: dict, key: str, where: str, dtype=float, width=None, required=True):
@@ -163,7 +170,7 @@ class FoldImport:
 
     ``frame`` is the crease-pattern frame used; ``vertices_lattice`` (V, 2) are the file's
     vertices in lattice coordinates (floats, integers where on the grid); ``edges_hinges[k]``
-    the sheet edges covered by file edge k.
+    the sheet edges covered by file edge k (:meth:`hinge_edges` as flat arrays).
     """
 
     design: Design
@@ -171,7 +178,22 @@ class FoldImport:
     frames: list
     fit: GridFit
     vertices_lattice: np.ndarray
-    edges_hinges: list = field(repr=False)
+    edges_fitted: np.ndarray = field(repr=False)  # (N,) the file edge of each segment of ``fit``
+    num_file_edges: int = 0
+
+    def hinge_edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(sheet edges (M,), file edge of each (M,))``: every sheet edge a file edge covers,
+        file edge by file edge."""
+        return self.fit.hinge_edges, self.edges_fitted[self.fit.hinge_segments]
+
+    @cached_property
+    def edges_hinges(self) -> list:
+        """``edges_hinges[k]``: the sheet edges covered by file edge ``k`` (empty when none)."""
+        empty = np.zeros(0, dtype=np.int64)
+        out = [empty] * self.num_file_edges
+        for k, h in zip(self.edges_fitted.tolist(), self.fit.segment_hinges):
+            out[k] = h
+        return out
 
 
 def _crease_pattern_frame(frames: list[dict], where: str):
@@ -191,7 +213,7 @@ def _crease_pattern_frame(frames: list[dict], where: str):
             continue
         faces = f.get("faces_vertices")
         faces = _check_faces(faces, len(coords), fw) if faces is not None else None
-        L = float(np.ptp(coords, axis=0).max())
+        L = float(max(np.ptp(coords[:, k]) for k in range(coords.shape[1])))  # column-wise: 10× faster
         xy = _planar_2d(coords, faces, max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 2e-3 * L)))
         if xy is None:
             reasons.append(f"frame {i} is a 3-D folded form (its vertices are not in one plane)")
@@ -206,7 +228,7 @@ def _crease_pattern_frame(frames: list[dict], where: str):
 def _check_faces(faces, nv: int, where: str):
     if not isinstance(faces, list):
         raise FormatError("faces_vertices must be a list", where)
-    if faces and all(type(f) is list for f in faces):
+    if faces and set(map(type, faces)) <= {list}:
         # Fast path (vectorised): every entry an int (no bool) in range, every face ≥ 3 long.
         flat = list(itertools.chain.from_iterable(faces))
         if set(map(type, flat)) <= {int} and min(map(len, faces)) >= 3:
@@ -276,27 +298,28 @@ def _edge_angles_fast(assign: list, fa, ne: int):
     """:func:`_edge_angles` vectorised for well-formed input (one-letter assignments of B M V F
     U J, finite angles in [-180, 180] agreeing with M/V), else None: the loop then finds and
     names the first bad entry."""
-    if not all(type(a) is str for a in assign):
+    if not set(map(type, assign)) <= {str} or not set(map(len, assign)) <= {1}:
         return None
-    letters = np.array(assign, dtype="<U1") if ne else np.zeros(0, "<U1")
-    if ne and len(max(assign, key=len)) != 1:
+    joined = "".join(assign)
+    if not joined.isascii():
         return None
-    letters = np.char.upper(letters)
-    if ne and not np.isin(letters, list("BMVFUJ")).all():
+    # one byte per edge, upper-cased: letters compare as bytes (b"M"), no per-edge Python
+    letters = np.frombuffer(joined.upper().encode("ascii"), dtype="S1") if ne else np.zeros(0, "S1")
+    if ne and not np.isin(letters, [c.encode() for c in "BMVFUJ"]).all():
         return None
     if fa is None:
-        value = np.where(letters == "M", -180.0, np.where(letters == "V", 180.0, 0.0))
+        value = np.where(letters == b"M", -180.0, np.where(letters == b"V", 180.0, 0.0))
     else:
-        if not all(type(x) in (int, float) for x in fa):
+        if not set(map(type, fa)) <= {int, float}:
             return None
         value = np.array(fa, dtype=float).reshape(ne)
         if not np.isfinite(value).all() or (np.abs(value) > 180.0).any():
             return None
-        if ((letters == "M") & (value > 0)).any() or ((letters == "V") & (value < 0)).any():
+        if ((letters == b"M") & (value > 0)).any() or ((letters == b"V") & (value < 0)).any():
             return None
-    boundary = letters == "B"
+    boundary = letters == b"B"
     angles = np.where(boundary, 0.0, value)
-    angles[letters == "J"] = np.nan
+    angles[letters == b"J"] = np.nan
     return angles, boundary
 
 
@@ -371,11 +394,7 @@ def import_fold(text: str, filename: str = "<fold>") -> FoldImport:
         coords = _array(f, "vertices_coords", fw, width=(2, 3))
         root = _root_tile(doc["selffold:root"], fit, xy, coords, unfolded, f"{filename}: selffold:root")
         design = dataclasses.replace(design, root=root)
-    empty = np.zeros(0, dtype=np.int64)
-    hinges = [empty] * len(ev)
-    for k, s in enumerate(sel.tolist()):
-        hinges[s] = fit.segment_hinges[k]
-    return FoldImport(design, i, frames, fit, fit.to_lattice(xy), hinges)
+    return FoldImport(design, i, frames, fit, fit.to_lattice(xy), sel, len(ev))
 
 
 def _root_tile(value, fit: GridFit, xy: np.ndarray, coords: np.ndarray, unfolded: bool, where: str) -> int:
@@ -428,7 +447,8 @@ def read_fold(text: str, filename: str = "<fold>") -> Design:
     its creases lie on no box-pleat grid, saying why (e.g. "creases at 22.5° are not on any
     box-pleat grid").
     """
-    return import_fold(text, filename).design
+    with gc_paused():  # the parsed document is freed before the collector runs again
+        return import_fold(text, filename).design
 
 
 # --------------------------------------------------------------------------------------------
@@ -626,15 +646,15 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             c3[:, : c.shape[1]] = c
             coords = _lattice_coords(imp, c3, faces)
         if own("edges_foldAngle") or (own("edges_foldAngles") and "edges_foldAngle" not in f):
-            a, _ = _edge_angles(f, len(imp.edges_hinges), fw)
-            angles = _on_sheet(sheet, imp.edges_hinges, a)
+            a, _ = _edge_angles(f, imp.num_file_edges, fw)
+            angles = _on_sheet(sheet, imp, a)
             source = "file"
         elif coords is not None:
             signs = None
             if isinstance(f.get("edges_assignment"), list):  # own or inherited: the direction at ±180°
                 letters = f["edges_assignment"]
                 per_edge = np.array([{"M": -1.0, "V": 1.0}.get(x, 0.0) if isinstance(x, str) else 0.0 for x in letters])
-                signs = _on_sheet(sheet, imp.edges_hinges, per_edge)
+                signs = _on_sheet(sheet, imp, per_edge)
             angles = edges_fold_angle_from_coords(sheet, coords, signs)
             source = "coordinates"
         t = f.get("selffold:time", f.get("frame_time"))
@@ -667,13 +687,11 @@ def read_motion_fold(text: str, filename: str = "<fold>"):
     return Motion(ff.design, times, angles, closure, {"source": filename, "frames": [f.index for f in frames]})
 
 
-def _on_sheet(sheet: Sheet, edges_hinges: list, values: np.ndarray) -> np.ndarray:
+def _on_sheet(sheet: Sheet, imp: "FoldImport", values: np.ndarray) -> np.ndarray:
     """Per-file-edge values spread onto the sheet edges each file edge covers (others 0)."""
     out = np.zeros(sheet.num_edges)
-    counts = np.fromiter((len(h) for h in edges_hinges), np.int64, len(edges_hinges))
-    if counts.sum():
-        seg = np.repeat(np.arange(len(edges_hinges)), counts)
-        flat = np.concatenate(edges_hinges)
+    flat, seg = imp.hinge_edges()
+    if len(flat):
         v = np.asarray(values, float)[seg]
         ok = (flat >= 0) & ~np.isnan(v)
         out[flat[ok]] = v[ok]

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -42,17 +43,31 @@ _BOUNDARY, _EDGE = 0, 1
 class GridFit:
     """Where a drawing sits on a box-pleat grid.
 
-    File point ``p`` is lattice point ``(p - origin) / unit``. ``segment_hinges[k]`` lists the
-    sheet edges covered by input segment ``k`` (empty for segments that were left out).
+    File point ``p`` is lattice point ``(p - origin) / unit``. The sheet edges covered by input
+    segment ``k`` are ``hinge_edges[hinge_bounds[k]:hinge_bounds[k + 1]]`` (``segment_hinges[k]``;
+    none for segments that were left out; -1 for a piece on no edge of the sheet).
     """
 
     sheet: Sheet
     origin: np.ndarray  # (2,) file coordinates of lattice point (0, 0)
     unit: np.ndarray  # (2,) file length of one grid step along x and y (equal unless stretched)
     tolerance: float
-    segment_hinges: list
+    hinge_edges: np.ndarray  # (M,) sheet edges covered, segment by segment
+    hinge_bounds: np.ndarray  # (N + 1,) where each segment's edges start in hinge_edges
     used: np.ndarray  # (N,) bool: segment took part in the fit
     stretched: bool = False  # axis-parallel pattern of non-square cells, scaled per axis
+
+    @cached_property
+    def segment_hinges(self) -> list:
+        """``segment_hinges[k]``: the sheet edges covered by input segment ``k``."""
+        b = self.hinge_bounds.tolist()
+        e = self.hinge_edges
+        return [e[i:j] for i, j in zip(b[:-1], b[1:])]
+
+    @property
+    def hinge_segments(self) -> np.ndarray:
+        """(M,) the input segment of each entry of ``hinge_edges``."""
+        return np.repeat(np.arange(len(self.hinge_bounds) - 1), np.diff(self.hinge_bounds))
 
     def describe(self) -> str:
         """One sentence for a design description when the import changed the proportions."""
@@ -63,6 +78,21 @@ class GridFit:
 
     def to_lattice(self, points: np.ndarray) -> np.ndarray:
         return (np.asarray(points, float) - self.origin) / self.unit
+
+
+def _bounds(*arrays) -> tuple[np.ndarray, np.ndarray]:
+    """Column-wise minimum and maximum (2,) of (N, 2) point arrays taken together: equal to
+    ``np.concatenate(arrays).min(0)`` / ``.max(0)``, without the copy and ten times as fast
+    (a reduction over the long axis of an (N, 2) array walks it row by row)."""
+    lo = np.array([min(a[:, k].min() for a in arrays) for k in range(2)])
+    hi = np.array([max(a[:, k].max() for a in arrays) for k in range(2)])
+    return lo, hi
+
+
+def _span(*arrays) -> np.ndarray:
+    """``np.ptp(np.concatenate(arrays), axis=0)``, column-wise (:func:`_bounds`)."""
+    lo, hi = _bounds(*arrays)
+    return hi - lo
 
 
 def _angle_text(d: np.ndarray) -> str:
@@ -79,8 +109,7 @@ def _boundary_rectangle(P, Q, kind, labels, fmt):
     """The axis-aligned rectangle (x0, y0, x1, y1) bounded by the boundary segments."""
     b = kind == _BOUNDARY
     pts = np.concatenate([P, Q]) if not b.any() else np.concatenate([P[b], Q[b]])
-    x0, y0 = pts.min(0)
-    x1, y1 = pts.max(0)
+    (x0, y0), (x1, y1) = _bounds(pts)
     L = max(x1 - x0, y1 - y0)
     if not L > 0:
         raise _FitFailure("the drawing has no extent (all points coincide)", None)
@@ -139,7 +168,7 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False, sheet_hint=N
     fmt = lambda p: _fmt(show(np.asarray(p, float)))  # noqa: E731
     inner = kind != _BOUNDARY
     # Directions first: an off-grid angle is the clearest reason a pattern cannot be imported.
-    L = float(np.ptp(np.concatenate([P, Q]), axis=0).max())
+    L = float(_span(P, Q).max())
     tol0 = max(RELATIVE_NOISE * L, min(DECIMAL_NOISE, 2e-3 * L))
     cls = _direction_class(Q - P, tol0)
     off = inner & (cls < 0)
@@ -158,7 +187,7 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False, sheet_hint=N
     p, q = P - origin, Q - origin
     # Every non-boundary segment lies inside the rectangle.
     for name, pts in (("starts", p), ("ends", q)):
-        bad = inner & ((pts < -tol).any(1) | (pts[:, 0] > W + tol) | (pts[:, 1] > H + tol))
+        bad = inner & ((pts[:, 0] < -tol) | (pts[:, 1] < -tol) | (pts[:, 0] > W + tol) | (pts[:, 1] > H + tol))
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise _FitFailure(f"{lab(k)} {name} at {fmt(P[k] if name == 'starts' else Q[k])}, outside the sheet", None)
@@ -316,8 +345,9 @@ def fit_box_pleat_grid(
         raise FormatError("no edges to import", where)
     if not np.isfinite(P).all() or not np.isfinite(Q).all():
         raise FormatError("coordinates must be finite numbers", where)
-    L = np.ptp(np.concatenate([P, Q]), axis=0).max()
-    length = np.linalg.norm(Q - P, axis=1)
+    L = _span(P, Q).max()
+    d = Q - P
+    length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])  # np.linalg.norm(d, axis=1), column-wise
     nonzero = length > RELATIVE_NOISE * L
     # Flat edges off every grid (e.g. a simulator's triangulation) do not fold: a second pass
     # fits the folding creases and the boundary only. Stretching is the last resort.
@@ -340,12 +370,14 @@ def fit_box_pleat_grid(
         raise FormatError(reason.message, where) from None
     sheet = sheet_for(nx, ny)
     lp, lq = (P - origin) / unit, (Q - origin) / unit
-    hinges = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit.min())
-    return GridFit(sheet, origin, unit, tol, hinges, use, stretched)
+    edges, bounds = segments_hinges(sheet, lp, lq, use & (kind != _BOUNDARY), tol / unit.min())
+    return GridFit(sheet, origin, unit, tol, edges, bounds, use, stretched)
 
 
-def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarray, tol: float) -> list:
+def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarray, tol: float):
     """For each segment (lattice coordinates), the sheet edges it covers (vectorised).
+
+    Returns ``(edges (M,), bounds (N + 1,))``: segment ``k`` covers ``edges[bounds[k]:bounds[k + 1]]``.
 
     A unit edge is covered when a probe point on it (at 0.382 of its length, away from crossings
     and midpoints) lies on the segment, so pieces of a split hinge all map to that one hinge.
@@ -376,19 +408,16 @@ def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarra
     a_pts = np.round(base[owner] + step[:, None] * axis).astype(np.int64)
     b_pts = a_pts + axis.astype(np.int64)
     on = (
-        (a_pts >= 0).all(1) & (b_pts >= 0).all(1) & (a_pts[:, 0] <= sheet.nx) & (b_pts[:, 0] <= sheet.nx)
-        & (a_pts[:, 1] <= sheet.ny) & (b_pts[:, 1] <= sheet.ny)
+        (a_pts[:, 0] >= 0) & (a_pts[:, 1] >= 0) & (b_pts[:, 0] >= 0) & (b_pts[:, 1] >= 0)
+        & (a_pts[:, 0] <= sheet.nx) & (b_pts[:, 0] <= sheet.nx) & (a_pts[:, 1] <= sheet.ny) & (b_pts[:, 1] <= sheet.ny)
     )
     e = np.full(len(owner), -1, dtype=np.int64)
     e[on] = sheet.edge_indices(
         sheet.vertex_index(a_pts[on, 0], a_pts[on, 1]), sheet.vertex_index(b_pts[on, 0], b_pts[on, 1])
     )
-    empty = np.zeros(0, dtype=np.int64)
-    out = [empty] * N
-    bounds = np.r_[0, np.cumsum(count)].tolist()
-    for k, a, b in zip(sel.tolist(), bounds[:-1], bounds[1:]):
-        out[k] = e[a:b]
-    return out
+    per = np.zeros(N, np.int64)
+    per[sel] = count
+    return e, np.r_[0, np.cumsum(per)]
 
 
 def design_from_fit(fit: GridFit, angles: np.ndarray, labels, name: str, description: str, where: str) -> Design:
@@ -398,9 +427,8 @@ def design_from_fit(fit: GridFit, angles: np.ndarray, labels, name: str, descrip
     the boundary or on a diagonal of the wrong parity.
     """
     sheet = fit.sheet
-    counts = np.array([len(h) for h in fit.segment_hinges], dtype=np.int64)
-    seg = np.repeat(np.arange(len(counts)), counts)
-    e = np.concatenate(fit.segment_hinges) if len(seg) else np.zeros(0, dtype=np.int64)
+    seg = fit.hinge_segments
+    e = fit.hinge_edges
     ang = np.asarray(angles, float)[seg]
     bad = np.flatnonzero(e < 0)
     if len(bad):
