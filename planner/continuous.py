@@ -231,18 +231,25 @@ _SKEW_M = np.array([5, 6, 1])  # F[1,2], F[2,0], F[0,1]
 
 def _log_vee_fast(F: np.ndarray) -> np.ndarray:
     """:func:`log_vee` in a few numpy calls for the usual case (every rotation below π − 1e-4,
-    where the skew part gives the axis); the general function otherwise. Same result."""
+    where the skew part gives the axis); the general function otherwise. Same result (the same
+    floating-point operations: ``clip`` is ``minimum(maximum(·))``, the skew part ``F − Fᵀ``)."""
     if _REFERENCE:
         return log_vee(F)
-    F9 = F.reshape(len(F), 9)
-    tr = F9[:, 0] + F9[:, 4] + F9[:, 8]
-    theta = np.arccos(np.clip((tr - 1.0) / 2.0, -1.0, 1.0))
+    n = len(F)
+    F9 = F.reshape(n, 9)
+    x = F9[:, 0] + F9[:, 4]
+    x += F9[:, 8]
+    x -= 1.0
+    x /= 2.0
+    np.maximum(x, -1.0, out=x)
+    np.minimum(x, 1.0, out=x)
+    theta = np.arccos(x, out=x)
     if theta.max(initial=0.0) >= _PI - 1e-4:
         return log_vee(F)
-    v = F9[:, _SKEW_P] - F9[:, _SKEW_M]
+    v = np.subtract(F, F.transpose(0, 2, 1)).reshape(n, 9).take(_SKEW_P, axis=1)
     v *= 0.5
     s = np.sqrt(np.add.reduce(v * v, axis=1))  # as np.linalg.norm forms it
-    scale = np.divide(theta, s, out=np.ones_like(theta), where=theta > 1e-7)
+    scale = np.divide(theta, s, out=np.ones(n), where=theta > 1e-7)
     v *= scale[:, None]
     return v
 
@@ -306,40 +313,82 @@ class _System:
         self._eye9 = np.eye(3).ravel()
         self._plans: dict = {}
         self._klast = None
+        # preallocated intermediates of the kernel (never returned)
+        m = D * n
+        self._ang = np.empty(m)
+        self._cos = np.empty((m, 1))
+        self._sin = np.empty((m, 1))
+        self._omc = np.empty((m, 1))
+        self._R = np.empty((m, 9))
+        self._Rs = np.empty((m, 9))
+        self._R4 = self._R.reshape(D, n, 3, 3)
+        self._diag = self._R[:, ::4]
+        self._diff = np.empty((n, 9))
 
     def kernel(self, rho: np.ndarray):
         """``(F, Wk, err)``: the closure products (n, 3, 3), the crease directions in
         slot-major layout (D, n, 3) (``Wk[k, v] = W[v, k]`` of :meth:`terms`) and the largest
-        residual ``‖F − I‖_F`` at ``rho`` — :func:`closure_terms` fused into a dozen numpy calls.
-        The last point is remembered (a step's corrector ends where the next predictor starts);
-        every call returns new arrays."""
+        residual ``‖F − I‖_F`` at ``rho`` — :func:`closure_terms` fused into a dozen numpy calls
+        on preallocated buffers. The last point is remembered (a step's corrector ends where the
+        next predictor starts); every call returns new arrays."""
         key = rho.tobytes()
-        if self._klast is not None and self._klast[0] == key:
-            return self._klast[1]
+        last = self._klast
+        if last is not None and last[0] == key:
+            return last[1]
         if _REFERENCE or len(self.rows) == 0:
             F, W = closure_terms(self.compact, rho)
             out = (F, W.transpose(1, 0, 2), float(np.linalg.norm(F - np.eye(3), axis=(1, 2)).max(initial=0.0)))
             self._klast = (key, out)
             return out
-        n, D = self.compact.edges.shape
+        D, n = self._dirs.shape[:2]
         re = self._rho_ext
         re[:-1] = rho
-        ang = re[self._gather]
-        c = np.cos(ang)[:, None]
-        R = self._outer * (1.0 - c)
-        R += self._skew * np.sin(ang)[:, None]
-        R[:, ::4] += c  # the diagonal (0, 4, 8)
-        R = R.reshape(D, n, 3, 3)
-        P = np.empty((D + 1, n, 3, 3))
-        P[0] = np.eye(3)
-        for k in range(D):
-            np.matmul(P[k], R[k], out=P[k + 1])
-        Wk = np.einsum("knij,knj->kni", P[1:], self._dirs)
-        F = P[D]
-        diff = F.reshape(n, 9) - self._eye9
+        ang = np.take(re, self._gather, out=self._ang)
+        c, s_ = self._cos, self._sin
+        np.cos(ang, out=c[:, 0])
+        np.sin(ang, out=s_[:, 0])
+        R = np.multiply(self._outer, np.subtract(1.0, c, out=self._omc), out=self._R)
+        R += np.multiply(self._skew, s_, out=self._Rs)
+        self._diag += c  # the diagonal (0, 4, 8)
+        R = self._R4
+        # prefix products; the first is R_0 itself (the identity times R_0, as the reference forms it)
+        P = np.empty((D, n, 3, 3))
+        P[0] = R[0]
+        for k in range(1, D):
+            np.matmul(P[k - 1], R[k], out=P[k])
+        Wk = np.einsum("knij,knj->kni", P, self._dirs)
+        F = P[D - 1]
+        diff = np.subtract(F.reshape(n, 9), self._eye9, out=self._diff)
         err = math.sqrt(np.einsum("ij,ij->i", diff, diff).max(initial=0.0))
         out = (F, Wk, err)
         self._klast = (key, out)
+        return out
+
+    def errors(self, states: np.ndarray) -> np.ndarray:
+        """(T,) largest ``‖Π Rot − I‖_F`` of each state (T, E): :func:`closure_error_batch` on
+        the compact stars (the same floating-point operations, so the same numbers) from the
+        kernel's precomputed Rodrigues terms, in memory-bounded batches."""
+        T = len(states)
+        D, n = self._dirs.shape[:2]
+        if _REFERENCE or n == 0 or T == 0:
+            return closure_error_batch(self.compact, states)
+        out = np.empty(T)
+        chunk = max(1, 400_000 // (n * D))
+        for a in range(0, T, chunk):
+            part = states[a : a + chunk]
+            m = len(part)
+            ext = np.zeros((m, len(self._rho_ext)))
+            ext[:, :-1] = part
+            ang = ext[:, self._gather][..., None]  # (m, D n, 1)
+            c = np.cos(ang)
+            R = self._outer * (1.0 - c)
+            R += self._skew * np.sin(ang)
+            R[..., ::4] += c
+            R = R.reshape(m, D, n, 3, 3)
+            P = R[:, 0]
+            for k in range(1, D):
+                P = P @ R[:, k]
+            out[a : a + m] = closure_residual(P).max(axis=1, initial=0.0)
         return out
 
     def plan(self, free: np.ndarray):
@@ -404,6 +453,16 @@ class _System:
         return sp.csr_matrix((vals.ravel(), (r, cc)), shape=(nr, n))
 
     @classmethod
+    def _normal(cls, C: np.ndarray) -> np.ndarray:
+        """``C Cᵀ + λ I`` (dense). numpy forms ``C @ C.T`` with a symmetric rank-k update, so
+        it is exactly symmetric: its transpose is the same matrix in Fortran order, which LAPACK
+        factors in place (no copy)."""
+        A = C @ C.T
+        d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal (sums of squares: ≥ 0)
+        d += cls.REG * (1.0 + d.max(initial=0.0))
+        return A
+
+    @classmethod
     def min_norm(cls, C, b: np.ndarray) -> np.ndarray:
         """``C⁺ b`` through the regularised normal equations (rank-deficient C is expected).
 
@@ -411,20 +470,19 @@ class _System:
         removed by ``Cᵀ``. (The column-space form ``(Cᵀ C + λ I)⁻¹ Cᵀ b`` is smaller when
         there are more rows than creases, but amplifies rounding in C's null space by 1/λ.)
         """
-        if sp.issparse(C):
+        if not isinstance(C, np.ndarray):
             A = (C @ C.T).tocsc()
             A = A + cls.REG * (1.0 + abs(A.diagonal()).max(initial=0.0)) * sp.identity(A.shape[0], format="csc")
             y = spla.spsolve(A, b)
             return C.T @ y
         if C.shape[0] == 0:
             return np.zeros(C.shape[1])
-        A = C @ C.T
-        d = A.ravel()[:: A.shape[0] + 1]  # a view of the diagonal (sums of squares: ≥ 0)
-        d += cls.REG * (1.0 + d.max(initial=0.0))
-        # LAPACK gesv directly: np.linalg.solve costs twice as much on these small systems
-        _, _, y, info = _gesv(A, b)
+        # LAPACK gesv directly: np.linalg.solve costs twice as much on these small systems;
+        # the exactly symmetric C Cᵀ is passed as its transpose (Fortran order) and factored in
+        # place instead of copied
+        _, _, y, info = _gesv(cls._normal(C).T, b, overwrite_a=1)
         if info != 0:
-            y = np.linalg.lstsq(A, b, rcond=None)[0]
+            y = np.linalg.lstsq(cls._normal(C), b, rcond=None)[0]
         return C.T @ y
 
 
@@ -442,6 +500,7 @@ class _Flow:
     steps: int = 0
     newton: int = 0
     system: _System = field(init=False)
+    _dlast: tuple | None = field(default=None, init=False, repr=False)
 
     def __post_init__(self):
         self.system = _System(self.linkage, self.creases)
@@ -484,9 +543,16 @@ class _Flow:
         follow (no free crease, or the flow has stopped)."""
         if len(free) == 0:
             return None
+        # the last one is remembered: a step that follows a refused segment starts from it
+        key = (rho.tobytes(), free.tobytes())
+        last = self._dlast
+        if last is not None and last[0] == key:
+            return last[1]
         d = self.direction(rho, free)
         size = np.abs(d).max(initial=0.0)
-        return None if size < 1e-10 else (d, size)
+        out = None if size < 1e-10 else (d, size)
+        self._dlast = (key, out)
+        return out
 
     def segment(self, rho: np.ndarray, free: np.ndarray):
         """Samples of an exact straight segment of the flow, or None.
@@ -513,12 +579,12 @@ class _Flow:
         n = int(math.ceil(alpha * size / self.max_step))
         probe = np.repeat(rho[None], 2, axis=0)
         probe[:, free] += np.array([0.5 * alpha, alpha])[:, None] * d[None]
-        if closure_error_batch(self.system.compact, probe).max(initial=0.0) > self.tol:
+        if self.system.errors(probe).max(initial=0.0) > self.tol:
             return None  # curved: not a straight segment (cheap rejection before sampling)
         t = np.linspace(0.0, alpha, n + 1)[1:]
         states = np.repeat(rho[None], n, axis=0)
         states[:, free] += t[:, None] * d[None]
-        err = closure_error_batch(self.system.compact, states)
+        err = self.system.errors(states)
         if err.max(initial=0.0) > self.tol:
             return None
         # land exactly on the event
@@ -846,7 +912,7 @@ class _Planner:
         t = np.arange(1, n + 1) / n
         states = rho[None] + t[:, None] * cand.delta[None]
         states[-1][cand.creases] = 0.0
-        if closure_error_batch(self.flow.system.compact, states[[0, n // 2, -1]]).max(initial=0.0) > 1e-9:
+        if self.flow.system.errors(states[[0, n // 2, -1]]).max(initial=0.0) > 1e-9:
             return None, "not a rigid motion"
         o = order.copy()
         k = min(self.lookahead_steps, n - 2)
@@ -1249,7 +1315,7 @@ def _as_motion(design: Design, path, flow: _Flow, info: dict, check_penetration:
     A[-1] = design.fold_angles
     A[:, np.setdiff1d(np.arange(sheet.num_edges), creases)] = 0.0
     # Every other hinge is exactly 0 in A, so the compact crease stars give the full residual.
-    closure = _closure_per_sample(flow.system.compact, np.deg2rad(A))
+    closure = flow.system.errors(np.deg2rad(A))
     steps = np.abs(np.diff(A, axis=0)).max(axis=1) if len(A) > 1 else np.zeros(0)
     times = np.concatenate([[0.0], np.cumsum(steps)])
     times = times / times[-1] if times[-1] > 0 else np.linspace(0.0, 1.0, len(A))
