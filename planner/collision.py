@@ -576,6 +576,24 @@ class _FacetMotion(FacetWalk):
         f = self.label[tiles]
         return flat_to_world(self.tile_flat[tiles], self.R[states, f], self.t[states, f])
 
+    def tiles_at(self, sc: np.ndarray, sp: np.ndarray, tiles: np.ndarray):
+        """``(Tc, Tp, Nc, Np)``: world corners (K, 3, 3) and unit normals (K, 3) of ``tiles[k]``
+        at the states ``sc[k]`` and ``sp[k]`` — the numbers of :meth:`tiles` and
+        :func:`_normals`. When the items repeat tiles (many facet pairs share a facet, and
+        ``sp`` is mostly ``sc − 1``), every tile is placed once per state involved and the
+        items are gathered from that table."""
+        F = len(self.label)
+        S = np.unique(np.concatenate([sc, sp]))
+        if len(S) * F > len(tiles):
+            Tc, Tp = self.tiles(sc, tiles), self.tiles(sp, tiles)
+            return Tc, Tp, _normals(Tc), _normals(Tp)
+        f = self.label
+        X = flat_to_world(self.tile_flat[None], self.R[S][:, f], self.t[S][:, f]).reshape(-1, 3, 3)
+        N = _normals(X)
+        ic = np.searchsorted(S, sc) * F + tiles
+        ip = np.searchsorted(S, sp) * F + tiles
+        return X[ic], X[ip], N[ic], N[ip]
+
 
 def _hull2(pts: np.ndarray) -> np.ndarray:
     """Convex hull (Andrew's monotone chain) of distinct 2-D points sorted by (x, y)."""
@@ -781,10 +799,9 @@ def _motion_tiles(fm, k, fa, fb, ts, ps, tol, ttol, fv, F, max_pairs, hits, ente
     qi, side, tiles = qi[reach], side[reach], tiles[reach]
     if not len(qi):
         return
-    Tc, Tp = fm.tiles(ts[k[qi]], tiles), fm.tiles(ps[k[qi]], tiles)
+    Tc, Tp, Nc, Np = fm.tiles_at(ts[k[qi]], ps[k[qi]], tiles)
     lo = np.minimum(_min3(Tc), _min3(Tp)) - tol
     hi = np.maximum(_max3(Tc), _max3(Tp)) + tol
-    Nc, Np = _normals(Tc), _normals(Tp)
     for i, j in _sweep_batches(lo, hi, qi, max_pairs):
         sel = side[i] != side[j]
         i, j = i[sel], j[sel]
