@@ -1220,17 +1220,6 @@ class _Planner:
         raise err
 
 
-def _closure_per_sample(linkage: Linkage, rho: np.ndarray) -> np.ndarray:
-    """Largest full closure residual of each sample (T, E) radians, in memory-bounded batches."""
-    out = np.zeros(len(rho))
-    if linkage.num_vertices == 0:
-        return out
-    chunk = max(1, 400_000 // (linkage.num_vertices * linkage.edges.shape[1]))
-    for a in range(0, len(rho), chunk):
-        out[a : a + chunk] = closure_error_batch(linkage, rho[a : a + chunk])
-    return out
-
-
 def continuous_plan(
     design: Design,
     *,
