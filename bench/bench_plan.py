@@ -13,8 +13,8 @@ files" and "128 × 128 tray plan ≤ 15 s and ≤ 30 MB of outputs"):
   execution simulation, refinement and execution margins, and again with ``--no-margin``;
 * ``tray ×32`` — the 4 × 4 tray refined onto a 128 × 128 sheet (planned on its coarse grid,
   docs/design.md §1 "Coarsening"; wiring, drawings and fabrication on the full sheet);
-* ``simple folds 64`` — a random simple-fold design of three folds on a 64 × 64 sheet whose
-  creases lie on no coarser grid (so the planner works on every tile: no target, for growth).
+* ``simple folds`` — a random simple-fold design of three folds on a 64 × 64 and a 128 × 128 sheet
+  whose creases lie on no coarser grid (so the planner works on every tile: no target, for growth).
 """
 
 from __future__ import annotations
@@ -65,9 +65,11 @@ def bench_rows(quick: bool = False, repeat: int = 3) -> list[Row]:
         work = Path(tmp)
         tray128 = work / "tray128.json"
         tray128.write_text(write_design_json(load_sample("tray").refined(32)), encoding="utf-8")
-        d64, folds = random_simple_fold_design(np.random.default_rng(3), 64, max_folds=3)
-        sf64 = work / "simple64.json"
-        sf64.write_text(write_design_json(d64), encoding="utf-8")
+        simple = {}
+        for n in (64, 128):
+            d, folds = random_simple_fold_design(np.random.default_rng(3), n, max_folds=3)
+            simple[n] = (work / f"simple{n}.json", folds)
+            simple[n][0].write_text(write_design_json(d), encoding="utf-8")
         cases = [
             ("plan end to end", "airplane boat table", 8, ["airplane", "boat", "table"], 1.0, repeat),
             ("plan end to end, --no-margin", "airplane boat table", 8, ["airplane", "boat", "table", "--no-margin"],
@@ -75,7 +77,7 @@ def bench_rows(quick: bool = False, repeat: int = 3) -> list[Row]:
             ("plan end to end", "tray ×32", 128, [str(tray128)], 15.0, 1),
         ]
         if not quick:
-            cases.append(("plan end to end", "simple folds", 64, [str(sf64)], None, 1))
+            cases += [("plan end to end", "simple folds", n, [str(simple[n][0])], None, 1) for n in (64, 128)]
         for stage, case, n, args, target, runs in cases:
             times, size, code = [], 0, 0
             for _ in range(runs):
@@ -86,7 +88,7 @@ def bench_rows(quick: bool = False, repeat: int = 3) -> list[Row]:
             if n == 128:
                 note += f" (target ≤ 30 MB: {mb / 30:.2f})"
             if case == "simple folds":
-                note += f"; folds {folds}"
+                note += f"; folds {simple[n][1]}"
             sec = statistics.median(times) if code == 0 else float("nan")
             rows.append(Row(stage, case, n, _hinges(n), sec, target, None, note))
     return rows
@@ -94,7 +96,7 @@ def bench_rows(quick: bool = False, repeat: int = 3) -> list[Row]:
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the 64 × 64 simple-fold case")
+    ap.add_argument("--quick", action="store_true", help="skip the simple-fold cases")
     ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
     print(f"{'stage':<30} {'case':<22} {'sheet':>8} {'wall s':>8} {'target':>7} {'ratio':>6}  note")
