@@ -293,9 +293,11 @@ def _surviving_units(pts, diag, u, tol_n, grow, cand):
     """
     if not len(cand) or len(pts) <= PROBE_POINTS:
         return None
-    key = np.c_[pts, diag]
-    _, first = np.unique(key, axis=0, return_index=True)
-    first = np.sort(first)
+    # the first of each distinct (point, diagonal): np.unique(axis=0)'s first indices, by one
+    # stable lexsort of the columns (unique over rows sorts a structured copy, ten times slower)
+    order = np.lexsort((diag, pts[:, 1], pts[:, 0]))
+    x, y, g = pts[order, 0], pts[order, 1], diag[order]
+    first = np.sort(order[np.r_[True, (x[1:] != x[:-1]) | (y[1:] != y[:-1]) | (g[1:] != g[:-1])]])
     P, D, G = pts[first], diag[first], grow[first]
     # probe: spread over the points in file order (a stride), plus the extreme coordinates
     probe = np.unique(np.r_[np.linspace(0, len(P) - 1, min(PROBE_POINTS, len(P))).astype(np.int64),

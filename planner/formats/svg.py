@@ -27,14 +27,17 @@ from __future__ import annotations
 
 import decimal
 import math
+import operator
 import re
+from operator import attrgetter, methodcaller
+from xml.etree import ElementTree
 from xml.parsers import expat
 
 import numpy as np
 
 from ..design import Design
 from ..errors import FormatError
-from .design_json import long_runs
+from .design_json import gc_paused, long_runs
 from .grid_fit import design_from_fit, fit_box_pleat_grid
 
 #: Grid unit of exported drawings (px).
@@ -53,6 +56,16 @@ _NAMED = {
 # --------------------------------------------------------------------------------------------
 # XML with line numbers
 # --------------------------------------------------------------------------------------------
+# Documents are parsed by ElementTree's C parser (a 256 × 256 drawing of 100,000 lines in a
+# fifth of a second, with the garbage collector paused); line numbers, which only messages
+# need, come from a second, bare expat pass when the first message asks for one. Files the
+# tree parser reads differently from a plain expat parser (a syntax error, an entity
+# declaration, ``svg:``-prefixed attributes, which expat reads as plain ones) go through
+# that plain parser, as before, and give the same tree.
+_SVG_NS = "http://www.w3.org/2000/svg"
+_PREFIXED_SVG_ATTR = re.compile(r"\ssvg:[^\s=>]+\s*=")
+
+
 class _Node:
     __slots__ = ("tag", "attrs", "line", "children", "text")
 
@@ -61,6 +74,7 @@ class _Node:
 
 
 def _parse_xml(text: str, filename: str) -> _Node:
+    """The document as a tree of :class:`_Node` with line numbers, by expat without namespaces."""
     parser = expat.ParserCreate()
     parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
     root: list[_Node] = []
@@ -95,28 +109,105 @@ def _parse_xml(text: str, filename: str) -> _Node:
     return root[0]
 
 
+def _element_tree(node: _Node) -> ElementTree.Element:
+    """A :class:`_Node` tree as ElementTree elements (local tags; all of a node's character
+    data as its ``text``, so :func:`_text` reads it back)."""
+    el = ElementTree.Element(node.tag, node.attrs)
+    el.text = node.text
+    el.extend(_element_tree(c) for c in node.children)
+    return el
+
+
+class _Doc:
+    """A parsed SVG: its root element, each element's local tag, and line numbers on demand."""
+
+    def __init__(self, text: str, filename: str):
+        self.text, self.filename = text, filename
+        self._lines: list | None = None
+        self._order: dict | None = None
+        root = None
+        if "<!ENTITY" not in text and not ("svg:" in text and _PREFIXED_SVG_ATTR.search(text)):
+            parser = ElementTree.XMLParser()
+            try:
+                with gc_paused():
+                    parser.feed(text)
+                    root = parser.close()
+            except ElementTree.ParseError:
+                root = None
+        if root is None:  # as the plain parser reads it (and its errors)
+            with gc_paused():
+                node = _parse_xml(text, filename)
+                root = _element_tree(node)
+                self._lines = [n.line for n in _preorder(node)]
+        self.root = root
+        self._local: dict[str, str] = {}
+        if self.tag(root) != "svg":
+            raise FormatError("not an SVG document (the root element is not <svg>)", filename)
+
+    def local(self, t: str) -> str:
+        """The local name of a tag (``{namespace}line`` and ``svg:line`` → ``line``)."""
+        local = self._local.get(t)
+        if local is None:
+            local = self._local[t] = t.rpartition("}")[2].split(":")[-1]
+        return local
+
+    def tag(self, el) -> str:
+        return self.local(el.tag)
+
+    def tags(self, els) -> list[str]:
+        tags = list(map(attrgetter("tag"), els))
+        for t in set(tags) - self._local.keys():
+            self._local[t] = t.rpartition("}")[2].split(":")[-1]
+        return list(map(self._local.__getitem__, tags))
+
+    def line(self, el) -> int:
+        """The line of an element's start tag (found by one expat pass, the first time)."""
+        if self._order is None:
+            self._order = {e: k for k, e in enumerate(self.root.iter())}
+        if self._lines is None:
+            lines: list[int] = []
+            parser = expat.ParserCreate()
+            parser.SetParamEntityParsing(expat.XML_PARAM_ENTITY_PARSING_NEVER)
+            parser.StartElementHandler = lambda tag, attrs: lines.append(parser.CurrentLineNumber)
+            parser.Parse(self.text, True)
+            self._lines = lines
+        return self._lines[self._order[el]]
+
+    def where(self, el) -> "_Where":
+        return _Where(self, el)
+
+    def label(self, el) -> str:
+        return f"<{self.tag(el)}> at line {self.line(el)}"
+
+
+def _preorder(node: _Node):
+    yield node
+    for c in node.children:
+        yield from _preorder(c)
+
+
+class _Where:
+    """``file:line`` of an element, formatted only when a message is made (:meth:`_Doc.line`)."""
+
+    __slots__ = ("doc", "el")
+
+    def __init__(self, doc: _Doc, el):
+        self.doc, self.el = doc, el
+
+    def __str__(self) -> str:
+        return f"{self.doc.filename}:{self.doc.line(self.el)}"
+
+    __format__ = lambda self, spec: format(str(self), spec)  # noqa: E731
+
+
+def _text(el) -> str:
+    """All character data directly inside an element (between its children too)."""
+    return (el.text or "") + "".join(c.tail or "" for c in el)
+
+
 # --------------------------------------------------------------------------------------------
 # Styles, colours, transforms
 # --------------------------------------------------------------------------------------------
-def _css_rules(root: _Node) -> dict[str, dict[str, str]]:
-    rules: dict[str, dict[str, str]] = {}
-
-    def walk(n):
-        if n.tag == "style":
-            css = re.sub(r"/\*.*?\*/", "", n.text, flags=re.S)
-            for selectors, body in re.findall(r"([^{}]+)\{([^}]*)\}", css):
-                decl = _declarations(body)
-                for sel in selectors.split(","):
-                    sel = sel.strip()
-                    if sel.startswith(".") and re.fullmatch(r"\.[\w-]+", sel):
-                        rules.setdefault(sel[1:], {}).update(decl)
-        for c in n.children:
-            walk(c)
-
-    walk(root)
-    return rules
-
-
 def _declarations(body: str) -> dict[str, str]:
     out = {}
     for part in body.split(";"):
@@ -126,12 +217,12 @@ def _declarations(body: str) -> dict[str, str]:
     return out
 
 
-def _style(node: _Node, rules) -> dict[str, str]:
+def _style(attrs: dict, rules) -> dict[str, str]:
     """Presentation attributes, then class rules, then ``style="…"`` (CSS precedence)."""
-    out = {k: v for k, v in node.attrs.items() if k in ("stroke", "stroke-opacity", "opacity", "display", "visibility")}
-    for cls in node.attrs.get("class", "").split():
+    out = {k: v for k, v in attrs.items() if k in ("stroke", "stroke-opacity", "opacity", "display", "visibility")}
+    for cls in attrs.get("class", "").split():
         out.update({k: v for k, v in rules.get(cls, {}).items()})
-    out.update(_declarations(node.attrs.get("style", "")))
+    out.update(_declarations(attrs.get("style", "")))
     return out
 
 
@@ -313,11 +404,11 @@ def _path_polylines(d: str, where: str) -> list[list[tuple[float, float]]]:
     return out
 
 
-def _attr_float(node: _Node, key: str, where: str, default=None) -> float:
-    v = node.attrs.get(key)
+def _attr_float(tag: str, attrs: dict, key: str, where, default=None) -> float:
+    v = attrs.get(key)
     if v is None:
         if default is None:
-            raise FormatError(f"<{node.tag}> is missing {key}", where)
+            raise FormatError(f"<{tag}> is missing {key}", where)
         return default
     try:
         x = float(v)
@@ -326,19 +417,18 @@ def _attr_float(node: _Node, key: str, where: str, default=None) -> float:
     try:
         x = float(v)
     except ValueError:
-        raise FormatError(f"{key}={node.attrs[key]!r} is not a number (units other than px are not supported)", where) from None
+        raise FormatError(f"{key}={attrs[key]!r} is not a number (units other than px are not supported)", where) from None
     if not math.isfinite(x):
         raise FormatError(f"{key} is not a finite number", where)
     return x
 
 
-def _shape_polylines(node: _Node, where: str) -> list[list[tuple[float, float]]]:
-    tag = node.tag
+def _shape_polylines(tag: str, attrs: dict, where) -> list[list[tuple[float, float]]]:
     if tag == "line":
-        x1, y1, x2, y2 = (_attr_float(node, k, where, 0.0) for k in ("x1", "y1", "x2", "y2"))
+        x1, y1, x2, y2 = (_attr_float(tag, attrs, k, where, 0.0) for k in ("x1", "y1", "x2", "y2"))
         return [[(x1, y1), (x2, y2)]]
     if tag in ("polyline", "polygon"):
-        nums = _numbers(node.attrs.get("points", ""), where)
+        nums = _numbers(attrs.get("points", ""), where)
         if len(nums) % 2:
             raise FormatError("points has an odd number of coordinates", where)
         pts = list(zip(nums[::2], nums[1::2]))
@@ -346,12 +436,229 @@ def _shape_polylines(node: _Node, where: str) -> list[list[tuple[float, float]]]
             pts.append(pts[0])
         return [pts]
     if tag == "rect":
-        x, y = _attr_float(node, "x", where, 0.0), _attr_float(node, "y", where, 0.0)
-        w, h = _attr_float(node, "width", where), _attr_float(node, "height", where)
+        x, y = _attr_float(tag, attrs, "x", where, 0.0), _attr_float(tag, attrs, "y", where, 0.0)
+        w, h = _attr_float(tag, attrs, "width", where), _attr_float(tag, attrs, "height", where)
         return [[(x, y), (x + w, y), (x + w, y + h), (x, y + h), (x, y)]]
     if tag == "path":
-        return _path_polylines(node.attrs.get("d", ""), where)
+        return _path_polylines(attrs.get("d", ""), where)
     return []
+
+
+#: Kinds of stroke, as codes of the segment arrays.
+_KINDS = ("mountain", "valley", "boundary", "flat", "undriven")
+_KIND_CODE = {k: i for i, k in enumerate(_KINDS)}
+_MOUNTAIN, _VALLEY, _BOUNDARY_KIND = 0, 1, 2
+#: Attributes that make a <line> take the element-by-element path (its style depends on more
+#: than its own stroke and opacities).
+_PER_ELEMENT_KEYS = frozenset(("transform", "class", "style", "display", "visibility"))
+_LINE_COORDS = tuple(methodcaller("get", k, "0") for k in ("x1", "y1", "x2", "y2"))
+
+
+class _Segments:
+    """Stroked straight segments in document order, gathered in blocks of arrays: endpoints
+    (y down), the stroke's kind (code in :data:`_KINDS`), its opacity (an exact decimal) and
+    the element that drew it."""
+
+    def __init__(self, doc: _Doc):
+        self.doc = doc
+        self.P, self.Q, self.kind, self.alpha, self.elem = [], [], [], [], []
+        self.elements: list = []
+        self.alphas: list[decimal.Decimal] = []
+        self._alpha_id: dict = {}
+
+    def alpha_id(self, alpha: decimal.Decimal) -> int:
+        """The index of an opacity in :attr:`alphas` (each distinct one listed once)."""
+        key = alpha.as_tuple()  # exactly as computed (0.0 and 0.00 are equal, yet written apart)
+        k = self._alpha_id.get(key)
+        if k is None:
+            k = self._alpha_id[key] = len(self.alphas)
+            self.alphas.append(alpha)
+        return k
+
+    def add(self, P, Q, kind, alpha, els, per_element):
+        """``P``, ``Q`` (n, 2); ``kind`` and ``alpha`` (:meth:`alpha_id`) per segment or one for
+        all; ``els`` the elements drawing them, ``per_element`` (n,) their index in ``els``."""
+        n = len(P)
+        if not n:
+            return
+        self.P.append(P)
+        self.Q.append(Q)
+        self.kind.append(np.broadcast_to(np.asarray(kind, np.int64), n))
+        self.alpha.append(np.broadcast_to(np.asarray(alpha, np.int64), n))
+        self.elem.append(len(self.elements) + np.asarray(per_element, np.int64))
+        self.elements.extend(els)
+
+    def arrays(self):
+        """``(P, Q, kind, alpha index, element index)`` of every segment."""
+        if not self.P:
+            z = np.zeros(0, np.int64)
+            return np.zeros((0, 2)), np.zeros((0, 2)), z, z, z
+        return (np.concatenate(self.P), np.concatenate(self.Q), np.concatenate(self.kind),
+                np.concatenate(self.alpha), np.concatenate(self.elem))
+
+
+def _apply(M: np.ndarray, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Points (x, y) under the affine map ``M`` (3 × 3), as (n, 2), element by element."""
+    return np.stack([x * M[0, 0] + y * M[0, 1] + M[0, 2], x * M[1, 0] + y * M[1, 1] + M[1, 2]], axis=1)
+
+
+def _css_rules(doc: _Doc) -> dict[str, dict[str, str]]:
+    rules: dict[str, dict[str, str]] = {}
+    if "style" not in doc.text:  # no <style> element (nor any tag ending in :style)
+        return rules
+    tags = {t for t in set(map(attrgetter("tag"), doc.root.iter())) if doc.local(t) == "style"}
+    if not tags:
+        return rules
+    styles = doc.root.iter(*tags) if len(tags) == 1 else (e for e in doc.root.iter() if e.tag in tags)
+    for n in styles:
+        css = re.sub(r"/\*.*?\*/", "", _text(n), flags=re.S)
+        for selectors, body in re.findall(r"([^{}]+)\{([^}]*)\}", css):
+            decl = _declarations(body)
+            for sel in selectors.split(","):
+                sel = sel.strip()
+                if sel.startswith(".") and re.fullmatch(r"\.[\w-]+", sel):
+                    rules.setdefault(sel[1:], {}).update(decl)
+    return rules
+
+
+def _segments(doc: _Doc, filename: str) -> _Segments:
+    """Every stroked straight segment of the document, in document order.
+
+    Runs of sibling ``<line>`` elements whose style is their own stroke and opacities (the
+    lines of an exported drawing) are read as arrays, their distinct colours and opacities once
+    each; every other element, and any run in which something is wrong, element by element, so
+    that the first problem in the document is the one reported, as reading one element after
+    the other reports it.
+    """
+    root = doc.root
+    rules = _css_rules(doc)
+    out = _Segments(doc)
+    kinds_of: dict = {}
+    M0 = np.eye(3)
+    vb = root.attrib.get("viewBox")
+    if vb and root.attrib.get("preserveAspectRatio", "").strip() == "none":
+        nums = _numbers(vb, doc.where(root))
+        if len(nums) == 4 and nums[2] > 0 and nums[3] > 0:
+            w = _attr_float(doc.tag(root), root.attrib, "width", filename, nums[2])
+            h = _attr_float(doc.tag(root), root.attrib, "height", filename, nums[3])
+            M0 = np.diag([w / nums[2], h / nums[3], 1.0])
+
+    def stroke_kind(stroke: str, el) -> str:
+        if stroke not in kinds_of:
+            try:
+                rgb = _color(stroke)
+            except ValueError:
+                raise FormatError(f"cannot read stroke colour {stroke!r}", doc.where(el)) from None
+            kinds_of[stroke] = "none" if rgb is None else (_kind(rgb) or "unknown")
+        return kinds_of[stroke]
+
+    def walk(el, tag, M, inherited, group_opacity, depth):
+        where = doc.where(el)
+        if tag in _SKIP or depth > 100:
+            return
+        a = el.attrib
+        st = _style(a, rules)
+        if st.get("display", "").strip() == "none" or st.get("visibility", "").strip() in ("hidden", "collapse"):
+            return
+        if a.get("transform"):
+            M = M @ _transform(a["transform"], where)
+        style = dict(inherited)
+        for key in ("stroke", "stroke-opacity"):
+            if key in st:
+                style[key] = st[key]
+        opacity = _DEC.multiply(group_opacity, _opacity(st.get("opacity"), where))
+        if tag in ("g", "svg", "a", "switch") or el is root:
+            children(el, M if el is not root else M0 @ M, style, opacity, depth + 1)
+            return
+        polys = _shape_polylines(tag, a, where)
+        if not polys:
+            return
+        stroke = style.get("stroke")
+        if stroke is None:
+            return  # unstroked shapes (fills, backgrounds) draw no lines
+        kind = stroke_kind(stroke, el)
+        if kind == "none":
+            return
+        if kind == "unknown":
+            raise FormatError(
+                f"{doc.label(el)}: stroke colour {stroke} has no meaning in Origami Simulator's convention "
+                f"(red mountain, blue valley, black boundary, yellow facet, magenta undriven)",
+                filename,
+            )
+        if kind == "cut":
+            raise FormatError(f"{doc.label(el)} is a cut (green): a self-folding sheet is one uncut rectangle", filename)
+        alpha = _DEC.multiply(opacity, _opacity(style.get("stroke-opacity"), where))
+        for poly in polys:
+            pts = np.array(poly, float).reshape(-1, 2)
+            if len(pts) < 2:
+                continue
+            h = _apply(M, pts[:, 0], pts[:, 1])
+            out.add(h[:-1], h[1:], _KIND_CODE[kind], out.alpha_id(alpha), [el], np.zeros(len(h) - 1, np.int64))
+
+    def children(parent, M, style, opacity, depth):
+        kids = list(parent)
+        if not kids or depth > 100:
+            return
+        tags = doc.tags(kids)
+        attrs = list(map(attrgetter("attrib"), kids))
+        fast = np.fromiter(map(operator.and_, map("line".__eq__, tags), map(_PER_ELEMENT_KEYS.isdisjoint, attrs)), bool, len(kids))
+        cuts = np.flatnonzero(np.diff(fast.astype(np.int8))) + 1
+        for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(kids)]):
+            if fast[a] and lines(kids[a:b], attrs[a:b], M, style, opacity):
+                continue
+            for k in range(a, b):
+                walk(kids[k], tags[k], M, style, opacity, depth)
+
+    def lines(els, attrs, M, style, opacity) -> bool:
+        """A run of plain <line> siblings as arrays; False (nothing added) when one of them has
+        a problem or needs more than that, for the element-by-element reading to find it."""
+        strokes = list(map(methodcaller("get", "stroke", style.get("stroke")), attrs))
+        ops = list(map(methodcaller("get", "opacity"), attrs))
+        sops = list(map(methodcaller("get", "stroke-opacity", style.get("stroke-opacity")), attrs))
+        try:
+            x1, y1, x2, y2 = (np.fromiter(map(float, map(get, attrs)), float, len(attrs)) for get in _LINE_COORDS)
+            op = {v: _opacity(v, "") for v in set(ops)}
+            sop = {v: _opacity(v, "") for v in set(sops)}
+            kinds = {}
+            for s in set(strokes) - {None}:
+                kinds[s] = stroke_kind(s, els[0])
+        except (ValueError, FormatError):
+            return False
+        if not (np.isfinite(x1).all() and np.isfinite(y1).all() and np.isfinite(x2).all() and np.isfinite(y2).all()):
+            return False
+        if any(k in ("unknown", "cut") for k in kinds.values()):
+            return False
+        code = {s: _KIND_CODE.get(k, -1) for s, k in kinds.items()}
+        code[None] = -1
+        kind = np.fromiter(map(code.__getitem__, strokes), np.int64, len(els))
+        keep = np.flatnonzero(kind >= 0)
+        if not len(keep):
+            return True
+        alpha_of = {
+            key: out.alpha_id(_DEC.multiply(_DEC.multiply(opacity, op[key[0]]), sop[key[1]])) for key in set(zip(ops, sops))
+        }
+        alpha = np.fromiter(map(alpha_of.__getitem__, zip(ops, sops)), np.int64, len(els))
+        out.add(
+            _apply(M, x1[keep], y1[keep]),
+            _apply(M, x2[keep], y2[keep]),
+            kind[keep],
+            alpha[keep],
+            els if len(keep) == len(els) else [els[k] for k in keep.tolist()],
+            np.arange(len(keep)),
+        )
+        return True
+
+    try:
+        walk(root, doc.tag(root), np.eye(3), {}, decimal.Decimal(1), 0)
+    except FormatError as e:
+        if isinstance(e.where, _Where):  # the line, found now
+            raise FormatError(e.message, str(e.where)) from None
+        raise
+    finally:
+        # walk and children call each other through closure cells: clearing the cells breaks
+        # that cycle, so the tree is freed by reference counting when the reader is done
+        del walk, children, lines, stroke_kind
+    return out
 
 
 def svg_segments(text: str, filename: str = "<svg>"):
@@ -360,81 +667,12 @@ def svg_segments(text: str, filename: str = "<svg>"):
     ``P``, ``Q`` (N, 2) in the root's user space, y down; ``kind[k]`` is the Origami Simulator
     meaning of the stroke colour; ``labels[k]`` names the element and its line.
     """
-    return _segments(_parse_xml(text, filename), filename)
-
-
-def _segments(root: _Node, filename: str):
-    rules = _css_rules(root)
-    P, Q, kinds, opac, labels = [], [], [], [], []
-    M0 = np.eye(3)
-    vb = root.attrs.get("viewBox")
-    if vb and root.attrs.get("preserveAspectRatio", "").strip() == "none":
-        nums = _numbers(vb, f"{filename}:{root.line}")
-        if len(nums) == 4 and nums[2] > 0 and nums[3] > 0:
-            w = _attr_float(root, "width", filename, nums[2])
-            h = _attr_float(root, "height", filename, nums[3])
-            M0 = np.diag([w / nums[2], h / nums[3], 1.0])
-
-    def walk(node: _Node, M: np.ndarray, inherited: dict, group_opacity: decimal.Decimal, depth: int):
-        where = f"{filename}:{node.line}"
-        if node.tag in _SKIP or depth > 100:
-            return
-        st = _style(node, rules)
-        if st.get("display", "").strip() == "none" or st.get("visibility", "").strip() in ("hidden", "collapse"):
-            return
-        if node.attrs.get("transform"):
-            M = M @ _transform(node.attrs["transform"], where)
-        style = dict(inherited)
-        for key in ("stroke", "stroke-opacity"):
-            if key in st:
-                style[key] = st[key]
-        opacity = _DEC.multiply(group_opacity, _opacity(st.get("opacity"), where))
-        if node.tag in ("g", "svg", "a", "switch") or node is root:
-            for c in node.children:
-                walk(c, M if node is not root else M0 @ M, style, opacity, depth + 1)
-            return
-        polys = _shape_polylines(node, where)
-        if not polys:
-            return
-        stroke = style.get("stroke")
-        if stroke is None:
-            return  # unstroked shapes (fills, backgrounds) draw no lines
-        if stroke not in kinds_of:
-            try:
-                rgb = _color(stroke)
-            except ValueError:
-                raise FormatError(f"cannot read stroke colour {stroke!r}", where) from None
-            kinds_of[stroke] = "none" if rgb is None else (_kind(rgb) or "unknown")
-        kind = kinds_of[stroke]
-        if kind == "none":
-            return
-        label = f"<{node.tag}> at line {node.line}"
-        if kind == "unknown":
-            raise FormatError(
-                f"{label}: stroke colour {stroke} has no meaning in Origami Simulator's convention "
-                f"(red mountain, blue valley, black boundary, yellow facet, magenta undriven)",
-                filename,
-            )
-        if kind == "cut":
-            raise FormatError(f"{label} is a cut (green): a self-folding sheet is one uncut rectangle", filename)
-        alpha = _DEC.multiply(opacity, _opacity(style.get("stroke-opacity"), where))
-        for poly in polys:
-            pts = np.array(poly, float).reshape(-1, 2)
-            if len(pts) < 2:
-                continue
-            h = pts @ M[:2, :2].T + M[:2, 2]
-            P.append(h[:-1])
-            Q.append(h[1:])
-            n = len(h) - 1
-            kinds.extend([kind] * n)
-            opac.extend([alpha] * n)
-            labels.extend([label] * n)
-
-    kinds_of: dict = {}
-    walk(root, np.eye(3), {}, decimal.Decimal(1), 0)
-    if not P:
-        return np.zeros((0, 2)), np.zeros((0, 2)), kinds, opac, labels
-    return np.concatenate(P), np.concatenate(Q), kinds, opac, labels
+    with gc_paused():
+        doc = _Doc(text, filename)
+        seg = _segments(doc, filename)
+        P, Q, kind, alpha, elem = seg.arrays()
+        labels = [doc.label(seg.elements[k]) for k in elem.tolist()]
+    return P, Q, [_KINDS[k] for k in kind.tolist()], [seg.alphas[k] for k in alpha.tolist()], labels
 
 
 def read_svg(text: str, filename: str = "<svg>") -> Design:
@@ -444,19 +682,27 @@ def read_svg(text: str, filename: str = "<svg>") -> Design:
     boundary (black) must be the sheet's rectangle (or, when absent, the bounding box is used).
     Raises :class:`FormatError` naming the file and the element's line.
     """
-    root = _parse_xml(text, filename)
-    P, Q, kinds, alpha, labels = _segments(root, filename)
+    with gc_paused():  # the tree is freed before the collector runs again
+        return _read_svg(text, filename)
+
+
+def _read_svg(text: str, filename: str) -> Design:
+    doc = _Doc(text, filename)
+    seg = _segments(doc, filename)
+    P, Q, kind, alpha, elem = seg.arrays()
     if not len(P):
         raise FormatError("no stroked lines found (expected red, blue and black lines)", filename)
-    sign = np.array([{"mountain": -1.0, "valley": 1.0}.get(k, 0.0) for k in kinds])
-    angles = sign * np.array([float(_DEC.multiply(x, 180)) for x in alpha])
+    sign = np.where(kind == _MOUNTAIN, -1.0, np.where(kind == _VALLEY, 1.0, 0.0))
+    magnitude = np.array([float(_DEC.multiply(x, 180)) for x in seg.alphas])  # each distinct opacity once
+    angles = sign * magnitude[alpha]
     angles = np.where(sign == 0, 0.0, angles) + 0.0  # no -0.0 from a transparent mountain
-    boundary = np.array([k == "boundary" for k in kinds])
+    boundary = kind == _BOUNDARY_KIND
     # SVG y points down: flip so the design is the picture seen with y up (module docstring).
     P, Q = P * [1.0, -1.0], Q * [1.0, -1.0]
-    lab = lambda k: labels[k]  # noqa: E731
+    lab = lambda k: doc.label(seg.elements[elem[k]])  # noqa: E731
     fit = fit_box_pleat_grid(P, Q, angles, boundary, lab, filename, show=lambda p: p * [1.0, -1.0])
-    found = {c.tag: c.text.strip() for c in root.children if c.tag in ("title", "desc")}
+    tags = doc.tags(list(doc.root))
+    found = {t: _text(c).strip() for t, c in zip(tags, doc.root) if t in ("title", "desc")}
     title, desc = found.get("title", ""), found.get("desc", "")
     stem = re.sub(r"\.svg$", "", filename.rsplit("/", 1)[-1], flags=re.I)
     name = title or (stem if stem and not stem.startswith("<") else "imported")
