@@ -37,12 +37,14 @@ def merge_collinear(P, Q, cls, angle, tol):
     """
     if not len(P):
         return P.reshape(0, 2), Q.reshape(0, 2), np.zeros(0, int), np.zeros(0, int)
-    d = AXES[cls]
-    dot = lambda X, Y: X[:, 0] * Y[:, 0] + X[:, 1] * Y[:, 1]  # noqa: E731 - (X * Y).sum(1), column-wise: 10× faster
-    dd = dot(d, d)
-    t0, t1 = dot(P, d) / dd, dot(Q, d) / dd
+    # column by column, with the direction's components looked up per class: (N, 2) arrays are
+    # walked row by row, ten times slower (same values as the (N, 2) products summed)
+    dx, dy = AXES[:, 0][cls], AXES[:, 1][cls]
+    dd = dx * dx + dy * dy
+    px, py, qx, qy = P[:, 0], P[:, 1], Q[:, 0], Q[:, 1]
+    t0, t1 = (px * dx + py * dy) / dd, (qx * dx + qy * dy) / dd
     lo, hi = np.minimum(t0, t1), np.maximum(t0, t1)
-    offset = dot(P, NORMALS[cls])
+    offset = px * NORMALS[:, 0][cls] + py * NORMALS[:, 1][cls]
     line = np.round(offset / (4 * tol))
     # Sort by line (class, angle, offset), then along it; a run restarts where the line changes
     # or a piece starts beyond everything before it on the line.
@@ -57,8 +59,8 @@ def merge_collinear(P, Q, cls, angle, tol):
     run_lo = l[first]
     run_hi = np.maximum.reduceat(h, first)
     src = order[first]
-    base = P[src] - t0[src, None] * d[src]  # the line's point at parameter 0
-    dc = d[src]
+    dc = AXES[cls[src]]
+    base = P[src] - t0[src, None] * dc  # the line's point at parameter 0
     return base + run_lo[:, None] * dc, base + run_hi[:, None] * dc, cls[src], src
 
 

@@ -172,3 +172,86 @@ def test_coarsening_is_one_when_a_crease_breaks_the_coarse_grid():
     assert fine.with_angles(b).coarsening() == 1
     with pytest.raises(ValueError):
         fine.with_angles(b).coarsened(2)
+
+
+# ------------------------------------------------------------ creases as arrays (crease_angles)
+def _reference_angles(sheet, creases):
+    """Crease by crease, as Design.from_creases read them before it worked on arrays: the
+    angles, or ``(crease, message)`` of the first crease refused."""
+    from planner.design import unit_hinges
+
+    angles = np.zeros(sheet.num_edges)
+    owner = np.full(sheet.num_edges, -1)
+    for k, (p, q, a) in enumerate(creases):
+        try:
+            hinges = unit_hinges(sheet, p, q, "")
+        except DesignError as e:
+            return k, e.message
+        for e in hinges:
+            if owner[e] >= 0 and angles[e] != a:
+                return k, f"{sheet.edge_label(e)} given {angles[e]:g} by {owner[e]}"
+            angles[e], owner[e] = a, k
+    return angles
+
+
+@pytest.mark.parametrize("seed", range(6))
+@pytest.mark.parametrize("chunk", [1, 7, 1 << 21])
+def test_crease_angles_is_the_crease_by_crease_reading(seed, chunk):
+    """Random long creases (on and off the sheet, along and across the grid, overlapping with
+    equal and unequal angles): the vectorised split, taken in chunks of any size, gives the
+    angles of the crease-by-crease reading, or refuses the same first crease for the same reason."""
+    from planner.design import crease_angles, unit_hinges
+
+    rng = np.random.default_rng(seed)
+    s = sheet_for(6, 5)
+    for _ in range(40):
+        n = int(rng.integers(0, 30))
+        P = rng.integers(-1, 8, (n, 2))
+        Q = P + rng.integers(-4, 5, (n, 2)) * (rng.random((n, 1)) < 0.7)  # mostly short, some 0
+        diag = rng.random(n) < 0.4
+        Q[diag, 1] = P[diag, 1] + np.abs(Q[diag, 0] - P[diag, 0]) * rng.choice([-1, 1], int(diag.sum()))
+        A = rng.choice([-90.0, 90.0, 180.0], n)
+        creases = [(tuple(p), tuple(q), a) for p, q, a in zip(P.tolist(), Q.tolist(), A.tolist())]
+        want = _reference_angles(s, creases)
+        got, problem = crease_angles(s, P, Q, A, chunk_units=chunk)
+        if isinstance(want, tuple):
+            assert problem is not None and problem.crease == want[0]
+            if problem.edge is None:
+                with pytest.raises(DesignError) as info:
+                    unit_hinges(s, creases[want[0]][0], creases[want[0]][1], "")
+                assert info.value.message == want[1]
+            else:
+                assert want[1] == f"{s.edge_label(problem.edge)} given {problem.previous_angle:g} by {problem.previous_crease}"
+        else:
+            assert problem is None and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        (Crease((2, 2), (2, 9), 90), "endpoint (2,9) is off the 8×8 sheet"),
+        (Crease((1, 1), (2, 3), 90), "crease is neither along a grid line nor a 45° diagonal"),
+        (Crease((3, 4), (5, 6), 90), "segment (3,4)-(4,5) is not a hinge of the box-pleat grid (square (3,4) carries the other diagonal)"),
+        (Crease((0, 8), (3, 8), 90), "segment (0,8)-(1,8) lies on the sheet boundary"),
+        (Crease((2, 2), (2.5, 4), 90), "endpoint (2.5,4) is not a lattice point of the grid"),
+        (Crease((2, 2), (2, 4), 181), "fold angle 181 is outside [-180, 180]"),
+        (Crease((2, 2), (2, 4), "steep"), "fold angle 'steep' is not a number"),
+        (Crease((1, 5), (6, 5), -90), "hinge (1,5)-(2,5) is given angle 90 by crease {j} and -90 by crease {k}: inconsistent angles"),
+    ],
+)
+def test_one_bad_crease_among_many_is_named(bad, message):
+    """The creases are split as arrays; the one bad crease among hundreds is named by its index
+    and endpoints with the message the crease-by-crease reading gave."""
+    s = sheet_for(8, 8)
+    creases = [Crease(*map(tuple, s.edge_name(e)), 90.0) for e in s.hinges]
+    j = creases.index(Crease((1, 5), (2, 5), 90.0))
+    k = 150
+    creases.insert(k, bad)
+    with pytest.raises(DesignError) as info:
+        Design.from_creases("x", 8, 8, creases, where="x.json")
+    shown = lambda p: "(" + ",".join(f"{float(v):g}" for v in p) + ")"  # noqa: E731
+    assert str(info.value) == f"x.json: crease {k} ({shown(bad.start)}-{shown(bad.end)}): " + message.format(j=j, k=k)
+    tuples = [(c.start, c.end, c.angle) for c in creases]  # the same as plain tuples
+    with pytest.raises(DesignError) as again:
+        Design.from_creases("x", 8, 8, tuples, where="x.json")
+    assert str(again.value) == str(info.value)

@@ -626,3 +626,25 @@ def test_compact_motion_merges_lines_through_round_off():
     a[d.creases[0]] += 1e-12
     back = read_fold(write_fold(Design("t", d.sheet, a), full_grid=False), "t.fold")
     assert np.array_equal(back.fold_angles, a)
+
+
+# ------------------------------------------------------------ one bad edge among many
+@pytest.mark.parametrize(
+    "key, value, message",
+    [
+        ("edges_foldAngle", 500, "x.fold: edges_foldAngle[{k}] = 500 is outside [-180, 180]"),
+        ("edges_foldAngle", "90", 'x.fold: edges_foldAngle[{k}] is "90", not a finite number'),
+        ("edges_assignment", "C", 'x.fold: edges_assignment[{k}] is a cut ("C"): a self-folding sheet is one uncut rectangle'),
+        ("edges_assignment", "Q", 'x.fold: edges_assignment[{k}] is "Q", not one of B M V F U C J'),
+        ("edges_vertices", [0, 10**6], "x.fold: edges_vertices[{k}] must be two vertex indices below {V}"),
+    ],
+)
+def test_one_bad_edge_among_many_is_named_by_its_index(key, value, message):
+    """Edges are checked as arrays; one bad edge among hundreds is named by its index."""
+    d = Design.from_creases("many", 16, 16, [Crease((k, 0), (k, 16), 90.0) for k in range(1, 16)])
+    doc = json.loads(write_fold(d, full_grid=True))
+    k = 333
+    doc[key][k] = value
+    with pytest.raises(FormatError) as info:
+        read_fold(json.dumps(doc), "x.fold")
+    assert str(info.value) == message.format(k=k, V=len(doc["vertices_coords"])), str(info.value)

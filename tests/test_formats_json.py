@@ -169,3 +169,122 @@ def test_read_design_bytes_dispatch_and_limits(tmp_path):
         load_design(str(tmp_path / "missing.json"))
     with pytest.raises(SelffoldError):
         load_design("surely-not-a-sample-name")
+
+
+# ------------------------------------------------- long creases, every format, one bad crease
+@st.composite
+def long_crease_designs(draw, max_side: int = 7):
+    """``(design, creases)``: a design drawn as long straight creases (grid lines and box-pleat
+    diagonals, overlapping collinear ones included, at ±90° or ±180°), built by
+    :meth:`Design.from_creases`, with a random root, name and description; ``creases`` the
+    ``(p, q, angle)`` it was given, each one checked against the crease-by-crease rule."""
+    from planner.design import unit_hinges
+
+    nx, ny = draw(st.integers(1, max_side)), draw(st.integers(1, max_side))
+    s = sheet_for(nx, ny)
+    angles = np.zeros(s.num_edges)
+    creases = []
+    for _ in range(draw(st.integers(0, 12))):
+        p = (draw(st.integers(0, nx)), draw(st.integers(0, ny)))
+        d = draw(st.sampled_from([(1, 0), (0, 1), (1, 1), (1, -1), (-1, 0), (0, -1), (-1, -1), (-1, 1)]))
+        q = (p[0] + d[0] * draw(st.integers(1, max(nx, ny))), p[1] + d[1] * draw(st.integers(1, max(nx, ny))))
+        if d[0] and d[1]:  # a diagonal keeps its direction
+            n = min(abs(q[0] - p[0]), abs(q[1] - p[1]))
+            q = (p[0] + d[0] * n, p[1] + d[1] * n)
+        a = draw(st.sampled_from([-180.0, -90.0, 90.0, 180.0]))
+        try:
+            hinges = unit_hinges(s, p, q, "x")
+        except DesignError:
+            continue  # off the sheet, on the boundary or across the other diagonal
+        if draw(st.booleans()) and (angles[hinges] != 0).any():
+            a = float(angles[hinges][angles[hinges] != 0][0])  # overlap an earlier crease at its angle
+        if ((angles[hinges] != 0) & (angles[hinges] != a)).any():
+            continue
+        angles[hinges] = a
+        creases.append((p, q, a))
+    design = Design.from_creases(draw(st.sampled_from(["t", "tray two"])), nx, ny, creases,
+                                 draw(st.sampled_from(["", "a description"])))
+    assert np.array_equal(design.fold_angles, angles)  # the vectorised split is the unit-by-unit rule
+    root = draw(st.none() | st.integers(0, s.num_faces - 1))
+    return dataclasses.replace(design, root=root), creases
+
+
+@settings(max_examples=60, deadline=None)
+@given(long_crease_designs())
+def test_long_creases_write_read_identity_in_every_format(drawn):
+    """write → read is the identity for design JSON, FOLD (compact and full grid) and SVG (which
+    keeps no root) on designs drawn as long, overlapping collinear creases."""
+    from planner.formats import read_fold, read_svg, write_fold, write_svg
+
+    design, creases = drawn
+    as_json = read_design_json(json.dumps({"schema": "selffold.design/1", "name": design.name,
+                                           "sheet": {"nx": design.sheet.nx, "ny": design.sheet.ny},
+                                           "creases": [{"from": list(p), "to": list(q), "angle": a} for p, q, a in creases],
+                                           "description": design.description}), "c.json")
+    assert np.array_equal(as_json.fold_angles, design.fold_angles)  # the creases as a file
+    for fmt, write, read, root in (
+        ("json", write_design_json, read_design_json, design.root),
+        ("fold", lambda d: write_fold(d, full_grid=False), read_fold, design.root),
+        ("fold-full", lambda d: write_fold(d, full_grid=True), read_fold, design.root),
+        ("svg", write_svg, read_svg, None),
+    ):
+        back = read(write(design), f"r.{fmt}")
+        assert back.sheet == design.sheet, fmt
+        assert back.fold_angles.tobytes() == design.fold_angles.tobytes(), fmt
+        assert (back.name, back.description, back.root) == (design.name, design.description, root), fmt
+
+
+def _many_creases(n: int = 16) -> list[dict]:
+    """Every unit hinge of an n × n sheet at 90° as its own crease (valid, some hundreds)."""
+    s = sheet_for(n, n)
+    return [{"from": p, "to": q, "angle": 90} for e in s.hinges for p, q in [s.edge_name(e)]]
+
+
+@pytest.mark.parametrize(
+    "bad, error, message",
+    [
+        ({"from": [3, 3], "to": [4, 3], "angle": 270}, DesignError, "{k}].angle: fold angle 270 is outside [-180, 180]"),
+        ({"from": [3, 3], "to": [4, 3], "angle": "90"}, FormatError, '{k}].angle: angle must be a number of degrees, got "90"'),
+        ({"from": [3, 3], "to": [4.5, 3], "angle": 90}, FormatError, "{k}].to: lattice coordinate must be an integer, got 4.5"),
+        ({"from": [3, 3], "to": [4, 3]}, FormatError, "{k}]: missing required key 'angle'"),
+        ({"from": [3, 3], "to": [4, 3], "angle": 90, "x": 1}, FormatError, "{k}]: unknown key 'x' (allowed: from, to, angle)"),
+        ({"from": [3, 3], "to": [30, 3], "angle": 90}, DesignError, "{k}] (3,3)-(30,3): endpoint (30,3) is off the 16×16 sheet"),
+        ({"from": [3, 3], "to": [3, 3], "angle": 90}, DesignError, "{k}] (3,3)-(3,3): crease has zero length"),
+        ({"from": [3, 3], "to": [5, 4], "angle": 90}, DesignError, "{k}] (3,3)-(5,4): crease is neither along a grid line nor a 45° diagonal"),
+        ({"from": [2, 3], "to": [4, 5], "angle": 90}, DesignError,
+         "{k}] (2,3)-(4,5): segment (2,3)-(3,4) is not a hinge of the box-pleat grid (square (2,3) carries the other diagonal)"),
+        ({"from": [2, 0], "to": [6, 0], "angle": 90}, DesignError, "{k}] (2,0)-(6,0): segment (2,0)-(3,0) lies on the sheet boundary"),
+        ({"from": [1, 5], "to": [9, 5], "angle": -90}, DesignError,
+         "{k}] (1,5)-(9,5): hinge (1,5)-(2,5) is given angle 90 by creases[{j}] and -90 here: inconsistent angles"),
+        ("crease", FormatError, '{k}]: expected an object {{"from", "to", "angle"}}'),
+    ],
+)
+@pytest.mark.parametrize("k", [50, 137, 599])
+def test_one_bad_crease_among_many_is_named_by_its_index(bad, error, message, k):
+    """Creases are checked as arrays; the one bad crease among hundreds of valid ones is still
+    named by its place in the file, with the message a crease-by-crease reading gives."""
+    creases = _many_creases()
+    j = creases.index({"from": [1, 5], "to": [2, 5], "angle": 90})  # the first hinge of (1,5)-(9,5)
+    assert j < k
+    creases.insert(k, bad)
+    doc = dict(TRAY, sheet={"nx": 16, "ny": 16}, creases=creases)
+    with pytest.raises(error) as info:
+        read_design_json(json.dumps(doc), "f.json")
+    assert str(info.value) == "f.json: creases[" + message.format(k=k, j=j), str(info.value)
+
+
+def test_every_problem_after_the_first_is_left_for_later():
+    """With several bad creases, the first in file order is reported, whatever its kind."""
+    creases = _many_creases(8)
+    creases[40] = {"from": [0, 0], "to": [8, 0], "angle": 90}  # boundary
+    creases[10] = dict(creases[5], angle=-90)  # disagrees with creases[5]
+    creases[70] = {"from": [1, 1], "to": [2, 1], "angle": 999}
+    doc = dict(TRAY, sheet={"nx": 8, "ny": 8}, creases=creases)
+    with pytest.raises(DesignError, match=r"creases\[10\] .*creases\[5\] and -90 here: inconsistent"):
+        read_design_json(json.dumps(doc), "f.json")
+    creases[10] = creases[5]
+    with pytest.raises(DesignError, match=r"creases\[40\] \(0,0\)-\(8,0\): segment \(0,0\)-\(1,0\) lies on the sheet boundary"):
+        read_design_json(json.dumps(doc), "f.json")
+    creases[40] = creases[5]
+    with pytest.raises(DesignError, match=r"creases\[70\]\.angle: fold angle 999"):
+        read_design_json(json.dumps(doc), "f.json")

@@ -202,3 +202,49 @@ def test_export_colours_opacity_and_orientation():
     assert re.search(r'stroke="#FF0000"', t) and re.search(r'stroke="#0000FF"', t)
     assert f'x1="{u:g}" y1="{2 * u:g}" x2="{u:g}" y2="{u:g}" opacity="0.25"' in t
     assert '<rect x="0" y="0" width="60" height="40" fill="none" stroke="#000000"' in t
+
+
+# ------------------------------------------------------------------ runs of lines as arrays
+def _drawing_lines():
+    d = Design.from_creases("grid", 16, 16, [Crease((k, 0), (k, 16), 90.0 if k % 2 else -180.0) for k in range(1, 16)])
+    text = write_svg(d)
+    return d, text.splitlines(keepends=True)
+
+
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        (lambda l: l.replace("/>", ' stroke="#888888"/>'), "x.svg: <line> at line {n}: stroke colour #888888 has no meaning"),
+        (lambda l: l.replace("/>", ' stroke="#00FF00"/>'), "x.svg: <line> at line {n} is a cut (green)"),
+        (lambda l: l.replace("/>", ' stroke="nonsense(1)"/>'), "x.svg:{n}: cannot read stroke colour 'nonsense(1)'"),
+        (lambda l: re.sub(r'opacity="[^"]*"', 'opacity="lots"', l), "x.svg:{n}: opacity 'lots' is not a number"),
+        (lambda l: re.sub(r'x1="[^"]*"', 'x1="1em"', l), "x.svg:{n}: x1='1em' is not a number (units other than px are not supported)"),
+        (lambda l: re.sub(r'y2="[^"]*"', 'y2="inf"', l), "x.svg:{n}: y2 is not a finite number"),
+        (lambda l: l.replace("/>", ' transform="wobble(2)"/>'), "x.svg:{n}: cannot read transform 'wobble(2)'"),
+    ],
+)
+def test_one_bad_line_among_many_names_its_line(change, fragment):
+    """Sibling <line>s are read as arrays; one bad line among them is still reported by its
+    line number, with the message element-by-element reading gives."""
+    _, lines = _drawing_lines()
+    n = max(i for i, l in enumerate(lines, 1) if "<line" in l and "opacity" in l) - 3  # a crease, not the last
+    lines[n - 1] = change(lines[n - 1])
+    with pytest.raises(FormatError) as info:
+        read_svg("".join(lines), "x.svg")
+    assert str(info.value).startswith(fragment.format(n=n)), str(info.value)
+
+
+def test_lines_read_as_arrays_or_one_by_one_agree():
+    """A run of plain lines (arrays) and the same lines each with something that needs the
+    element-by-element reading (px units, a no-op transform, a class) give the same design."""
+    d, lines = _drawing_lines()
+    plain = read_svg("".join(lines), "x.svg")
+    assert np.array_equal(plain.fold_angles, d.fold_angles)
+    odd = [re.sub(r'x1="([^"]*)"', r'x1="\1px"', l) if i % 3 == 0 else
+           l.replace("<line ", '<line transform="translate(0 0)" ') if i % 3 == 1 else l
+           for i, l in enumerate(lines)]
+    back = read_svg("".join(odd), "x.svg")
+    assert back.sheet == d.sheet and np.array_equal(back.fold_angles, d.fold_angles)
+    # svg:-prefixed attributes and a declared entity go through the plain expat parser
+    prefixed = "".join(lines).replace("<line ", "<line svg:class='x' ", 1)
+    assert np.array_equal(read_svg(prefixed, "x.svg").fold_angles, d.fold_angles)

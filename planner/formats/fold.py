@@ -63,31 +63,28 @@ def fold_frames(doc: dict, where: str) -> list[dict]:
         raise FormatError("file_frames must be a list of objects", where)
     raw += extra
     resolved: dict[int, dict] = {0: raw[0]}
+    # (a module-level function, not a closure that calls itself: that would be a reference
+    # cycle holding every parsed list until the next full run of the garbage collector)
+    return [_resolve_frame(raw, resolved, i, (), where) for i in range(len(raw))]
 
-    def resolve(i: int, seen: tuple) -> dict:
-        if i in resolved:
-            return resolved[i]
-        f = raw[i]
-        parent = f.get("frame_parent", 0 if f.get("frame_inherit") else None)
-        if f.get("frame_inherit") and parent is not None:
-            if not isinstance(parent, int) or isinstance(parent, bool) or not 0 <= parent < len(raw):
-                raise FormatError(f"frame {i}: frame_parent {parent!r} is not a frame of this file", where)
-            if parent in seen:
-                raise FormatError(f"frame {i}: frame_parent forms a cycle", where)
-            merged = dict(resolve(parent, seen + (i,)))
-            merged.update(f)
-        else:
-            merged = dict(f)
-        resolved[i] = merged
-        return merged
 
-    try:
-        return [resolve(i, ()) for i in range(len(raw))]
-    finally:
-        # resolve refers to itself through its closure cell: clearing the cell breaks that cycle,
-        # so the parsed frames are freed as soon as the caller drops them, not at the next
-        # (full) run of the garbage collector over every list of the file
-        del resolve
+def _resolve_frame(raw: list, resolved: dict, i: int, seen: tuple, where: str) -> dict:
+    """Frame ``i`` of ``raw`` merged onto its ``frame_parent`` chain (memoised in ``resolved``)."""
+    if i in resolved:
+        return resolved[i]
+    f = raw[i]
+    parent = f.get("frame_parent", 0 if f.get("frame_inherit") else None)
+    if f.get("frame_inherit") and parent is not None:
+        if not isinstance(parent, int) or isinstance(parent, bool) or not 0 <= parent < len(raw):
+            raise FormatError(f"frame {i}: frame_parent {parent!r} is not a frame of this file", where)
+        if parent in seen:
+            raise FormatError(f"frame {i}: frame_parent forms a cycle", where)
+        merged = dict(_resolve_frame(raw, resolved, parent, seen + (i,), where))
+        merged.update(f)
+    else:
+        merged = dict(f)
+    resolved[i] = merged
+    return merged
 
 
 def _array(frame: dict, key: str, where: str, dtype=float, width=None, required=True):
@@ -230,10 +227,9 @@ def _check_faces(faces, nv: int, where: str):
         raise FormatError("faces_vertices must be a list", where)
     if faces and set(map(type, faces)) <= {list}:
         # Fast path (vectorised): every entry an int (no bool) in range, every face ≥ 3 long.
-        flat = list(itertools.chain.from_iterable(faces))
-        if set(map(type, flat)) <= {int} and min(map(len, faces)) >= 3:
+        if set(map(type, itertools.chain.from_iterable(faces))) <= {int} and min(map(len, faces)) >= 3:
             try:
-                a = np.array(flat, dtype=np.int64)
+                a = np.fromiter(itertools.chain.from_iterable(faces), np.int64)
             except OverflowError:
                 a = None
             if a is not None and a.min() >= 0 and a.max() < nv:

@@ -211,7 +211,7 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False, sheet_hint=N
         # A file that names its sheet (``selffold:sheet``) reads back at that resolution when
         # the drawing lies on it, not on the coarsest grid that carries its creases.
         h = int(sheet_hint[0]) - 1
-        if 0 <= h < len(ok) and ok[h] and int(m[h]) == sheet_hint[1] and _unit_fits(pts, diag, u, tol_n, grow, np.array([h]))[0]:
+        if 0 <= h < len(ok) and ok[h] and int(m[h]) == sheet_hint[1] and _one_unit_fits(pts, diag, u, tol_n, grow, h):
             return h + 1, int(m[h]), origin, np.array([u[h], u[h]]), float(tol_n[h]), False
     fast = _surviving_units(pts, diag, u, tol_n, grow, cand)
     if fast is not None:
@@ -283,30 +283,39 @@ def _unit_fits(pts, diag, u, tol_n, grow, cand):
     return alive
 
 
-def _surviving_units(pts, diag, u, tol_n, grow, cand):
-    """The candidate units that fit every point, found cheaply, or None when none does.
+def _one_unit_fits(pts, diag, u, tol_n, grow, k: int) -> bool:
+    """:func:`_unit_fits` of the one candidate ``k`` on every point at once, column by column
+    (the same arithmetic, without blocks)."""
+    uk, tk = u[k], tol_n[k]
+    rx, ry = pts[:, 0] / uk, pts[:, 1] / uk
+    ix, iy = np.round(rx), np.round(ry)
+    fits = (np.abs(rx - ix) * uk <= tk * grow[:, 0]) & (np.abs(ry - iy) * uk <= tk * grow[:, 1])
+    return bool((fits & (~diag | ((ix + iy) % 2 == 0))).all())
 
-    Distinct points only (endpoints repeat), and a probe of :data:`PROBE_POINTS` of them first:
-    a unit that misses a probe point misses the full set, so only the few units that fit the
-    probe are checked on every point. The answer is exactly the block loop's; when no unit fits
-    the caller runs that loop, which also names the point that rules the grids out.
+
+def _surviving_units(pts, diag, u, tol_n, grow, cand):
+    """The smallest candidate unit that fits every point (as a one-element array), found
+    cheaply, or None when none does.
+
+    Probes of 16, then :data:`PROBE_POINTS` points first (spread over the points in file order,
+    plus the extreme coordinates): a unit that misses a probe point misses the full set, so only
+    the few units that fit the probes are checked on every point, smallest first, until one
+    fits. The answer is exactly the block loop's first survivor (the coarsest grid); when no
+    unit fits the caller runs that loop, which also names the point that rules the grids out.
     """
     if not len(cand) or len(pts) <= PROBE_POINTS:
         return None
-    # the first of each distinct (point, diagonal): np.unique(axis=0)'s first indices, by one
-    # stable lexsort of the columns (unique over rows sorts a structured copy, ten times slower)
-    order = np.lexsort((diag, pts[:, 1], pts[:, 0]))
-    x, y, g = pts[order, 0], pts[order, 1], diag[order]
-    first = np.sort(order[np.r_[True, (x[1:] != x[:-1]) | (y[1:] != y[:-1]) | (g[1:] != g[:-1])]])
-    P, D, G = pts[first], diag[first], grow[first]
-    # probe: spread over the points in file order (a stride), plus the extreme coordinates
-    probe = np.unique(np.r_[np.linspace(0, len(P) - 1, min(PROBE_POINTS, len(P))).astype(np.int64),
-                            P.argmin(0), P.argmax(0)])
-    c = cand[_unit_fits(P[probe], D[probe], u, tol_n, G[probe], cand)]
-    if not len(c):
-        return None
-    c = c[_unit_fits(P, D, u, tol_n, G, c)]
-    return c if len(c) else None
+    c = cand
+    extremes = [pts[:, 0].argmin(), pts[:, 1].argmin(), pts[:, 0].argmax(), pts[:, 1].argmax()]
+    for size in (16, PROBE_POINTS):
+        probe = np.unique(np.r_[np.linspace(0, len(pts) - 1, size).astype(np.int64), extremes])
+        c = c[_unit_fits(pts[probe], diag[probe], u, tol_n, grow[probe], c)]
+        if not len(c):
+            return None
+    for k in c.tolist():  # ascending: the first that fits every point is the coarsest grid
+        if _one_unit_fits(pts, diag, u, tol_n, grow, k):
+            return np.array([k])
+    return None
 
 
 def _axis_fit(values: np.ndarray, L: float, tol: float):
@@ -390,33 +399,30 @@ def segments_hinges(sheet: Sheet, lp: np.ndarray, lq: np.ndarray, use: np.ndarra
     cls = _direction_class(d, max(tol, 1e-9) * 4)
     sel = np.flatnonzero(use & (cls >= 0))
     c = cls[sel]
-    x, y = lp[sel, 0], lp[sel, 1]
-    # The lattice line through each segment as base + t·axis, t integer at lattice points.
-    base = np.zeros((len(sel), 2))
-    base[c == 0, 1] = np.round(y[c == 0])
-    base[c == 1, 0] = np.round(x[c == 1])
-    base[c == 2, 1] = np.round(y[c == 2] - x[c == 2])
-    base[c == 3, 1] = np.round(y[c == 3] + x[c == 3])
-    ti = (c == 1).astype(int)
-    ta = lp[sel, ti] if len(sel) else np.zeros(0)
-    tb = lq[sel, ti] if len(sel) else np.zeros(0)
+    x, y, qx, qy = lp[sel, 0], lp[sel, 1], lq[sel, 0], lq[sel, 1]
+    # The lattice line through each segment as base + t·axis, t integer at lattice points
+    # (column by column: (N, 2) arrays are walked row by row, ten times slower).
+    bx = np.where(c == 1, np.round(x), 0.0)
+    by = np.where(c == 0, np.round(y), np.where(c == 2, np.round(y - x), np.where(c == 3, np.round(y + x), 0.0)))
+    vertical = c == 1
+    ta, tb = np.where(vertical, y, x), np.where(vertical, qy, qx)
     lo, hi = np.minimum(ta, tb), np.maximum(ta, tb)
     first = np.ceil(lo - 0.382 - tol).astype(np.int64)
     last = np.floor(hi - 0.382 + tol).astype(np.int64)
     count = np.maximum(last - first + 1, 0)
     owner = np.repeat(np.arange(len(sel)), count)
     step = first[owner] + (np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count))
-    axis = _AXES[c[owner]]
-    a_pts = np.round(base[owner] + step[:, None] * axis).astype(np.int64)
-    b_pts = a_pts + axis.astype(np.int64)
+    co = c[owner]
+    dx, dy = _AXES[:, 0][co], _AXES[:, 1][co]
+    ax = np.round(bx[owner] + step * dx).astype(np.int64)
+    ay = np.round(by[owner] + step * dy).astype(np.int64)
+    ex, ey = ax + dx.astype(np.int64), ay + dy.astype(np.int64)
     on = (
-        (a_pts[:, 0] >= 0) & (a_pts[:, 1] >= 0) & (b_pts[:, 0] >= 0) & (b_pts[:, 1] >= 0)
-        & (a_pts[:, 0] <= sheet.nx) & (b_pts[:, 0] <= sheet.nx) & (a_pts[:, 1] <= sheet.ny) & (b_pts[:, 1] <= sheet.ny)
+        (ax >= 0) & (ay >= 0) & (ex >= 0) & (ey >= 0)
+        & (ax <= sheet.nx) & (ex <= sheet.nx) & (ay <= sheet.ny) & (ey <= sheet.ny)
     )
     e = np.full(len(owner), -1, dtype=np.int64)
-    e[on] = sheet.edge_indices(
-        sheet.vertex_index(a_pts[on, 0], a_pts[on, 1]), sheet.vertex_index(b_pts[on, 0], b_pts[on, 1])
-    )
+    e[on] = sheet.edge_indices(sheet.vertex_index(ax[on], ay[on]), sheet.vertex_index(ex[on], ey[on]))
     per = np.zeros(N, np.int64)
     per[sel] = count
     return e, np.r_[0, np.cumsum(per)]

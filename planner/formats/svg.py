@@ -26,10 +26,11 @@ and the reader undoes exactly this, so design → SVG → design is the identity
 from __future__ import annotations
 
 import decimal
+import itertools
 import math
 import operator
 import re
-from operator import attrgetter, methodcaller
+from operator import attrgetter, itemgetter, methodcaller
 from xml.etree import ElementTree
 from xml.parsers import expat
 
@@ -62,7 +63,6 @@ _NAMED = {
 # tree parser reads differently from a plain expat parser (a syntax error, an entity
 # declaration, ``svg:``-prefixed attributes, which expat reads as plain ones) go through
 # that plain parser, as before, and give the same tree.
-_SVG_NS = "http://www.w3.org/2000/svg"
 _PREFIXED_SVG_ATTR = re.compile(r"\ssvg:[^\s=>]+\s*=")
 
 
@@ -452,6 +452,7 @@ _MOUNTAIN, _VALLEY, _BOUNDARY_KIND = 0, 1, 2
 #: than its own stroke and opacities).
 _PER_ELEMENT_KEYS = frozenset(("transform", "class", "style", "display", "visibility"))
 _LINE_COORDS = tuple(methodcaller("get", k, "0") for k in ("x1", "y1", "x2", "y2"))
+_LINE_XY = itemgetter("x1", "y1", "x2", "y2")
 
 
 class _Segments:
@@ -530,34 +531,50 @@ def _segments(doc: _Doc, filename: str) -> _Segments:
     that the first problem in the document is the one reported, as reading one element after
     the other reports it.
     """
-    root = doc.root
-    rules = _css_rules(doc)
-    out = _Segments(doc)
-    kinds_of: dict = {}
-    M0 = np.eye(3)
-    vb = root.attrib.get("viewBox")
-    if vb and root.attrib.get("preserveAspectRatio", "").strip() == "none":
-        nums = _numbers(vb, doc.where(root))
-        if len(nums) == 4 and nums[2] > 0 and nums[3] > 0:
-            w = _attr_float(doc.tag(root), root.attrib, "width", filename, nums[2])
-            h = _attr_float(doc.tag(root), root.attrib, "height", filename, nums[3])
-            M0 = np.diag([w / nums[2], h / nums[3], 1.0])
+    walker = _Walker(doc, filename)
+    try:
+        walker.walk(doc.root, doc.tag(doc.root), np.eye(3), {}, decimal.Decimal(1), 0)
+    except FormatError as e:
+        if isinstance(e.where, _Where):  # the line, found now
+            raise FormatError(e.message, str(e.where)) from None
+        raise
+    return walker.out
 
-    def stroke_kind(stroke: str, el) -> str:
-        if stroke not in kinds_of:
+
+class _Walker:
+    """The walk of :func:`_segments` over the tree (methods, not closures calling each other:
+    those would be a reference cycle keeping the tree alive until the garbage collector runs)."""
+
+    def __init__(self, doc: _Doc, filename: str):
+        self.doc, self.filename, self.root = doc, filename, doc.root
+        self.rules = _css_rules(doc)
+        self.out = _Segments(doc)
+        self.kinds_of: dict = {}
+        root = doc.root
+        self.M0 = np.eye(3)  # the root viewBox's stretch when preserveAspectRatio="none"
+        vb = root.attrib.get("viewBox")
+        if vb and root.attrib.get("preserveAspectRatio", "").strip() == "none":
+            nums = _numbers(vb, doc.where(root))
+            if len(nums) == 4 and nums[2] > 0 and nums[3] > 0:
+                w = _attr_float(doc.tag(root), root.attrib, "width", filename, nums[2])
+                h = _attr_float(doc.tag(root), root.attrib, "height", filename, nums[3])
+                self.M0 = np.diag([w / nums[2], h / nums[3], 1.0])
+
+    def stroke_kind(self, stroke: str, el) -> str:
+        if stroke not in self.kinds_of:
             try:
                 rgb = _color(stroke)
             except ValueError:
-                raise FormatError(f"cannot read stroke colour {stroke!r}", doc.where(el)) from None
-            kinds_of[stroke] = "none" if rgb is None else (_kind(rgb) or "unknown")
-        return kinds_of[stroke]
+                raise FormatError(f"cannot read stroke colour {stroke!r}", self.doc.where(el)) from None
+            self.kinds_of[stroke] = "none" if rgb is None else (_kind(rgb) or "unknown")
+        return self.kinds_of[stroke]
 
-    def walk(el, tag, M, inherited, group_opacity, depth):
-        where = doc.where(el)
+    def walk(self, el, tag, M, inherited, group_opacity, depth):
+        where = self.doc.where(el)
         if tag in _SKIP or depth > 100:
             return
         a = el.attrib
-        st = _style(a, rules)
+        st = _style(a, self.rules)
         if st.get("display", "").strip() == "none" or st.get("visibility", "").strip() in ("hidden", "collapse"):
             return
         if a.get("transform"):
@@ -567,8 +584,8 @@ def _segments(doc: _Doc, filename: str) -> _Segments:
             if key in st:
                 style[key] = st[key]
         opacity = _DEC.multiply(group_opacity, _opacity(st.get("opacity"), where))
-        if tag in ("g", "svg", "a", "switch") or el is root:
-            children(el, M if el is not root else M0 @ M, style, opacity, depth + 1)
+        if tag in ("g", "svg", "a", "switch") or el is self.root:
+            self.children(el, M if el is not self.root else self.M0 @ M, style, opacity, depth + 1)
             return
         polys = _shape_polylines(tag, a, where)
         if not polys:
@@ -576,52 +593,56 @@ def _segments(doc: _Doc, filename: str) -> _Segments:
         stroke = style.get("stroke")
         if stroke is None:
             return  # unstroked shapes (fills, backgrounds) draw no lines
-        kind = stroke_kind(stroke, el)
+        kind = self.stroke_kind(stroke, el)
         if kind == "none":
             return
         if kind == "unknown":
             raise FormatError(
-                f"{doc.label(el)}: stroke colour {stroke} has no meaning in Origami Simulator's convention "
+                f"{self.doc.label(el)}: stroke colour {stroke} has no meaning in Origami Simulator's convention "
                 f"(red mountain, blue valley, black boundary, yellow facet, magenta undriven)",
-                filename,
+                self.filename,
             )
         if kind == "cut":
-            raise FormatError(f"{doc.label(el)} is a cut (green): a self-folding sheet is one uncut rectangle", filename)
+            raise FormatError(f"{self.doc.label(el)} is a cut (green): a self-folding sheet is one uncut rectangle", self.filename)
         alpha = _DEC.multiply(opacity, _opacity(style.get("stroke-opacity"), where))
         for poly in polys:
             pts = np.array(poly, float).reshape(-1, 2)
             if len(pts) < 2:
                 continue
             h = _apply(M, pts[:, 0], pts[:, 1])
-            out.add(h[:-1], h[1:], _KIND_CODE[kind], out.alpha_id(alpha), [el], np.zeros(len(h) - 1, np.int64))
+            self.out.add(h[:-1], h[1:], _KIND_CODE[kind], self.out.alpha_id(alpha), [el], np.zeros(len(h) - 1, np.int64))
 
-    def children(parent, M, style, opacity, depth):
+    def children(self, parent, M, style, opacity, depth):
         kids = list(parent)
         if not kids or depth > 100:
             return
-        tags = doc.tags(kids)
+        tags = self.doc.tags(kids)
         attrs = list(map(attrgetter("attrib"), kids))
         fast = np.fromiter(map(operator.and_, map("line".__eq__, tags), map(_PER_ELEMENT_KEYS.isdisjoint, attrs)), bool, len(kids))
         cuts = np.flatnonzero(np.diff(fast.astype(np.int8))) + 1
         for a, b in zip([0, *cuts.tolist()], [*cuts.tolist(), len(kids)]):
-            if fast[a] and lines(kids[a:b], attrs[a:b], M, style, opacity):
+            if fast[a] and self.lines(kids[a:b], attrs[a:b], M, style, opacity):
                 continue
             for k in range(a, b):
-                walk(kids[k], tags[k], M, style, opacity, depth)
+                self.walk(kids[k], tags[k], M, style, opacity, depth)
 
-    def lines(els, attrs, M, style, opacity) -> bool:
+    def lines(self, els, attrs, M, style, opacity) -> bool:
         """A run of plain <line> siblings as arrays; False (nothing added) when one of them has
         a problem or needs more than that, for the element-by-element reading to find it."""
         strokes = list(map(methodcaller("get", "stroke", style.get("stroke")), attrs))
         ops = list(map(methodcaller("get", "opacity"), attrs))
         sops = list(map(methodcaller("get", "stroke-opacity", style.get("stroke-opacity")), attrs))
         try:
-            x1, y1, x2, y2 = (np.fromiter(map(float, map(get, attrs)), float, len(attrs)) for get in _LINE_COORDS)
+            try:  # all four coordinates given, as usual: one lookup per line
+                xy = np.fromiter(map(float, itertools.chain.from_iterable(map(_LINE_XY, attrs))), float, 4 * len(attrs))
+                x1, y1, x2, y2 = xy[0::4], xy[1::4], xy[2::4], xy[3::4]
+            except KeyError:  # some missing: 0 (as _attr_float's default)
+                x1, y1, x2, y2 = (np.fromiter(map(float, map(get, attrs)), float, len(attrs)) for get in _LINE_COORDS)
             op = {v: _opacity(v, "") for v in set(ops)}
             sop = {v: _opacity(v, "") for v in set(sops)}
             kinds = {}
             for s in set(strokes) - {None}:
-                kinds[s] = stroke_kind(s, els[0])
+                kinds[s] = self.stroke_kind(s, els[0])
         except (ValueError, FormatError):
             return False
         if not (np.isfinite(x1).all() and np.isfinite(y1).all() and np.isfinite(x2).all() and np.isfinite(y2).all()):
@@ -635,10 +656,10 @@ def _segments(doc: _Doc, filename: str) -> _Segments:
         if not len(keep):
             return True
         alpha_of = {
-            key: out.alpha_id(_DEC.multiply(_DEC.multiply(opacity, op[key[0]]), sop[key[1]])) for key in set(zip(ops, sops))
+            key: self.out.alpha_id(_DEC.multiply(_DEC.multiply(opacity, op[key[0]]), sop[key[1]])) for key in set(zip(ops, sops))
         }
         alpha = np.fromiter(map(alpha_of.__getitem__, zip(ops, sops)), np.int64, len(els))
-        out.add(
+        self.out.add(
             _apply(M, x1[keep], y1[keep]),
             _apply(M, x2[keep], y2[keep]),
             kind[keep],
@@ -647,18 +668,6 @@ def _segments(doc: _Doc, filename: str) -> _Segments:
             np.arange(len(keep)),
         )
         return True
-
-    try:
-        walk(root, doc.tag(root), np.eye(3), {}, decimal.Decimal(1), 0)
-    except FormatError as e:
-        if isinstance(e.where, _Where):  # the line, found now
-            raise FormatError(e.message, str(e.where)) from None
-        raise
-    finally:
-        # walk and children call each other through closure cells: clearing the cells breaks
-        # that cycle, so the tree is freed by reference counting when the reader is done
-        del walk, children, lines, stroke_kind
-    return out
 
 
 def svg_segments(text: str, filename: str = "<svg>"):
