@@ -132,10 +132,8 @@ def _planar_2d(coords: np.ndarray, faces: list | None, tol: float):
     if np.abs(c @ normal).max() > tol:
         return None
     if faces:
-        newell = np.zeros(3)
-        for f in faces:
-            p = coords[f]
-            newell += np.cross(p, np.roll(p, -1, axis=0)).sum(0)
+        here, nxt, _ = _face_corners(faces)
+        newell = np.cross(coords[here], coords[nxt]).sum(0)  # Newell's normal of all faces at once
         if newell @ normal < 0:
             normal = -normal
     # First in-plane axis: the world axis closest to the plane, projected.
@@ -150,15 +148,25 @@ def _is_unfolded(xy: np.ndarray, faces: list | None, tol: float) -> bool:
     """Faces tile their bounding box without overlap: the embedding is a crease pattern."""
     if not faces:
         return True
-    area = 0.0
-    for f in faces:
-        p = xy[f]
-        a = 0.5 * float(np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1]))
-        if a <= 0:
-            return False
-        area += a
+    here, nxt, starts = _face_corners(faces)
+    x, y = xy[:, 0], xy[:, 1]
+    a = 0.5 * np.add.reduceat(x[here] * y[nxt] - x[nxt] * y[here], starts)  # shoelace, every face
+    if (a <= 0).any():
+        return False
+    area = float(a.sum())
     span = np.ptp(xy, axis=0)
     return abs(area - span[0] * span[1]) <= 1e-3 * span[0] * span[1]
+
+
+def _face_corners(faces: list) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Every face's corners in one array, the next corner of each (around its face) and where
+    each face starts: ``(corners, next corners, starts)``, for sums over all faces at once."""
+    lens = np.fromiter(map(len, faces), np.int64, len(faces))
+    here = np.fromiter(itertools.chain.from_iterable(faces), np.int64, int(lens.sum()))
+    starts = np.cumsum(lens) - lens
+    step = np.arange(len(here)) + 1
+    step[starts + lens - 1] = starts  # the last corner's next is the first
+    return here, here[step], starts
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,24 +307,30 @@ def _edge_angles_fast(assign: list, fa, ne: int):
     joined = "".join(assign)
     if not joined.isascii():
         return None
-    # one byte per edge, upper-cased: letters compare as bytes (b"M"), no per-edge Python
-    letters = np.frombuffer(joined.upper().encode("ascii"), dtype="S1") if ne else np.zeros(0, "S1")
-    if ne and not np.isin(letters, [c.encode() for c in "BMVFUJ"]).all():
+    # one byte per edge, upper-cased: letters are compared as byte codes, no per-edge Python
+    codes = np.frombuffer(joined.upper().encode("ascii"), dtype=np.uint8)
+    if not _ASSIGNMENT_CODES[codes].all():
         return None
+    mountain, valley = codes == ord("M"), codes == ord("V")
     if fa is None:
-        value = np.where(letters == b"M", -180.0, np.where(letters == b"V", 180.0, 0.0))
+        value = np.where(mountain, -180.0, np.where(valley, 180.0, 0.0))
     else:
         if not set(map(type, fa)) <= {int, float}:
             return None
         value = np.array(fa, dtype=float).reshape(ne)
         if not np.isfinite(value).all() or (np.abs(value) > 180.0).any():
             return None
-        if ((letters == b"M") & (value > 0)).any() or ((letters == b"V") & (value < 0)).any():
+        if (mountain & (value > 0)).any() or (valley & (value < 0)).any():
             return None
-    boundary = letters == b"B"
+    boundary = codes == ord("B")
     angles = np.where(boundary, 0.0, value)
-    angles[letters == b"J"] = np.nan
+    angles[codes == ord("J")] = np.nan
     return angles, boundary
+
+
+#: The byte codes of the assignments :func:`_edge_angles_fast` takes (B M V F U J).
+_ASSIGNMENT_CODES = np.zeros(256, bool)
+_ASSIGNMENT_CODES[[ord(c) for c in "BMVFUJ"]] = True
 
 
 def _unfold_some_frame(frames: list[dict], where: str):
