@@ -83,6 +83,7 @@ class Design:
             c = creases[k] if isinstance(creases[k], Crease) else Crease(*creases[k])
             if problem.edge is None:  # the crease is not a run of hinges: say why
                 unit_hinges(sheet, _lattice_point(c.start, ""), _lattice_point(c.end, ""), loc(k, c))
+                raise AssertionError(f"crease {k} was refused but is a run of hinges")  # pragma: no cover
             raise DesignError(
                 f"{sheet.edge_label(problem.edge)} is given angle {problem.previous_angle:g} by crease "
                 f"{problem.previous_crease} and {float(A[k]):g} by crease {k}: inconsistent angles",

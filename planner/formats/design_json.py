@@ -216,6 +216,7 @@ def read_design_json(text: str, filename: str = "<design>") -> Design:
         loc = f"{loc} ({p[0]},{p[1]})-({q[0]},{q[1]})"
         if problem.edge is None:  # not a run of hinges: unit_hinges says why
             unit_hinges(sheet, p, q, loc)
+            raise AssertionError(f"creases[{k}] was refused but is a run of hinges")  # pragma: no cover
         raise DesignError(
             f"{sheet.edge_label(problem.edge)} is given angle {problem.previous_angle:g} by "
             f"creases[{problem.previous_crease}] and {a:g} here: inconsistent angles",
