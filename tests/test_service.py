@@ -77,11 +77,14 @@ def free_port() -> int:
 
 # ------------------------------------------------------------ no blocked event loop
 def big_svg(n=45000, seed=1) -> bytes:
+    """A ~2.9 MB SVG of unit crease paths that takes seconds to read: <path> elements go through the
+    reader's element-by-element path (runs of plain <line> elements are read as arrays, too fast
+    to keep a worker busy)."""
     rnd = random.Random(seed)
     lines = ['<svg xmlns="http://www.w3.org/2000/svg">']
     for _ in range(n):
         x, y = rnd.randint(1, 63), rnd.randint(0, 63)
-        lines.append(f'<line x1="{x}" y1="{y}" x2="{x}" y2="{y + 1}" stroke="#ff0000" stroke-opacity="1"/>')
+        lines.append(f'<path d="M {x} {y} L {x} {y + 1}" stroke="#ff0000" stroke-opacity="1"/>')
     lines.append("</svg>")
     return "\n".join(lines).encode()
 
