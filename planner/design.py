@@ -363,6 +363,19 @@ def _numeric(values) -> bool:
     return all(issubclass(t, _NUMBER_TYPES) and not issubclass(t, (bool, np.bool_)) for t in set(map(type, values)))
 
 
+def checked_crease_arrays(X: np.ndarray, A: np.ndarray):
+    """``(P, Q, A, first_bad)`` from endpoints ``X`` (2, N, 2) and angles ``A`` (N,) as floats:
+    ``first_bad`` is the first crease whose endpoints are not integers or whose angle is not in
+    [-180, 180] (N when none is); endpoints are int64, clipped to [-1, 2³¹] so that off-sheet
+    points stay off the sheet. Shared by the readers that check whole crease lists at once."""
+    n = len(A)
+    ok = (np.isfinite(X) & (X == np.floor(X))).all(axis=(0, 2))
+    ok &= np.isfinite(A) & (A >= -180.0) & (A <= 180.0)
+    first_bad = int(np.argmin(ok)) if not ok.all() else n
+    X = np.clip(np.where(np.isfinite(X), X, -1.0), -1.0, 2.0**31).astype(np.int64)
+    return X[0], X[1], A, first_bad
+
+
 def _crease_arrays(creases: list):
     """``(P, Q, A, first_bad)`` of ``creases`` (Crease or ``(start, end, angle)``): endpoints
     (N, 2) int64 and angles (N,) float, valid for the creases before ``first_bad``, the first
@@ -387,12 +400,7 @@ def _crease_arrays(creases: list):
             except (OverflowError, ValueError, TypeError):
                 fast = None
     if fast is not None:
-        X, A = fast
-        ok = (np.isfinite(X) & (X == np.floor(X))).all(axis=(0, 2))
-        ok &= np.isfinite(A) & (A >= -180.0) & (A <= 180.0)
-        first_bad = int(np.argmin(ok)) if not ok.all() else n
-        X = np.clip(np.where(np.isfinite(X), X, -1.0), -1.0, 2.0**31).astype(np.int64)
-        return X[0], X[1], A, first_bad
+        return checked_crease_arrays(*fast)
     P, Q, A = np.zeros((n, 2), np.int64), np.zeros((n, 2), np.int64), np.zeros(n)
     for k, c in enumerate(creases):
         try:

@@ -24,7 +24,7 @@ from operator import itemgetter
 
 import numpy as np
 
-from ..design import Design, crease_angles, tile_at, unit_hinges
+from ..design import Design, checked_crease_arrays, crease_angles, tile_at, unit_hinges
 from ..errors import DesignError, FormatError, SelffoldError
 from ..sheet import sheet_for
 
@@ -141,11 +141,7 @@ def _crease_arrays(creases: list):
             except (OverflowError, ValueError):
                 X = None
             if X is not None:
-                ok = (np.isfinite(X) & (X == np.floor(X))).all(axis=(0, 2))
-                ok &= np.isfinite(A) & (A >= -180.0) & (A <= 180.0)
-                first_bad = int(np.argmin(ok)) if not ok.all() else n
-                X = np.clip(np.where(np.isfinite(X), X, -1.0), -1.0, 2.0**31).astype(np.int64)
-                return X[0], X[1], A, first_bad
+                return checked_crease_arrays(X, A)
     P, Q, A = np.zeros((n, 2), np.int64), np.zeros((n, 2), np.int64), np.zeros(n)
     for k, c in enumerate(creases):
         try:
