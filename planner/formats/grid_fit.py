@@ -220,11 +220,7 @@ def _fit(P, Q, angle, kind, labels, use, show, allow_stretch=False, sheet_hint=N
     for start in range(0, max(len(pts), 1) if fast is None else 0, 2048):
         if not len(cand):
             break
-        blk = slice(start, start + 2048)
-        r = pts[None, blk, :] / u[cand, None, None]
-        ri = np.round(r)
-        fits = (np.abs(r - ri) * u[cand, None, None] <= tol_n[cand, None, None] * grow[None, blk]).all(-1)
-        parity = ~diag[None, blk] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+        fits, parity = _block_fit(pts, diag, u, tol_n, grow, cand, slice(start, start + 2048))
         alive = (fits & parity).all(1)
         if not alive.any():
             c = int(np.argmin((~fits).sum(1)))
@@ -274,11 +270,7 @@ def _unit_fits(pts, diag, u, tol_n, grow, cand):
         c = cand[alive]
         if not len(c):
             break
-        blk = slice(start, start + 2048)
-        r = pts[None, blk, :] / u[c, None, None]
-        ri = np.round(r)
-        fits = (np.abs(r - ri) * u[c, None, None] <= tol_n[c, None, None] * grow[None, blk]).all(-1)
-        parity = ~diag[None, blk] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+        fits, parity = _block_fit(pts, diag, u, tol_n, grow, c, slice(start, start + 2048))
         alive[np.flatnonzero(alive)[~(fits & parity).all(1)]] = False
     return alive
 
@@ -291,6 +283,17 @@ def _one_unit_fits(pts, diag, u, tol_n, grow, k: int) -> bool:
     ix, iy = np.round(rx), np.round(ry)
     fits = (np.abs(rx - ix) * uk <= tk * grow[:, 0]) & (np.abs(ry - iy) * uk <= tk * grow[:, 1])
     return bool((fits & (~diag | ((ix + iy) % 2 == 0))).all())
+
+
+def _block_fit(pts, diag, u, tol_n, grow, cand, blk: slice):
+    """(fits, parity), each (len(cand), points in ``blk``): whether each point lies on candidate
+    unit ``u[c]``'s lattice within its tolerance, and whether each diagonal's point is an even
+    lattice point (non-diagonal points always pass)."""
+    r = pts[None, blk, :] / u[cand, None, None]
+    ri = np.round(r)
+    fits = (np.abs(r - ri) * u[cand, None, None] <= tol_n[cand, None, None] * grow[None, blk]).all(-1)
+    parity = ~diag[None, blk] | ((ri[..., 0] + ri[..., 1]) % 2 == 0)
+    return fits, parity
 
 
 def _surviving_units(pts, diag, u, tol_n, grow, cand):
