@@ -1328,6 +1328,17 @@ def _as_motion(design: Design, path, flow: _Flow, info: dict, check_penetration:
     return motion
 
 
+def _search_counts(flow: _Flow, planner: "_Planner") -> dict:
+    """What the unfolding search did, for ``motion.info`` (also after the sampler took over)."""
+    return {
+        "steps": int(flow.steps),
+        "newton_iterations": int(flow.newton),
+        "releases": list(planner.releases),
+        "backtracks": int(planner.backtracks),
+        "rigid_releases": int(planner.rigid_releases),
+    }
+
+
 def _continuous_plan(
     design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
     time_limit, unfold_time_limit, release, rigid, fallback, seed,
@@ -1356,11 +1367,7 @@ def _continuous_plan(
         info = {
             "method": "unfolding",
             "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
-            "steps": int(flow.steps),
-            "newton_iterations": int(flow.newton),
-            "releases": list(planner.releases),
-            "backtracks": int(planner.backtracks),
-            "rigid_releases": int(planner.rigid_releases),
+            **_search_counts(flow, planner),
             "plan_time_s": time.perf_counter() - t0,
         }
         motion = _as_motion(design, path, flow, info, check_penetration, "unfolding")
@@ -1381,11 +1388,7 @@ def _continuous_plan(
             "strategy": "RRT-Connect on the constraint manifold (tangent step, Newton projection, ±180° bounds, "
             "penetration check on every edge)",
             "unfolding_failure": unfolding_error.message,
-            "steps": int(flow.steps),
-            "newton_iterations": int(flow.newton),
-            "releases": list(planner.releases),
-            "backtracks": int(planner.backtracks),
-            "rigid_releases": int(planner.rigid_releases),
+            **_search_counts(flow, planner),
             **res.info,
             "plan_time_s": time.perf_counter() - t0,
         }
