@@ -11,10 +11,8 @@ time and their totals (``selffold plan -o DIR`` writes exactly these bytes).
 Target: at 128 × 128 the files total at most 30 MB (:data:`TARGET_MB`) and write within
 :data:`TARGET_S` seconds, so a whole 128 × 128 plan stays within 15 s once planning is fast.
 
-Building the 128 × 128 plan takes minutes until the planner's scale work lands (the continuous
-planner's unfolding dominates, and on a loaded machine it can run out of its time limit); when the
-pipeline's own motion fails, the 4 × 4 tray's planned motion refined onto the fine grid is supplied
-instead (the same files to write). ``--cache DIR`` pickles each built plan into DIR and reuses it
+The tray's plans are planned on its 4 × 4 grid and refined (docs/design.md §1, "Coarsening"), so
+building even the 128 × 128 plan takes seconds. ``--cache DIR`` pickles each built plan into DIR and reuses it
 on the next run, so the writers can be re-timed without planning again.
 
 ``bench_rows()`` gives the same as ``measure.Row`` rows (stage ``outputs``) for bench/run_all.py.
@@ -46,18 +44,11 @@ TARGET_S = 5.0
 
 def tray_plan(n: int):
     """The pipeline's plan of the tray refined to ``n × n`` (n a multiple of 4)."""
-    from planner.continuous import continuous_plan
-    from planner.errors import PlanningError
     from planner.pipeline import plan
     from planner.samples import load_sample
 
-    tray = load_sample("tray")
-    d = tray.refined(n // 4)
-    try:
-        return plan([d], margins=False), ""
-    except PlanningError as err:  # the fine grid's own motion: minutes, and a time limit
-        note = f"pipeline motion failed ({str(err)[:60]}…): the 4 × 4 motion refined"
-        return plan([d], motions=[continuous_plan(tray).refined(n // 4)], margins=False), note
+    # planned on the tray's own 4 × 4 grid and refined (docs/design.md §1, "Coarsening"): seconds
+    return plan([load_sample("tray").refined(n // 4)], margins=False), ""
 
 
 def sample_plan():

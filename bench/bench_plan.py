@@ -6,8 +6,8 @@ Each case runs the command line in a fresh interpreter (as a user would: start-u
 included), writing every file to a fresh directory; the row is the median wall time over
 ``--repeat`` runs (default 3, 1 for the 128 × 128 cases) and the files' total size.
 
-Cases and targets (docs/design.md §4; the issue's "3-design 8 × 8 plan ≤ 1 s end to end with all
-files" and "128 × 128 tray plan ≤ 15 s and ≤ 30 MB of outputs"):
+Cases and targets (the project's scale targets: a 3-design 8 × 8 plan ≤ 1 s end to end with all
+files; the 128 × 128 tray ≤ 15 s and ≤ 30 MB of outputs):
 
 * ``airplane boat table`` — the paper's three designs on one 8 × 8 sheet, with the default
   execution simulation, refinement and execution margins, and again with ``--no-margin``;
