@@ -174,3 +174,49 @@ def test_folded_state_equals_the_reference(n, density, seed):
     for key in ("tile_rotations", "tile_translations", "faces_coords", "vertices_coords", "vertex_spread"):
         assert np.allclose(getattr(fast, key), getattr(ref, key), rtol=0, atol=1e-12), key
     assert np.allclose(fast.closure, ref.closure, rtol=1e-12, atol=1e-13)
+
+
+def test_a_flat_half_plane_lets_only_one_straight_fold_through_the_vertex():
+    # Brute force over a box-pleat degree-8 vertex: with the three rays of its upper half-plane
+    # (NE, N, NW) flat, the closing assignments of the other five rays in {0, ±90°, ±180°} are
+    # exactly the straight folds E = W (±180° the same half-turn) with nothing below. So a region
+    # that stays flat meets creases only at its corners: whatever hangs from an edge hangs along
+    # all of it (docs/design.md §2, "A flat region meets creases only at its corners").
+    import itertools
+
+    dirs = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.deg2rad(np.arange(0, 360, 45))])
+    values = np.deg2rad([0.0, 90.0, -90.0, 180.0, -180.0])
+    free = [0, 4, 5, 6, 7]  # E, W, SW, S, SE
+    combos = np.array(list(itertools.product(values, repeat=len(free))))
+    angles = np.zeros((len(combos), 8))
+    angles[:, free] = combos
+    residual = closure_residual(closure_product(np.broadcast_to(dirs, (len(combos), 8, 3)), angles))
+    closing = angles[residual < 1e-9]
+    half_turn = np.isclose(np.abs(closing), np.pi)
+    assert len(closing) == 7  # flat, E = W at ±90°, and the four sign pairs of the ±180° half-turn
+    assert np.all(closing[:, 5:] == 0)
+    assert np.all((closing[:, 0] == closing[:, 4]) | (half_turn[:, 0] & half_turn[:, 4]))
+
+
+def test_a_vertical_corner_leg_leaves_the_other_strip_folded_under_or_flat():
+    # The table's corner (docs/design.md §2): top in the quadrant between rays N and W (NW flat),
+    # the strip beyond W folded under (-180°). Among all closing assignments of the other six rays
+    # in {0, ±90°, ±180°}, those that hang the corner square's diagonal (ray SE) straight down have
+    # the strip beyond N folded under (±180°) or flat (0°) — never standing up or hanging as a wall.
+    import itertools
+
+    dirs = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.deg2rad(np.arange(0, 360, 45))])
+    values = np.deg2rad([0.0, 90.0, -90.0, 180.0, -180.0])
+    free = [0, 1, 2, 5, 6, 7]  # E, NE, N, SW, S, SE
+    combos = np.array(list(itertools.product(values, repeat=len(free))))
+    angles = np.zeros((len(combos), 8))
+    angles[:, free] = combos
+    angles[:, 4] = -np.pi  # W
+    d = np.broadcast_to(dirs, (len(combos), 8, 3))
+    closing = closure_residual(closure_product(d, angles)) < 1e-9
+    # the top's sector (NW..W) stays put; crossing W, SW, S places the sector S..SE, which holds ray SE
+    to_se = closure_product(d[:, 4:7], angles[:, 4:7])
+    se = np.einsum("nij,j->ni", to_se, dirs[7])
+    down = closing & np.isclose(se[:, 2], -1.0)
+    assert down.sum() == 5  # the table's corner in its four sign variants, and the flat snout
+    assert set(np.round(np.rad2deg(np.abs(angles[down, 2]))).tolist()) == {0.0, 180.0}
