@@ -198,25 +198,25 @@ def test_a_flat_half_plane_lets_only_one_straight_fold_through_the_vertex():
     assert np.all((closing[:, 0] == closing[:, 4]) | (half_turn[:, 0] & half_turn[:, 4]))
 
 
-def test_a_vertical_corner_leg_leaves_the_other_strip_folded_under_or_flat():
-    # The table's corner (docs/design.md §2): top in the quadrant between rays N and W (NW flat),
-    # the strip beyond W folded under (-180°). Among all closing assignments of the other six rays
-    # in {0, ±90°, ±180°}, those that hang the corner square's diagonal (ray SE) straight down have
-    # the strip beyond N folded under (±180°) or flat (0°) — never standing up or hanging as a wall.
+def test_a_vertical_corner_leg_leaves_both_strips_beside_it_flat_or_folded_flat():
+    # The table's corner (docs/design.md §2): the top in the quadrant between rays N and W (NW
+    # flat). Among all closing assignments of the other seven rays in {0, ±90°, ±180°}, those that
+    # hang the corner square's diagonal (ray SE) straight down have both strips beside the top (the
+    # hinges W and N) flat or folded flat (±180°) — never standing up or hanging as a wall.
     import itertools
 
     dirs = np.array([[np.cos(a), np.sin(a), 0.0] for a in np.deg2rad(np.arange(0, 360, 45))])
     values = np.deg2rad([0.0, 90.0, -90.0, 180.0, -180.0])
-    free = [0, 1, 2, 5, 6, 7]  # E, NE, N, SW, S, SE
+    free = [0, 1, 2, 4, 5, 6, 7]  # every ray but NW
     combos = np.array(list(itertools.product(values, repeat=len(free))))
     angles = np.zeros((len(combos), 8))
     angles[:, free] = combos
-    angles[:, 4] = -np.pi  # W
     d = np.broadcast_to(dirs, (len(combos), 8, 3))
     closing = closure_residual(closure_product(d, angles)) < 1e-9
     # the top's sector (NW..W) stays put; crossing W, SW, S places the sector S..SE, which holds ray SE
-    to_se = closure_product(d[:, 4:7], angles[:, 4:7])
-    se = np.einsum("nij,j->ni", to_se, dirs[7])
+    se = np.einsum("nij,j->ni", closure_product(d[:, 4:7], angles[:, 4:7]), dirs[7])
     down = closing & np.isclose(se[:, 2], -1.0)
-    assert down.sum() == 5  # the table's corner in its four sign variants, and the flat snout
-    assert set(np.round(np.rad2deg(np.abs(angles[down, 2]))).tolist()) == {0.0, 180.0}
+    strips = np.round(np.rad2deg(np.abs(angles[down][:, [4, 2]])))
+    assert closing.sum() == 1331 and down.sum() == 13  # the table's corner in its sign variants, the
+    # flat snout, and the corner folded down along its diagonal
+    assert set(strips.ravel().tolist()) == {0.0, 180.0}
