@@ -29,7 +29,8 @@ from planner.formats.oripa import write_cp
 from planner.formats.plan import read_plan
 from planner.formats.svg import write_svg
 from planner.margin import execution_margin
-from planner.pipeline import DEFAULT_EPSILON, execution_file, plan, write_outputs
+from planner import limits
+from planner.pipeline import DEFAULT_EPSILON, checked_sampling_time_limit, execution_file, plan, write_outputs
 from planner.samples import load_sample, sample_names
 from planner.user_motion import load_motion
 
@@ -189,17 +190,18 @@ def cmd_fold(args) -> int:
 def cmd_motion(args) -> int:
     d = _load(args.design)
     validate_closure(d)
+    time_limit = checked_sampling_time_limit(args.time_limit)
     bar = _Progress(f"unfolding {d.name}", enabled=not args.quiet)
     try:
-        motion = continuous_plan(d, progress=bar)
+        motion = continuous_plan(d, progress=bar, time_limit=time_limit)
     finally:
         bar.close()
     out = Path(args.output)
     _write(out, write_motion_fold(motion, full_grid=_grid(args)))
     info = motion.info
-    print(f"{out}: {motion.num_samples} frames, max closure {motion.closure.max():.1e}"
+    print(f"{out}: {motion.num_samples} frames by {motion.method}, max closure {motion.closure.max():.1e}"
           + (f", {info['steps']} steps" if "steps" in info else "")
-          + (f", {info['wall_time']:.2f} s" if "wall_time" in info else ""))
+          + (f", {info['wall_time_s']:.2f} s" if "wall_time_s" in info else ""))
     return 0
 
 
@@ -248,7 +250,8 @@ def cmd_plan(args) -> int:
     bar = _Progress("planning", enabled=not args.quiet)
     try:
         result = plan(designs, model=args.model, objective=args.objective, epsilon=args.epsilon, motions=motions,
-                      progress=bar, layers=args.layers, connector=args.connector, margins=not args.no_margin)
+                      progress=bar, layers=args.layers, connector=args.connector, margins=not args.no_margin,
+                      sampling_time_limit=args.time_limit)
     except SelffoldError as e:
         note = _keep_conflict_drawing(e, Path(args.output))
         if note:
@@ -259,6 +262,8 @@ def cmd_plan(args) -> int:
     for d, mo in zip(result.designs, result.motions):
         if mo.info.get("user_motion"):
             print(f"{d.name}: user-supplied motion ({_motion_summary(mo)})")
+        else:
+            print(f"{d.name}: motion by {mo.method}")
     paths = write_outputs(result, Path(args.output))
     m = result.metrics
     print(f"{args.output}: {len(paths)} files; " + ", ".join(f"{k} {v}" for k, v in m.items()))
@@ -383,6 +388,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("design")
     s.add_argument("-o", "--output", required=True, help="output .fold file")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    s.add_argument("--time-limit", type=float, default=limits.SAMPLING_SECONDS, metavar="SECONDS",
+                   help=f"seconds for the sampling fallback when the unfolding finds no motion "
+                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design)")
     _grid_options(s)
     s.set_defaults(func=cmd_motion)
 
@@ -410,6 +418,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--motion", action="append", default=None, metavar="DESIGN=FILE",
                    help="use this folding motion for DESIGN instead of planning one (FOLD animation as "
                         "'selffold motion' writes it, or CSV of time and angles); repeatable")
+    s.add_argument("--time-limit", type=float, default=limits.SAMPLING_SECONDS, metavar="SECONDS",
+                   help=f"seconds for the sampling fallback when the unfolding finds no motion "
+                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design)")
     s.set_defaults(func=cmd_plan)
 
     s = sub.add_parser("simulate", help="simulate a plan's phases as the actuators would run them")

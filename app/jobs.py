@@ -289,8 +289,11 @@ def run_plan_job(db_path: str, plan_id: str, plan_fn: str | Callable = DEFAULT_P
             plan = _resolve(plan_fn)(
                 designs, model=req["model"], objective=req["objective"], epsilon=float(req["epsilon"]),
                 progress=progress, **({"motions": motions} if motions is not None else {}),
-                # the real pipeline also measures each design's execution margin for the page
-                **({"margins": True} if plan_fn == DEFAULT_PLAN_FN else {}),
+                # the real pipeline also measures each design's execution margin for the page, and
+                # gives the sampling fallback the request's budget (requests stored before the
+                # option existed get the default)
+                **({"margins": True, "sampling_time_limit": float(req.get("time_limit", limits.SAMPLING_SECONDS))}
+                   if plan_fn == DEFAULT_PLAN_FN else {}),
             )
             report("writing files", PIPELINE_SHARE)
             inputs, buildable = None, []

@@ -12,7 +12,7 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator
 
-from planner.limits import MAX_EPSILON, MAX_NAME_CHARS, MAX_PLAN_DESIGNS  # noqa: F401  (MAX_* re-exported)
+from planner.limits import MAX_EPSILON, MAX_NAME_CHARS, MAX_PLAN_DESIGNS, MAX_SAMPLING_SECONDS, SAMPLING_SECONDS  # noqa: F401  (MAX_* re-exported)
 
 
 class ErrorOut(BaseModel):
@@ -103,6 +103,8 @@ class PlanRequest(BaseModel):
     model: Literal["edge", "thread"] = "edge"
     objective: Literal["actuators", "groups", "biedges", "none"] = "actuators"
     epsilon: float = Field(5.0, description=f"discrete-plan tolerance in degrees, in (0, {MAX_EPSILON:g})")
+    time_limit: float = Field(SAMPLING_SECONDS, description="seconds per design for the sampling fallback when the "
+                                                             f"unfolding finds no motion, in (0, {MAX_SAMPLING_SECONDS:g}]")
 
     @field_validator("designs")
     @classmethod
@@ -115,6 +117,20 @@ class PlanRequest(BaseModel):
             if len(ref) > MAX_NAME_CHARS:
                 raise ValueError(f"a design reference of {len(ref)} characters is longer than the limit of "
                                  f"{MAX_NAME_CHARS}")
+        return v
+
+    @field_validator("time_limit", mode="before")
+    @classmethod
+    def _time_limit_number(cls, v):
+        if isinstance(v, bool) or (isinstance(v, (int, float)) and not math.isfinite(v)):
+            raise ValueError("time_limit must be a finite number of seconds")
+        return v
+
+    @field_validator("time_limit")
+    @classmethod
+    def _time_limit_range(cls, v: float) -> float:
+        if not 0 < v <= MAX_SAMPLING_SECONDS:
+            raise ValueError(f"time_limit must be above 0 and at most {MAX_SAMPLING_SECONDS:g} seconds, got {v:g}")
         return v
 
     @field_validator("epsilon", mode="before")

@@ -60,6 +60,11 @@ MAX_PLAN_DESIGNS = 8
 #: Wall-clock time one web plan may run before it fails with "time limit" (seconds,
 #: ``SELFFOLD_PLAN_SECONDS``).
 MAX_PLAN_SECONDS = _env_float("PLAN_SECONDS", 120.0)
+
+#: Default seconds of the sampling fallback per design (CLI ``--time-limit``, API ``time_limit``).
+SAMPLING_SECONDS = 30.0
+#: Most seconds a user may give the sampling fallback per design.
+MAX_SAMPLING_SECONDS = 3600.0
 #: Largest total size of one plan's output files (bytes, ``SELFFOLD_MAX_PLAN_OUTPUT_BYTES``).
 MAX_PLAN_OUTPUT_BYTES = _env_int("MAX_PLAN_OUTPUT_BYTES", 128 * 1024 * 1024)
 #: Time one upload may take to be parsed and validated (seconds, ``SELFFOLD_UPLOAD_SECONDS``).

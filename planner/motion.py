@@ -54,6 +54,15 @@ class Motion:
         a, _ = orient_angles(self.design.sheet, orientation, self.fold_angles)
         return Motion(self.design.oriented(orientation), self.times, a, self.closure, dict(self.info))
 
+    @property
+    def method(self) -> str:
+        """Which method produced the motion: ``"user"`` (supplied, then validated like any motion
+        file), ``"unfolding"`` or ``"sampling"`` (the continuous planner's two methods,
+        docs/design.md §3.2), ``"unknown"`` for a motion built by other code."""
+        if self.info.get("user_motion"):
+            return "user"
+        return str(self.info.get("method", "unknown"))
+
     def refined(self, s: int) -> "Motion":
         """The same motion on the s-times finer grid."""
         if s == 1:

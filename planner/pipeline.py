@@ -197,6 +197,7 @@ def plan(
     margin_time_limit: float = 5.0,
     layers: int = DEFAULT_LAYERS,
     connector: str = "left",
+    sampling_time_limit: float = limits.SAMPLING_SECONDS,
 ) -> Plan:
     """Plan one self-folding sheet for ``designs`` (paper Figs. 2, 7 and 12).
 
@@ -223,12 +224,16 @@ def plan(
     ``layers`` layers (:func:`planner.wiring.wiring_for_plan`, docs/design.md §3.11); a wiring
     that cannot be routed is kept with its problems and the fix found.
 
+    A design without a motion whose unfolding fails gets the sampling fallback for
+    ``sampling_time_limit`` seconds (:func:`planner.continuous.continuous_plan`'s ``time_limit``).
+
     ``progress(stage, fraction)`` is called as stages complete (fraction in [0, 1]).
     Raises :class:`SelffoldError` subclasses for bad input (incompatible sheets, a motion that
     does not match its design, an unthreadable combination).
     """
     report_progress = progress or (lambda stage, fraction: None)
     epsilon, layers, connector = _checked_arguments(model, objective, epsilon, layers, connector)
+    sampling_time_limit = checked_sampling_time_limit(sampling_time_limit)
     designs = _unique_names(list(designs))
     if not designs:
         raise DesignError("no designs given")
@@ -240,7 +245,7 @@ def plan(
 
     # 1. Continuous plans (the expensive stage: 70% of the progress bar).
     with _timed(timings, "continuous"):
-        planned = _continuous_plans(designs, motions, report_progress)
+        planned = _continuous_plans(designs, motions, report_progress, sampling_time_limit)
 
     # 2. Discrete plans, in each design's own frame.
     report_progress("discrete plan", 0.72)
@@ -302,6 +307,8 @@ def plan(
         metrics["executable"] = f"{sum(ex.reached for ex in executions)}/{k}"
     report = _report(searches, thread_search)
     report["user_motions"] = [d.name for d, m in zip(designs, motions) if m is not None]
+    # which method produced each design's motion: "user", "unfolding" or "sampling"
+    report["motion_methods"] = {d.name: m.method for d, m in zip(designs, planned)}
     out = Plan(
         sheet=sheet,
         model=model,
@@ -366,7 +373,24 @@ def _checked_arguments(model, objective, epsilon, layers, connector) -> tuple[fl
     return epsilon, layers, connector
 
 
-def _continuous_plans(designs: Sequence[Design], motions: Sequence[Motion | None], report_progress) -> list[Motion]:
+def checked_sampling_time_limit(seconds) -> float:
+    """The sampling fallback's budget per design, checked: a :class:`PlanningError` located at
+    ``time_limit`` unless it is a number of seconds in (0, MAX_SAMPLING_SECONDS]."""
+    try:
+        s = float(seconds)
+    except (TypeError, ValueError):
+        raise PlanningError(f"the time limit must be a number of seconds, got {seconds!r}", "time_limit") from None
+    if isinstance(seconds, bool) or not (0 < s <= limits.MAX_SAMPLING_SECONDS):
+        raise PlanningError(
+            f"the time limit of the sampling fallback must be above 0 and at most {limits.MAX_SAMPLING_SECONDS:g} s, "
+            f"got {seconds!r}",
+            "time_limit",
+        )
+    return s
+
+
+def _continuous_plans(designs: Sequence[Design], motions: Sequence[Motion | None], report_progress,
+                      sampling_time_limit: float = limits.SAMPLING_SECONDS) -> list[Motion]:
     """Stage 1 (paper §3.2): each design's motion — the caller's, checked like a motion file, or
     planned — with the first 70% of the progress bar shared among the designs."""
     k = len(designs)
@@ -381,7 +405,7 @@ def _continuous_plans(designs: Sequence[Design], motions: Sequence[Motion | None
                 report_progress(f"continuous plan {name}", lo + (hi - lo) * min(max(fraction, 0.0), 1.0))
 
             report_progress(f"continuous plan {d.name}", lo)
-            m = continuous_plan(d, progress=sub)
+            m = continuous_plan(d, progress=sub, time_limit=sampling_time_limit)
         planned.append(_check_motion(d, m, i, supplied=motions[i] is not None))
     return planned
 

@@ -230,3 +230,39 @@ def test_fold_of_every_sample_matches_its_angles(capsys, tmp_path):
         fold = json.loads(out.read_text())
         (frame,) = [f for f in fold["file_frames"] if "foldedForm" in f["frame_classes"]]
         assert np.allclose(frame.get("edges_foldAngle", fold["edges_foldAngle"]), load_sample(name).fold_angles)
+
+
+def test_motion_and_plan_take_a_time_limit_and_say_which_method_made_each_motion(capsys, tmp_path, monkeypatch):
+    """``--time-limit`` (the sampling fallback's seconds) is checked (exit 2, one line naming it) and
+    reaches the planner; the motion file, the printout and plan.json say which method made each
+    motion."""
+    import planner.pipeline as pipeline
+    import app.cli as cli
+
+    for bad in ("0", "-3", "nan", "inf", "4000"):
+        code, out, err = run(capsys, "motion", "tray", "-o", str(tmp_path / "x.fold"), "-q", "--time-limit", bad)
+        assert code == 2 and "time_limit" in err and len(err.strip().splitlines()) == 1, (bad, err)
+        assert not (tmp_path / "x.fold").exists()
+    seen = []
+    real = cli.continuous_plan
+
+    def spy(design, **kw):
+        seen.append(kw.get("time_limit"))
+        return real(design, **kw)
+
+    monkeypatch.setattr(cli, "continuous_plan", spy)
+    out_file = tmp_path / "m.fold"
+    code, out, err = run(capsys, "motion", "tray", "-o", str(out_file), "-q", "--time-limit", "12")
+    assert code == 0, err
+    assert seen == [12.0] and "by unfolding" in out
+    assert json.loads(out_file.read_text())["selffold:motion_method"] == "unfolding"
+
+    seen.clear()
+    monkeypatch.setattr(pipeline, "continuous_plan", spy)
+    code, out, err = run(capsys, "plan", "tray", "tray8", "-o", str(tmp_path / "p"), "-q", "--no-margin",
+                         "--motion", f"tray={out_file}", "--time-limit", "9")
+    assert code == 0, err
+    assert seen == [9.0]  # tray8 is planned, tray has its motion
+    assert "tray: user-supplied motion" in out and "tray8: motion by unfolding" in out
+    doc = json.loads((tmp_path / "p" / "plan.json").read_text())
+    assert [d["motion_method"] for d in doc["designs"]] == ["user", "unfolding"]

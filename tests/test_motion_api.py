@@ -228,6 +228,10 @@ def test_plans_follow_the_uploaded_motion(tmp_path):
             assert rec["request"]["user_motions"] == (["walls"] if expect_user else [])
             doc = json.loads(client.get(f"/api/plans/{rec['id']}/files/plan.json").content)
             assert doc["designs"][0]["user_motion"] is expect_user
+            # which method made the motion, in the plan's report and in plan.json
+            method = "user" if expect_user else "unfolding"
+            assert rec["report"]["motion_methods"] == {"walls": method}
+            assert doc["designs"][0]["motion_method"] == method
             return _phase_hinges(doc)
 
         planned = run(False)
@@ -240,3 +244,34 @@ def test_plans_follow_the_uploaded_motion(tmp_path):
         # detached: planned again
         assert client.delete(f"/api/designs/{did}/motion").status_code == 204
         assert run(False) == planned
+
+
+def test_plan_time_limit_is_checked_and_reaches_the_sampling_fallback(tmp_path, monkeypatch):
+    """``time_limit`` of POST /api/plans: refused outside (0, MAX_SAMPLING_SECONDS] with a 422
+    naming it; a good one is stored with the request and handed to the continuous planner as the
+    sampling fallback's budget (the default when it is not given)."""
+    import planner.pipeline as pipeline
+
+    seen = []
+    real = pipeline.continuous_plan
+
+    def spy(design, **kw):
+        seen.append(kw.get("time_limit"))
+        return real(design, **kw)
+
+    monkeypatch.setattr(pipeline, "continuous_plan", spy)
+    with make_client(tmp_path, plan_fn="planner.pipeline:plan") as client:
+        for bad in (0, -1, limits.MAX_SAMPLING_SECONDS + 1, "soon", True):
+            r = client.post("/api/plans", json={"designs": ["tray"], "time_limit": bad})
+            assert r.status_code == 422, (bad, r.text)
+            assert "time_limit" in r.text
+        for given, expected in ((7.5, 7.5), (None, limits.SAMPLING_SECONDS)):
+            body = {"designs": ["tray"], "objective": "none"}
+            if given is not None:
+                body["time_limit"] = given
+            r = client.post("/api/plans", json=body)
+            assert r.status_code == 202, r.text
+            rec = wait_plan(client, r.json()["id"])
+            assert rec["status"] == "done", rec["error"]
+            assert rec["request"]["time_limit"] == expected
+            assert seen[-1] == expected

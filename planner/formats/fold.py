@@ -252,8 +252,10 @@ def _check_faces(faces, nv: int, where: str):
     return faces
 
 
-def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarray]:
-    """Fold angle and boundary flag of every edge; J edges get NaN (ignored)."""
+def _edge_angles(frame: dict, ne: int, where: str, bounded: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Fold angle and boundary flag of every edge; J edges get NaN (ignored). ``bounded=False``
+    (motion frames) passes angles beyond ±180° through: the motion validation refuses them
+    naming the hinge (``planner.user_motion.validate_motion``)."""
     assign = frame.get("edges_assignment")
     if assign is not None:
         if not isinstance(assign, list) or len(assign) != ne:
@@ -263,7 +265,7 @@ def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarr
     fa = frame.get("edges_foldAngle", frame.get("edges_foldAngles"))
     if fa is not None and (not isinstance(fa, list) or len(fa) != ne):
         raise FormatError(f"edges_foldAngle must list one angle per edge ({ne})", where)
-    fast = _edge_angles_fast(assign, fa, ne)
+    fast = _edge_angles_fast(assign, fa, ne, bounded)
     if fast is not None:
         return fast
     angles = np.zeros(ne)
@@ -288,7 +290,7 @@ def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarr
         if value is None:
             value = {"M": -180.0, "V": 180.0}.get(a, 0.0)
         value = float(value)
-        if not -180.0 <= value <= 180.0:
+        if bounded and not -180.0 <= value <= 180.0:
             raise FormatError(f"edges_foldAngle[{k}] = {value:g} is outside [-180, 180]", where)
         if (a == "M" and value > 0) or (a == "V" and value < 0):
             raise FormatError(
@@ -298,7 +300,7 @@ def _edge_angles(frame: dict, ne: int, where: str) -> tuple[np.ndarray, np.ndarr
     return angles, boundary
 
 
-def _edge_angles_fast(assign: list, fa, ne: int):
+def _edge_angles_fast(assign: list, fa, ne: int, bounded: bool = True):
     """:func:`_edge_angles` vectorised for well-formed input (one-letter assignments of B M V F
     U J, finite angles in [-180, 180] agreeing with M/V), else None: the loop then finds and
     names the first bad entry."""
@@ -318,7 +320,7 @@ def _edge_angles_fast(assign: list, fa, ne: int):
         if not set(map(type, fa)) <= {int, float}:
             return None
         value = np.array(fa, dtype=float).reshape(ne)
-        if not np.isfinite(value).all() or (np.abs(value) > 180.0).any():
+        if not np.isfinite(value).all() or (bounded and (np.abs(value) > 180.0).any()):
             return None
         if (mountain & (value > 0)).any() or (valley & (value < 0)).any():
             return None
@@ -656,7 +658,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             c3[:, : c.shape[1]] = c
             coords = _lattice_coords(imp, c3, faces)
         if own("edges_foldAngle") or (own("edges_foldAngles") and "edges_foldAngle" not in f):
-            a, _ = _edge_angles(f, imp.num_file_edges, fw)
+            a, _ = _edge_angles(f, imp.num_file_edges, fw, bounded=False)  # ±180° checked per hinge later
             angles = _on_sheet(sheet, imp, a)
             source = "file"
         elif coords is not None:
@@ -690,6 +692,11 @@ def read_motion_fold(text: str, filename: str = "<fold>"):
     for f in frames:
         if np.isnan(f.fold_angles).any():
             raise FormatError("some hinges of this frame cannot be placed from its coordinates", f"{filename}: frame {f.index}")
+        over = np.flatnonzero(np.abs(f.fold_angles) > 180.0)
+        if len(over):
+            e = over[0]
+            raise FormatError(f"{ff.design.sheet.edge_label(e)} is at {f.fold_angles[e]:g}°, outside [-180, 180]",
+                              f"{filename}: frame {f.index}")
     times, angles = ff.motion_angles()
     if (np.diff(times) < 0).any():
         raise FormatError("frame times must not decrease", filename)
@@ -1123,4 +1130,8 @@ def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | 
             v = values[k]
             f[key] = int(v) if isinstance(v, (int, np.integer)) else v
         frames.append(f)
-    return _dumps(_document(design, ["animation"], frames, pattern))
+    doc = _document(design, ["animation"], frames, pattern)
+    method = getattr(motion, "method", "unknown")
+    if method != "unknown":
+        doc["selffold:motion_method"] = method  # "unfolding", "sampling" or "user" (docs/design.md §4)
+    return _dumps(doc)

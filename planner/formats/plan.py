@@ -61,6 +61,7 @@ def plan_json(p, source_sheets: Sequence[Sheet]) -> dict:
                 ],
                 "ends_at_design": bool(np.array_equal(pp.fold_angles_after(), target)),
                 "user_motion": bool(p.motions[k].info.get("user_motion", False)),
+                "motion_method": p.motions[k].method,
             }
         )
         if pp.design.root is not None:
