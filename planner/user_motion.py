@@ -29,7 +29,10 @@ frame (file frame index, or CSV line) and the vertex, hinge or tiles:
 2. every frame is on the constraint manifold: its largest vertex closure ``‖Π Rot − I‖_F`` is at
    most ``closure_tol`` (default 1e-6, what angles written with six decimals reach). Each frame
    is then *polished* by Newton steps on its folded hinges to ≤ 1e-10 (moving no angle by more
-   than 1e-3°), so the resulting :class:`Motion` closes as tightly as a computed one;
+   than 1e-3°), so the resulting :class:`Motion` closes as tightly as a computed one. A FOLD frame
+   whose angles are measured from its 3-D coordinates (no ``edges_foldAngle``) is allowed
+   :data:`COORD_CLOSURE_TOL` = 1e-4 instead, what coordinates rounded to 1e-6 reach, and its
+   angles within :data:`COORD_SNAP_DEG` of 0 or ±180° are snapped there before polishing;
 3. it starts flat (every angle within ``end_tol`` = 0.01° of 0) and ends at the design (every
    angle within 0.01°); both end frames are then set exactly;
 4. consecutive frames further apart than ``max_gap`` degrees on some hinge are joined by
@@ -54,6 +57,7 @@ import io
 import math
 import os
 import re
+import stat
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +70,11 @@ from .errors import DesignError, FormatError, PlanningError
 from .formats.fold import read_fold_frames
 from .motion import Motion
 
+try:  # optional: multithreaded BLAS on the polishing's small systems is 10× slower on a busy machine
+    from threadpoolctl import threadpool_limits as _threadpool_limits
+except ImportError:  # pragma: no cover - without it BLAS keeps its own thread count
+    _threadpool_limits = None
+
 #: Default largest closure residual accepted in a user frame before polishing.
 USER_CLOSURE_TOL = 1e-6
 #: How close (degrees) the first frame must be to flat and the last to the design.
@@ -76,6 +85,32 @@ MAX_GAP = 2.0
 MOTION_CLOSURE_TOL = 1e-9
 #: Step limit: largest per-hinge change (degrees) between consecutive samples of the accepted motion.
 MAX_STEP = MAX_FRAME_DEG
+#: Largest closure residual accepted before polishing in a FOLD frame whose angles are measured
+#: from its 3-D coordinates. ``selffold motion`` writes coordinates rounded to 1e-6 lattice units
+#: (``planner.formats.fold.COORD_DECIMALS``), which fixes each angle to about 1e-4° (2e-6 rad), so
+#: a vertex of up to 8 hinges is off by at most about 3e-5; a 5° error is off by about 1e-1.
+COORD_CLOSURE_TOL = 1e-4
+#: Angles measured from coordinates within this many degrees of 0 or ±180 are taken as exactly
+#: there before polishing (ten times the 1e-4° the rounded coordinates fix an angle to): polishing
+#: the rounding noise of a flat hinge at a near-flat vertex is ill-conditioned and would move the
+#: folded hinges by far more than the coordinates are off. Refused snaps fall back to the raw angles.
+COORD_SNAP_DEG = 1e-3
+
+
+def _deg(v: float) -> str:
+    """An angle for a message: ``:g``, unless that rounds a value beyond ±180° to ±180 (then every digit)."""
+    s = f"{v:g}"
+    if abs(v) > 180.0 and abs(float(s)) <= 180.0:
+        s = repr(float(v))
+    return s
+
+
+def _unit_times(t: np.ndarray) -> np.ndarray:
+    """Increasing finite times mapped onto [0, 1] (first exactly 0, last exactly 1) without
+    overflow: times beyond ±8e307 are halved first (exact), so no difference exceeds the
+    largest float."""
+    h = t * 0.5 if max(abs(t[0]), abs(t[-1])) > 8e307 else t
+    return (h - h[0]) / (h[-1] - h[0])
 
 
 def _split(line: str) -> list[str]:
@@ -197,7 +232,8 @@ def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **opti
     if len(bad):
         k, e = bad[0]
         raise FormatError(f"the fold angle of {dst.edge_label(e)} cannot be told from the coordinates", names[k])
-    return validate_motion(design, times, angles, names=names, where=filename, **options)
+    coords = [f.angles_from == "coordinates" for f in frames]
+    return validate_motion(design, times, angles, names=names, where=filename, from_coordinates=coords, **options)
 
 
 def validate_motion(
@@ -211,13 +247,27 @@ def validate_motion(
     end_tol: float = END_TOL,
     max_gap: float = MAX_GAP,
     check_penetration: bool = True,
+    from_coordinates=None,
 ) -> Motion:
     """Check a motion ``fold_angles`` (T, E) degrees at ``times`` (T,) and return it as a Motion.
 
-    See the module docstring for the checks and the tolerances. Raises
+    See the module docstring for the checks and the tolerances. ``from_coordinates`` (T,) bools
+    marks frames whose angles were measured from rounded 3-D coordinates (a FOLD frame without
+    ``edges_foldAngle``): they are allowed :data:`COORD_CLOSURE_TOL` before polishing, and their
+    angles within :data:`COORD_SNAP_DEG` of 0 or ±180 are snapped there first. Raises
     :class:`FormatError` for malformed data and :class:`PlanningError` for a motion that is
     not a valid rigid folding motion to ``design``.
     """
+    kw = dict(names=names, where=where, closure_tol=closure_tol, end_tol=end_tol, max_gap=max_gap,
+              check_penetration=check_penetration, from_coordinates=from_coordinates)
+    if _threadpool_limits is not None:
+        with _threadpool_limits(limits=1, user_api="blas"):
+            return _validate_motion(design, times, fold_angles, **kw)
+    return _validate_motion(design, times, fold_angles, **kw)
+
+
+def _validate_motion(design: Design, times, fold_angles, *, names, where, closure_tol, end_tol, max_gap,
+                     check_penetration, from_coordinates) -> Motion:
     sheet = design.sheet
     A = np.array(fold_angles, dtype=float)
     t = np.array(times, dtype=float)
@@ -227,13 +277,26 @@ def validate_motion(
         raise FormatError(f"expected (T, {sheet.num_edges}) angles and T times", where)
     if T < 2:
         raise FormatError("a motion needs at least two frames (flat and the design)", where)
-    if (np.diff(t) <= 0).any():
-        k = int(np.argmax(np.diff(t) <= 0)) + 1
+    if not np.isfinite(t).all():
+        k = int(np.argmax(~np.isfinite(t)))
+        raise FormatError(f"time {float(t[k])} is not a finite number", names[k])
+    if not np.isfinite(A).all():
+        k, e = np.argwhere(~np.isfinite(A))[0]
+        raise FormatError(f"the angle of {sheet.edge_label(e)} is {float(A[k, e])}, not a finite number", names[k])
+    stuck = t[1:] <= t[:-1]  # compared, not subtracted: huge finite times must not overflow
+    if stuck.any():
+        k = int(np.argmax(stuck)) + 1
         raise FormatError(f"time {t[k]:g} does not increase", names[k])
+    t = _unit_times(t)
+    if not np.isfinite(t).all() or (t[1:] <= t[:-1]).any():
+        raise FormatError("the frame times cannot be scaled onto [0, 1]: two become equal (times too close "
+                          "together for their span)", where)
     over = np.abs(A) > 180.0 + 1e-9
     if over.any():
         k, e = np.argwhere(over)[0]
-        raise PlanningError(f"{sheet.edge_label(e)} is at {A[k, e]:g}°, beyond ±180°", names[k])
+        raise PlanningError(f"{sheet.edge_label(e)} is at {_deg(A[k, e])}°, beyond ±180°", names[k])
+    coord = np.zeros(T, bool) if from_coordinates is None else np.asarray(from_coordinates, bool).reshape(T)
+    tols = np.where(coord, max(closure_tol, COORD_CLOSURE_TOL), closure_tol)
     A[:, ~sheet.edges_is_hinge] = 0.0
     link = sheet_linkage(sheet)
     moving = np.flatnonzero(np.abs(A).max(axis=0) > 0)
@@ -241,20 +304,32 @@ def validate_motion(
     for k in range(T):
         rad = np.deg2rad(A[k])
         err = closure_error(link, rad)
-        if len(err) and err.max() > closure_tol:
+        if len(err) and err.max() > tols[k]:
             v = int(np.argmax(err))
             raise PlanningError(
                 f"frame is off the constraint manifold: vertex {link.vertex_names[v]} does not close "
-                f"(residual {err.max():.3g} > {closure_tol:g})",
+                f"(residual {err.max():.3g} > {tols[k]:g})",
                 names[k],
             )
         if len(err) and err.max() > CORRECTOR_TOL:
-            free = np.flatnonzero(np.abs(A[k]) > 0)
-            free = free[np.abs(A[k, free]) < 180.0]
-            fixed = flow.correct(rad, free)
-            if fixed is None or np.degrees(np.abs(fixed - rad)).max() > 1e-3:
-                raise PlanningError("frame is close to closing but cannot be polished onto the manifold", names[k])
-            A[k] = np.degrees(fixed)
+            starts = [A[k]]
+            if coord[k]:  # rounding noise on flat and folded-flat hinges: snapped first, else as read
+                a = np.where(np.abs(A[k]) < COORD_SNAP_DEG, 0.0, A[k])
+                a = np.where(np.abs(np.abs(a) - 180.0) < COORD_SNAP_DEG, np.copysign(180.0, a), a)
+                starts.insert(0, a)
+            for a in starts:
+                free = np.flatnonzero((np.abs(a) > 0) & (np.abs(a) < 180.0))
+                fixed = flow.correct(np.deg2rad(a), free)
+                if fixed is not None and np.degrees(np.abs(fixed - rad)).max() <= 1e-3:
+                    A[k] = np.degrees(fixed)
+                    break
+            else:
+                v = int(np.argmax(err))
+                raise PlanningError(
+                    f"frame is close to closing (vertex {link.vertex_names[v]} off by {err.max():.3g}) but cannot "
+                    "be polished onto the manifold without moving a hinge by more than 1e-3°",
+                    names[k],
+                )
     if np.abs(A[0]).max() > end_tol:
         e = int(np.argmax(np.abs(A[0])))
         raise PlanningError(f"the motion does not start flat: {sheet.edge_label(e)} is at {A[0, e]:g}°", names[0])
@@ -287,13 +362,12 @@ def validate_motion(
         out_A.append(A[k])
         out_t.append(t[k])
         out_src.append(k)
-    A2, t2 = np.array(out_A), np.array(out_t)
-    t2 = (t2 - t2[0]) / (t2[-1] - t2[0])
+    A2, t2 = np.array(out_A), np.array(out_t)  # times on [0, 1] already (_unit_times)
     # The accepted motion itself: its own angles, its closure recomputed, its steps bounded.
     over = np.abs(A2) > 180.0 + 1e-9
     if over.any():
         k, e = np.argwhere(over)[0]
-        raise PlanningError(f"{sheet.edge_label(e)} reaches {A2[k, e]:g}° on the manifold, beyond ±180°",
+        raise PlanningError(f"{sheet.edge_label(e)} reaches {_deg(A2[k, e])}° on the manifold, beyond ±180°",
                             names[out_src[k]])
     errs = [closure_error(link, np.deg2rad(a)) for a in A2]
     closure = np.array([e.max(initial=0.0) for e in errs])
@@ -356,16 +430,21 @@ def read_motion(design: Design, data: bytes | str, filename: str = "motion", **o
 
 
 def load_motion(design: Design, path: str | os.PathLike, **options) -> Motion:
-    """:func:`read_motion` of a file on disk (its size checked before it is read)."""
+    """:func:`read_motion` of a file on disk: a regular file's size is checked before it is read,
+    and at most ``MAX_UPLOAD_BYTES + 1`` bytes are ever read, so a device or pipe (``/dev/zero``,
+    whose size reads as 0) is refused as oversized, not read without bound."""
     p = Path(path)
     cap = limits.MAX_UPLOAD_BYTES
     try:
-        size = p.stat().st_size
-        if size > cap:
-            raise FormatError(f"the motion file is {size} bytes, larger than the limit of {cap} bytes", str(p))
-        data = p.read_bytes()
+        st = p.stat()
+        if stat.S_ISREG(st.st_mode) and st.st_size > cap:
+            raise FormatError(f"the motion file is {st.st_size} bytes, larger than the limit of {cap} bytes", str(p))
+        with p.open("rb") as fh:
+            data = fh.read(cap + 1)
     except OSError as e:
         raise FormatError(f"cannot read: {e.strerror or e}", str(p)) from None
+    if len(data) > cap:
+        raise FormatError(f"the motion file is more than {cap} bytes, larger than the limit of {cap} bytes", str(p))
     return read_motion(design, data, p.name, **options)
 
 

@@ -19,7 +19,7 @@ from pathlib import PurePosixPath, PureWindowsPath
 from typing import Annotated
 
 import anyio
-from fastapi import APIRouter, Depends, File, HTTPException, Response, UploadFile
+from fastapi import APIRouter, Depends, File, HTTPException, Request, Response, UploadFile
 
 from planner import limits
 
@@ -126,8 +126,17 @@ def delete_design(design_id: str, store: StoreDep):
 
 
 # ------------------------------------------------------------------ a design's motion
+async def _motion_upload_named(request: Request) -> None:
+    """A multipart part with no file name reaches the form as text, not a file, and the app's
+    generic validation message speaks of designs: for a motion upload, say what a motion is."""
+    form = await request.form()
+    if isinstance(form.get("file"), str):
+        upload_name(None, "the motion", "motion.fold or motion.csv")
+
+
 @router.post("/{design_id}/motion", status_code=201, response_model=models.MotionOut,
-             responses={400: ERRORS[400], 404: ERRORS[404], 413: ERRORS[413]})
+             responses={400: ERRORS[400], 404: ERRORS[404], 413: ERRORS[413]},
+             dependencies=[Depends(_motion_upload_named)])
 async def upload_motion(rec: DesignDep, store: StoreDep, uploads: Annotated[UploadChecker, Depends(get_uploads)],
                         file: UploadFile = File(..., description="a motion: FOLD animation (.fold, as "
                                                 "'selffold motion' writes it) or CSV of time and angles (.csv)")):

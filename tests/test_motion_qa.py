@@ -1,0 +1,169 @@
+"""QA findings on user-supplied motions (planner/user_motion.py, the FOLD motion reader and the
+motion upload route): devices read without bound, huge times, the ±180° message, FOLD angles
+beyond ±180°, an upload with no file name, and FOLD frames carrying only rounded coordinates."""
+
+import json
+import os
+import pathlib
+import warnings
+
+import numpy as np
+import pytest
+from fastapi.testclient import TestClient
+
+from app.server import create_app
+from planner import limits
+from planner.continuous import continuous_plan
+from planner.design import Crease, Design
+from planner.errors import FormatError, PlanningError
+from planner.formats import load_design
+from planner.formats.design_json import write_design_json
+from planner.formats.fold import read_fold, read_motion_fold, write_motion_fold
+from planner.user_motion import load_motion, motion_from_csv, read_motion
+
+# Two walls on a 4 × 4 sheet folded one after the other (as in tests/test_motion_api.py).
+WALLS = Design.from_creases("walls", 4, 4, [Crease((1, 0), (1, 4), 90), Crease((3, 0), (3, 4), 90)])
+LEFT_FIRST = "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1,90,0\n2,90,90\n"
+# A 3 × 1 strip whose two flaps fold valley +180° (tests/test_user_motion.py).
+STRIP = Design.from_creases("strip", 3, 1, [Crease((1, 0), (1, 1), 180), Crease((2, 0), (2, 1), 180)])
+
+
+@pytest.fixture
+def client(tmp_path):
+    with TestClient(create_app(tmp_path, jobs_mode="thread"), raise_server_exceptions=False) as c:
+        yield c
+
+
+def _add_walls(client) -> str:
+    r = client.post("/api/designs", files={"file": ("walls.json", write_design_json(WALLS).encode(),
+                                                    "application/json")})
+    assert r.status_code == 201, r.text
+    return r.json()["id"]
+
+
+def _walls_fold_over_180() -> tuple[str, int]:
+    """The walls motion as selffold writes it, one hinge of a middle frame set to 181°."""
+    doc = json.loads(write_motion_fold(motion_from_csv(WALLS, LEFT_FIRST, "walls.csv")))
+    j = len(doc["file_frames"]) // 2
+    fa = doc["file_frames"][j]["edges_foldAngle"]
+    k = next(i for i, v in enumerate(fa) if v > 1)
+    fa[k] = 181
+    return json.dumps(doc), j
+
+
+# ------------------------------------------------------------------ 1. devices are read with a bound
+@pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
+def test_dev_zero_is_refused_as_oversized_without_an_unbounded_read(monkeypatch):
+    monkeypatch.setattr(limits, "MAX_UPLOAD_BYTES", 1000)
+
+    def unbounded(self):
+        raise AssertionError(f"{self} read without a bound")
+
+    monkeypatch.setattr(pathlib.Path, "read_bytes", unbounded)
+    with pytest.raises(FormatError, match=r"^/dev/zero: the motion file is more than 1000 bytes, larger than the "
+                                          r"limit of 1000 bytes$"):
+        load_motion(WALLS, "/dev/zero")
+
+
+def test_a_regular_file_is_still_read_and_an_oversized_one_named_by_its_size(tmp_path, monkeypatch):
+    p = tmp_path / "walls.csv"
+    p.write_text(LEFT_FIRST)
+    assert load_motion(WALLS, p).num_samples > 3
+    monkeypatch.setattr(limits, "MAX_UPLOAD_BYTES", 10)
+    with pytest.raises(FormatError, match=rf"walls.csv: the motion file is {len(LEFT_FIRST)} bytes, larger"):
+        load_motion(WALLS, p)
+
+
+# ------------------------------------------------------------------ 2. huge finite times
+def test_huge_finite_times_are_normalised_without_overflow():
+    text = "time,(1,0)-(1,4),(3,0)-(3,4)\n-1.7e308,0,0\n0,90,0\n1.7e308,90,90\n"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no numpy RuntimeWarning
+        m = motion_from_csv(WALLS, text, "huge.csv")
+    assert np.isfinite(m.times).all() and m.times[0] == 0.0 and m.times[-1] == 1.0
+    assert (np.diff(m.times) > 0).all()
+    assert np.interp(0.5, m.times, m.fold_angles[:, WALLS.sheet.hinges[0]]) is not None
+    mid = int(np.argmin(np.abs(m.times - 0.5)))
+    assert abs(m.times[mid] - 0.5) < 1e-9  # the middle row (time 0) stays in the middle
+
+
+# ------------------------------------------------------------------ 3. the ±180° message
+def test_an_angle_just_beyond_180_shows_its_excess():
+    text = "time,(1,0)-(1,1),(2,0)-(2,1)\n0,0,0\n1,180.0000001,0\n2,180,180\n"
+    with pytest.raises(PlanningError, match=r"strip.csv: line 3: hinge \(1,0\)-\(1,1\) is at 180\.0000001°, "
+                                            r"beyond ±180°"):
+        motion_from_csv(STRIP, text, "strip.csv")
+    with pytest.raises(PlanningError, match=r"is at 181°, beyond"):  # ordinary values keep the short form
+        motion_from_csv(STRIP, text.replace("180.0000001", "181"), "strip.csv")
+
+
+# ------------------------------------------------------------------ 4. FOLD angles beyond ±180°
+def test_fold_angle_beyond_180_names_the_hinge_and_frame_like_csv():
+    text, j = _walls_fold_over_180()
+    with pytest.raises(PlanningError, match=rf"^walls.fold: frame {j + 1}: hinge \(\d,\d\)-\(\d,\d\) is at 181°, "
+                                            r"beyond ±180°$"):
+        read_motion(WALLS, text, "walls.fold")
+    with pytest.raises(FormatError, match=rf"walls.fold: frame {j + 1}: hinge \(\d,\d\)-\(\d,\d\) is at 181°, outside"):
+        read_motion_fold(text, "walls.fold")  # the library reader without validation refuses it too
+
+
+def test_fold_angle_beyond_180_is_a_422_in_the_api(client):
+    did = _add_walls(client)
+    text, j = _walls_fold_over_180()
+    r = client.post(f"/api/designs/{did}/motion", files={"file": ("walls.fold", text.encode(), "application/json")})
+    assert r.status_code == 422, r.text
+    assert f"frame {j + 1}: hinge (" in r.json()["detail"] and "181°" in r.json()["detail"]
+    csv = LEFT_FIRST.replace("1,90,0", "1,181,0")
+    r = client.post(f"/api/designs/{did}/motion", files={"file": ("walls.csv", csv.encode(), "text/csv")})
+    assert r.status_code == 422 and "is at 181°" in r.json()["detail"]
+
+
+def test_a_design_fold_beyond_180_is_still_refused_by_the_design_reader():
+    doc = json.loads(write_motion_fold(motion_from_csv(WALLS, LEFT_FIRST, "walls.csv")))
+    fa = doc["edges_foldAngle"]
+    fa[next(i for i, v in enumerate(fa) if v > 1)] = 181
+    del doc["file_frames"]
+    with pytest.raises(FormatError, match=r"edges_foldAngle\[\d+\] = 181 is outside \[-180, 180\]"):
+        read_fold(json.dumps(doc), "walls.fold")
+
+
+# ------------------------------------------------------------------ 5. an upload with no file name
+def test_motion_upload_without_a_file_name_talks_about_a_motion(client):
+    did = _add_walls(client)
+    for files in ({"file": ("", LEFT_FIRST.encode(), "text/csv")}, {"file": ("", b"", "text/csv")}):
+        r = client.post(f"/api/designs/{did}/motion", files=files)
+        assert r.status_code == 422, r.text
+        d = r.json()["detail"]
+        assert "no file name" in d and "motion" in d and ".csv" in d and ".fold" in d
+        assert "design.json" not in d and "design" not in d.replace("designs", "")
+    assert client.get(f"/api/designs/{did}/motion").status_code == 404  # nothing stored
+
+
+# ------------------------------------------------------------------ 6. coordinates-only FOLD frames
+def _coords_only(design: Design) -> dict:
+    """``selffold motion``'s FOLD of the design (coordinates rounded to 1e-6) without edges_foldAngle."""
+    doc = json.loads(write_motion_fold(continuous_plan(design, check_penetration=False)))
+    for f in doc["file_frames"]:
+        f.pop("edges_foldAngle", None)
+    return doc
+
+
+@pytest.mark.parametrize("name", ["tray", "cup"])
+def test_coordinates_only_frames_at_selffolds_precision_are_accepted(name):
+    d = load_design(name)
+    m = read_motion(d, json.dumps(_coords_only(d)), f"{name}.fold", check_penetration=False)
+    assert m.closure.max() <= 1e-9  # recomputed on the polished angles
+    assert np.array_equal(m.fold_angles[-1], d.fold_angles) and not m.fold_angles[0].any()
+
+
+def test_coordinates_only_frame_that_is_really_off_is_still_refused():
+    d = load_design("tray")
+    doc = _coords_only(d)
+    j = len(doc["file_frames"]) // 2
+    X = np.array(doc["file_frames"][j]["vertices_coords"])
+    centre = np.array([2.0, 2.0])
+    k = int(np.argmax(np.linalg.norm(X[:, :2] - centre, axis=1)))  # a corner of the sheet
+    X[k, 2] += 0.1  # several degrees on the hinges around it
+    doc["file_frames"][j]["vertices_coords"] = X.tolist()
+    with pytest.raises(PlanningError, match=rf"tray.fold: frame {j + 1}: frame is off the constraint manifold"):
+        read_motion(d, json.dumps(doc), "tray.fold", check_penetration=False)
