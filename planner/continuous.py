@@ -84,6 +84,12 @@ MAX_FRAME_DEG = 3.0
 #: Step of the release look-ahead (degrees). Finer than the flow: with 1.5° look-ahead steps
 #: the boat takes a release order whose motion passes tiles through each other.
 LOOKAHEAD_STEP_DEG = 1.0
+#: Seconds the rigid-release pass of the unfolding search (see _continuous_plan) may take.
+FIRST_PASS_TIME_S = 30.0
+#: Discrepancy budgets of the rigid pass in turn (None: every release order).
+RIGID_DISCREPANCIES = (0, 1, 2, 4, 8, 16, None)
+#: Backtracks the rigid pass may take per budget (its time limit bounds it first).
+RIGID_MAX_BACKTRACKS = 100_000
 #: When every crease is within this of 0 (radians) the state is snapped to exactly flat (the
 #: segment to 0 then closes to ~1e-13, far below any tolerance).
 ZERO_TOL = 1e-6
@@ -840,6 +846,10 @@ class _Planner:
     time_limit: float = 120.0
     rigid: bool = True
     release: bool = True
+    flat_rigid_only: bool = False  # at a flat state, rigid releases or nothing (a dead end)
+    # Limited discrepancy: a path may take candidates of total rank (0 = the first) at most this
+    # many; None searches every order (depth first, as far as the budgets go).
+    discrepancy: int | None = None
     releases: list = field(default_factory=list)
     backtracks: int = 0
     rigid_releases: int = 0
@@ -928,6 +938,10 @@ class _Planner:
                 return None, bad
         f = np.union1d(free, cand.creases)
         return (list(states), f, o), "ok"
+
+    def _flat(self, rho) -> bool:
+        a = np.abs(rho[self.flow.creases])
+        return bool(((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all())
 
     def rigid_candidates(self, rho, held) -> list[Release]:
         """Rigid releases at a flat state: for each folded line of the held creases, the sets
@@ -1034,6 +1048,11 @@ class _Planner:
             # At a flat state the rigid releases are all the motions that unfold one folded
             # line: giving creases back to the flow there only adds curved detours.
             return out
+        if self.flat_rigid_only and self._flat(rho):
+            # The first pass (see _continuous_plan): a flat state no rigid release leaves is a
+            # dead end, so the search backtracks to another release order instead of wandering
+            # into the flow.
+            return []
         sheet = self.design.sheet
         groups = folded_line_groups(self.design, rho, held)
         scored = []
@@ -1145,7 +1164,12 @@ class _Planner:
             while True:
                 dec = stack[-1]
                 done = False
+                spent = sum(d.next - 1 for d in stack[:-1]) if self.discrepancy is not None else 0
+                capped = False
                 while dec.next < len(dec.candidates):
+                    if self.discrepancy is not None and spent + dec.next > self.discrepancy:
+                        capped = True  # the rest is for a larger budget: not a dead end
+                        break
                     cand = dec.candidates[dec.next]
                     dec.next += 1
                     if cand.rigid:
@@ -1181,7 +1205,8 @@ class _Planner:
                     first_failure = (dec.rho, dec.free, msg, np.setdiff1d(creases, dec.free) if dec.candidates else None)
                 if self.energy(dec.rho) < self.energy(self.reached[0]):
                     self.reached = (dec.rho, dec.free)
-                dead.add(dec.key)
+                if not capped:
+                    dead.add(dec.key)
                 stack.pop()
                 backtracks += 1
                 self.backtracks = backtracks
@@ -1358,25 +1383,81 @@ def _continuous_plan(
         )
     w = np.ones(sheet.num_edges) if weights is None else np.asarray(weights, float)
     flow = _Flow(linkage, creases, w, math.radians(max_step_deg))
-    planner = _Planner(
-        design, flow, lookahead_steps, max_steps, progress, segments=segments, time_limit=unfold_time_limit,
-        rigid=rigid, release=release,
-    )
-    try:
-        path = planner.run(rho0)
+    made = []  # the planners run, for the search counts (the last one on failure)
+    best = [0.0]
+
+    def monotone(frac):  # the second pass restarts from 0; the bar never goes back
+        if frac > best[0]:
+            best[0] = frac
+            progress(frac)
+
+    report = None if progress is None else monotone
+
+    def unfold(flat_rigid_only: bool, limit: float) -> Motion:
+        # The rigid pass searches release orders by limited discrepancy — first the path of every
+        # first choice, then paths that deviate from the candidate order by ranks totalling 1, 2,
+        # 4, … — so a wrong early choice costs a few more tries instead of a whole subtree.
+        budgets = RIGID_DISCREPANCIES if flat_rigid_only else (None,)
+        t_pass = time.perf_counter()
+        for j, k in enumerate(budgets):
+            left = limit - (time.perf_counter() - t_pass)
+            planner = _Planner(
+                design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
+                rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k,
+                # the rigid pass is bounded by its time; backtracking is how it searches
+                **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}),
+            )
+            made.append(planner)
+            try:
+                path = planner.run(rho0)
+                break
+            except PlanningError:
+                if j == len(budgets) - 1 or left <= 0:
+                    raise
         info = {
             "method": "unfolding",
             "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
             **_search_counts(flow, planner),
             "plan_time_s": time.perf_counter() - t0,
         }
-        motion = _as_motion(design, path, flow, info, check_penetration, "unfolding")
+        return _as_motion(design, path, flow, info, check_penetration, "unfolding")
+
+    # Two passes of the unfolding search. The full one gives held creases to the flow where no
+    # rigid release is possible; the other allows only rigid releases at flat states and backs
+    # out of a flat state without one, trying another release order instead. On a stack of
+    # simple folds every flat state reached by undoing last folds has its own last fold as a
+    # rigid release, so the rigid pass is the search that finds them when an earlier release
+    # order strays (docs/design.md §3.2 (c)). A design that starts flat (every crease at ±180°)
+    # tries the rigid pass first, any other the full pass first (so every such design keeps the
+    # motion it had); the second runs only when the first finds nothing or its motion crosses
+    # tiles, and the error reported is the full search's.
+    a0 = np.abs(rho0[creases])
+    flat_start = bool(len(creases)) and bool((a0 >= _PI - FLAT_TOL).all())
+    passes = [True, False] if flat_start else [False, True]
+    if not (rigid and release):
+        passes = [False]
+    try:
+        motion, full_error = None, None
+        for i, rigid_only in enumerate(passes):
+            left = max(unfold_time_limit - (time.perf_counter() - t0), 0.0)
+            if rigid_only:
+                limit = min(left, FIRST_PASS_TIME_S)
+            else:
+                limit = left - FIRST_PASS_TIME_S if i == 0 and len(passes) > 1 and left > 2 * FIRST_PASS_TIME_S else left
+            try:
+                motion = unfold(rigid_only, limit)
+                break
+            except PlanningError as e:
+                if not rigid_only:
+                    full_error = e  # the full search's account of where it is stuck is the one reported
+                if i == len(passes) - 1:
+                    raise (full_error or e) from None
     except PlanningError as e:
         if not fallback:
             raise
         unfolding_error = e
     else:
-        info["wall_time_s"] = time.perf_counter() - t0
+        motion.info["wall_time_s"] = time.perf_counter() - t0
         if progress is not None:
             progress(1.0)
         return motion
@@ -1388,7 +1469,7 @@ def _continuous_plan(
             "strategy": "RRT-Connect on the constraint manifold (tangent step, Newton projection, ±180° bounds, "
             "penetration check on every edge)",
             "unfolding_failure": unfolding_error.message,
-            **_search_counts(flow, planner),
+            **_search_counts(flow, made[-1]),
             **res.info,
             "plan_time_s": time.perf_counter() - t0,
         }

@@ -46,6 +46,27 @@ def test_simple_fold_family_plans(n, seed):
     _check(n, seed)
 
 
+#: Long fold sequences on which the depth-first search alone strays: released in the wrong order,
+#: the flat states below have no rigid release, and 400 backtracks do not get back (measured).
+#: The rigid pass (rigid releases only at flat states, limited-discrepancy order) unfolds them.
+LONG_SEQUENCES = {
+    "4x4, 9 folds": (4, 4, [("a", 4, -180), ("a", 2, -180), ("x", 0, 180), ("d", -2, 180), ("x", -3, 180),
+                            ("y", 1, 180), ("x", -4, -180), ("a", -4, 180), ("x", -5, -180)]),
+    "8x12, 7 folds": (8, 12, [("y", 4, -180), ("y", -2, -180), ("x", 3, 180), ("a", -4, 180), ("y", -6, -180),
+                              ("a", -8, -180), ("x", -1, -180)]),
+}
+
+
+@pytest.mark.parametrize("name", list(LONG_SEQUENCES))
+def test_long_simple_fold_sequences_unfold(name):
+    nx, ny, folds = LONG_SEQUENCES[name]
+    d = simple_fold_design(name, nx, ny, folds)
+    m = continuous_plan(d, fallback=False)
+    v = validate_motion(d, m.times, m.fold_angles, where=d.name)
+    assert v.num_samples >= m.num_samples and m.info["method"] == "unfolding"
+    assert np.array_equal(m.fold_angles[-1], d.fold_angles) and np.all(m.fold_angles[0] == 0)
+
+
 FULL_CASES = [(n, s) for n in SWEEP_SIZES for s in range(FULL_COUNT) if (n, s) not in DEFAULT]
 
 
