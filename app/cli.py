@@ -460,6 +460,16 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("selffold: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # the reader went away (``selffold validate … | head``): stop quietly, as Unix tools do;
+        # stdout is pointed at devnull so the interpreter's final flush does not fail again
+        import os
+
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        except (OSError, AttributeError, ValueError):  # stdout is not a file descriptor (tests)
+            pass
+        return 0
 
 
 if __name__ == "__main__":  # pragma: no cover

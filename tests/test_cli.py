@@ -266,3 +266,18 @@ def test_motion_and_plan_take_a_time_limit_and_say_which_method_made_each_motion
     assert "tray: user-supplied motion" in out and "tray8: motion by unfolding" in out
     doc = json.loads((tmp_path / "p" / "plan.json").read_text())
     assert [d["motion_method"] for d in doc["designs"]] == ["user", "unfolding"]
+
+
+def test_a_closed_pipe_stops_quietly(capsys, monkeypatch):
+    """``selffold … | head``: when the reader goes away, exit 0 with no traceback."""
+    class Closed:
+        def write(self, s):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+    monkeypatch.setattr(sys, "stdout", Closed())
+    assert main(["samples"]) == 0
+    monkeypatch.undo()
+    assert capsys.readouterr().err == ""
