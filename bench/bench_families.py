@@ -62,6 +62,8 @@ def main(argv=None) -> int:
     ap.add_argument("--long", action="store_true", help="the second family: longer stacks, oblong sheets, no fallback")
     ap.add_argument("--max-folds", type=int, default=10, help="with --long: most folds per design (default 10)")
     ap.add_argument("--unfold-time-limit", type=float, default=None, help="seconds of the unfolding search")
+    ap.add_argument("--no-rigid-pass", action="store_true",
+                    help="only the full unfolding search (as before its rigid-release pass), for comparison")
     args = ap.parse_args(argv)
     if args.long:
         if args.sizes == ",".join(map(str, SWEEP_SIZES)):
@@ -76,6 +78,8 @@ def main(argv=None) -> int:
         plan_kw["unfold_time_limit"] = args.unfold_time_limit
     if args.long:
         plan_kw["fallback"] = False
+    if args.no_rigid_pass:
+        plan_kw["rigid_pass"] = False
     rows, failures = [], []
     print(f"{'sheet':>7} {'designs':>7} {'ok':>5} {'rate':>7} {'methods':>22} {'median s':>9} {'max s':>7} {'max bt':>6}", flush=True)
     t_all = time.perf_counter()

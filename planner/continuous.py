@@ -1261,6 +1261,7 @@ def continuous_plan(
     rigid: bool = True,
     fallback: bool = True,
     seed: int = 0,
+    rigid_pass: bool = True,
 ) -> Motion:
     """A rigid folding motion from flat to ``design`` (paper §3.2, docs/design.md §3.2).
 
@@ -1282,7 +1283,9 @@ def continuous_plan(
     stretches of the flow (rigid rotations about one line) in one batched step.
     ``unfold_time_limit`` (seconds) bounds the unfolding search. ``release=False`` never
     releases a crease held at ±180° and ``rigid=False`` releases only into the flow (no rigid
-    releases): weaker unfoldings, for tests and comparisons. ``seed`` seeds the sampler.
+    releases): weaker unfoldings, for tests and comparisons. ``rigid_pass=False`` runs only the
+    full unfolding search (no rigid-release pass, docs/design.md §3.2 (c)), as before that pass
+    existed: for comparisons. ``seed`` seeds the sampler.
     ``progress`` gets fractions in [0, 1]. Raises :class:`PlanningError` when no motion is
     found, naming the configuration reached, the blocking vertices and what the fallback
     reached, and suggesting a user-supplied motion.
@@ -1296,7 +1299,7 @@ def continuous_plan(
                 design.coarsened(s), progress=progress, max_step_deg=max_step_deg, max_steps=max_steps,
                 lookahead_steps=lookahead_steps, check_penetration=check_penetration, segments=segments,
                 time_limit=time_limit, unfold_time_limit=unfold_time_limit, release=release, rigid=rigid,
-                fallback=fallback, seed=seed,
+                fallback=fallback, seed=seed, rigid_pass=rigid_pass,
             )
         except PlanningError:
             pass  # plan the design itself, so that the error names its own hinges
@@ -1305,7 +1308,7 @@ def continuous_plan(
             return Motion(design, fine.times, fine.fold_angles, fine.closure, dict(coarse.info, coarsened=s))
     args = (
         design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
-        time_limit, unfold_time_limit, release, rigid, fallback, seed,
+        time_limit, unfold_time_limit, release, rigid, fallback, seed, rigid_pass,
     )
     if _threadpool_limits is not None:
         with _threadpool_limits(limits=1, user_api="blas"):
@@ -1366,7 +1369,7 @@ def _search_counts(flow: _Flow, planner: "_Planner") -> dict:
 
 def _continuous_plan(
     design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
-    time_limit, unfold_time_limit, release, rigid, fallback, seed,
+    time_limit, unfold_time_limit, release, rigid, fallback, seed, rigid_pass=True,
 ) -> Motion:
     t0 = time.perf_counter()
     sheet = design.sheet
@@ -1434,7 +1437,7 @@ def _continuous_plan(
     a0 = np.abs(rho0[creases])
     flat_start = bool(len(creases)) and bool((a0 >= _PI - FLAT_TOL).all())
     passes = [True, False] if flat_start else [False, True]
-    if not (rigid and release):
+    if not (rigid and release and rigid_pass):
         passes = [False]
     try:
         motion, full_error = None, None

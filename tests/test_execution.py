@@ -253,9 +253,9 @@ def test_plan_reader_names_the_place():
 
 
 # ------------------------------------------------------------------------ the simple-fold family
-def _family_case(folds, n):
+def _family_case(folds, n, **kw):
     d = simple_fold_design("stack", n, n, folds)
-    m = continuous_plan(d)
+    m = continuous_plan(d, **kw)
     return d, m, phase_plan(m)
 
 
@@ -264,7 +264,10 @@ def test_simple_fold_stack_that_crosses_as_planned_is_refined():
     # targets, passes tiles through each other; cutting it where the motion needs is what folds.
     from planner.refinement import executable_phase_plan
 
-    d, m, pp = _family_case([("a", 4, 180), ("y", 1, -180), ("x", 1, -180), ("d", 0, 180), ("a", 0, -180)], 4)
+    # (the motion of the full unfolding search: the rigid pass unfolds this stack in an order
+    # whose phases fold as planned)
+    d, m, pp = _family_case([("a", 4, 180), ("y", 1, -180), ("x", 1, -180), ("d", 0, 180), ("a", 0, -180)], 4,
+                            rigid_pass=False)
     ex = simulate_execution(d, commands_of(pp))
     assert not ex.reached and ex.first_failure.status == "crossing"
     r = executable_phase_plan(pp, m)
