@@ -54,3 +54,17 @@ def random_designs(draw, max_side: int = 6, description=st.just("")):
         a[chosen] = draw(st.lists(st.floats(-180, 180, allow_nan=False), min_size=len(chosen), max_size=len(chosen)))
     a[a == 0] = 0.0  # -0.0 is not a crease
     return Design("random", s, a, draw(description))
+
+
+def spy_time_limits(monkeypatch, module) -> list:
+    """Replace ``module.continuous_plan`` by a pass-through that records each call's
+    ``time_limit`` (the sampling fallback's budget); returns the list it appends to."""
+    seen = []
+    real = module.continuous_plan
+
+    def spy(design, **kw):
+        seen.append(kw.get("time_limit"))
+        return real(design, **kw)
+
+    monkeypatch.setattr(module, "continuous_plan", spy)
+    return seen

@@ -243,22 +243,16 @@ def test_motion_and_plan_take_a_time_limit_and_say_which_method_made_each_motion
         code, out, err = run(capsys, "motion", "tray", "-o", str(tmp_path / "x.fold"), "-q", "--time-limit", bad)
         assert code == 2 and "time_limit" in err and len(err.strip().splitlines()) == 1, (bad, err)
         assert not (tmp_path / "x.fold").exists()
-    seen = []
-    real = cli.continuous_plan
+    from helpers import spy_time_limits
 
-    def spy(design, **kw):
-        seen.append(kw.get("time_limit"))
-        return real(design, **kw)
-
-    monkeypatch.setattr(cli, "continuous_plan", spy)
+    seen = spy_time_limits(monkeypatch, cli)
     out_file = tmp_path / "m.fold"
     code, out, err = run(capsys, "motion", "tray", "-o", str(out_file), "-q", "--time-limit", "12")
     assert code == 0, err
     assert seen == [12.0] and "by unfolding" in out
     assert json.loads(out_file.read_text())["selffold:motion_method"] == "unfolding"
 
-    seen.clear()
-    monkeypatch.setattr(pipeline, "continuous_plan", spy)
+    seen = spy_time_limits(monkeypatch, pipeline)
     code, out, err = run(capsys, "plan", "tray", "tray8", "-o", str(tmp_path / "p"), "-q", "--no-margin",
                          "--motion", f"tray={out_file}", "--time-limit", "9")
     assert code == 0, err

@@ -251,15 +251,9 @@ def test_plan_time_limit_is_checked_and_reaches_the_sampling_fallback(tmp_path, 
     naming it; a good one is stored with the request and handed to the continuous planner as the
     sampling fallback's budget (the default when it is not given)."""
     import planner.pipeline as pipeline
+    from helpers import spy_time_limits
 
-    seen = []
-    real = pipeline.continuous_plan
-
-    def spy(design, **kw):
-        seen.append(kw.get("time_limit"))
-        return real(design, **kw)
-
-    monkeypatch.setattr(pipeline, "continuous_plan", spy)
+    seen = spy_time_limits(monkeypatch, pipeline)
     with make_client(tmp_path, plan_fn="planner.pipeline:plan") as client:
         for bad in (0, -1, limits.MAX_SAMPLING_SECONDS + 1, "soon", True):
             r = client.post("/api/plans", json={"designs": ["tray"], "time_limit": bad})
