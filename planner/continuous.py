@@ -52,6 +52,7 @@ from functools import lru_cache
 from typing import Callable
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import breadth_first_order
@@ -67,10 +68,6 @@ from .motion import Motion
 from .rrt import sampling_plan
 from .sheet import Sheet
 
-try:  # optional: multithreaded BLAS on these small systems is 10–20× slower on a busy machine
-    from threadpoolctl import threadpool_limits as _threadpool_limits
-except ImportError:  # pragma: no cover - without it BLAS keeps its own thread count
-    _threadpool_limits = None
 
 #: Residual ‖Π Rot − I‖_F the corrector reaches at every vertex (every sample ≤ 1e-8 by far).
 CORRECTOR_TOL = 1e-11
@@ -959,9 +956,7 @@ class _Planner:
         on one side (a *supporting* line) and its moving layers are a closed set. Order:
         supporting lines first, the whole line before part of it, more creases, more tiles.
         """
-        creases = self.flow.creases
-        a = np.abs(rho[creases])
-        if len(held) == 0 or not ((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all():
+        if len(held) == 0 or not self._flat(rho):
             return []
         sheet = self.design.sheet
         ef = sheet.edges_faces
@@ -1310,10 +1305,9 @@ def continuous_plan(
         design, progress, max_step_deg, max_steps, lookahead_steps, weights, check_penetration, segments,
         time_limit, unfold_time_limit, release, rigid, fallback, seed, rigid_pass,
     )
-    if _threadpool_limits is not None:
-        with _threadpool_limits(limits=1, user_api="blas"):
-            return _continuous_plan(*args)
-    return _continuous_plan(*args)
+    # multithreaded BLAS on these small systems is 10–20× slower on a busy machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _continuous_plan(*args)
 
 
 #: What a failed plan suggests to the user.

@@ -61,6 +61,7 @@ import stat
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from . import limits
 from .collision import motion_penetration, tile_label
@@ -70,10 +71,6 @@ from .errors import DesignError, FormatError, PlanningError
 from .formats.fold import read_fold_frames
 from .motion import Motion
 
-try:  # optional: multithreaded BLAS on the polishing's small systems is 10× slower on a busy machine
-    from threadpoolctl import threadpool_limits as _threadpool_limits
-except ImportError:  # pragma: no cover - without it BLAS keeps its own thread count
-    _threadpool_limits = None
 
 #: Default largest closure residual accepted in a user frame before polishing.
 USER_CLOSURE_TOL = 1e-6
@@ -260,10 +257,9 @@ def validate_motion(
     """
     kw = dict(names=names, where=where, closure_tol=closure_tol, end_tol=end_tol, max_gap=max_gap,
               check_penetration=check_penetration, from_coordinates=from_coordinates)
-    if _threadpool_limits is not None:
-        with _threadpool_limits(limits=1, user_api="blas"):
-            return _validate_motion(design, times, fold_angles, **kw)
-    return _validate_motion(design, times, fold_angles, **kw)
+    # multithreaded BLAS on the polishing's small systems is 10× slower on a busy machine
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _validate_motion(design, times, fold_angles, **kw)
 
 
 def _validate_motion(design: Design, times, fold_angles, *, names, where, closure_tol, end_tol, max_gap,

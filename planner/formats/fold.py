@@ -1131,7 +1131,6 @@ def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | 
             f[key] = int(v) if isinstance(v, (int, np.integer)) else v
         frames.append(f)
     doc = _document(design, ["animation"], frames, pattern)
-    method = getattr(motion, "method", "unknown")
-    if method != "unknown":
-        doc["selffold:motion_method"] = method  # "unfolding", "sampling" or "user" (docs/design.md §4)
+    if motion.method != "unknown":
+        doc["selffold:motion_method"] = motion.method  # "unfolding", "sampling" or "user" (docs/design.md §4)
     return _dumps(doc)
