@@ -1438,9 +1438,11 @@ def _continuous_plan(
         for i, rigid_only in enumerate(passes):
             left = max(unfold_time_limit - (time.perf_counter() - t0), 0.0)
             if rigid_only:
-                limit = min(left, FIRST_PASS_TIME_S)
+                # first: part of the budget; after the full search: its own time on top, so the
+                # full search keeps the whole budget it always had
+                limit = min(left, FIRST_PASS_TIME_S) if i == 0 else FIRST_PASS_TIME_S
             else:
-                limit = left - FIRST_PASS_TIME_S if i == 0 and len(passes) > 1 and left > 2 * FIRST_PASS_TIME_S else left
+                limit = left
             try:
                 motion = unfold(rigid_only, limit)
                 break
