@@ -212,6 +212,15 @@ def _pairs_between_facets(faces_coords, tol, facets):
     return pairs if facets is None else pairs[facets[pairs[:, 0]] != facets[pairs[:, 1]]]
 
 
+def bodies_state(sheet: Sheet, faces_coords: np.ndarray, body: np.ndarray, tol: float = TOL) -> _State:
+    """The geometry of a state in which only whole rigid bodies moved: the box-overlapping
+    pairs of tiles of different ``body`` labels (F,), for :meth:`LayerOrder.update` with the same
+    ``body`` and for the crossing test (``state.pairs[state.crossing()]``). Pairs inside one body
+    kept their placement, so they neither start to cross nor change their layer status."""
+    pairs = candidate_pairs(faces_coords, tol)
+    return _State(sheet, faces_coords, tol, pairs[body[pairs[:, 0]] != body[pairs[:, 1]]])
+
+
 def penetrating_pairs(sheet: Sheet, faces_coords: np.ndarray, tol: float = TOL, facets: np.ndarray | None = None) -> np.ndarray:
     """(K, 2) tile pairs whose interiors cross in this state (non-coplanar crossing).
 

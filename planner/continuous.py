@@ -47,7 +47,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Callable
 
@@ -60,9 +60,10 @@ from scipy.linalg.lapack import dgesv as _gesv
 
 from .design import Design
 from .errors import PlanningError
-from .collision import LayerOrder, describe_penetration, motion_penetration, penetrating_pairs, tile_label
+from .collision import LayerOrder, bodies_state, describe_penetration, motion_penetration, penetrating_pairs, tile_label
 from .families import simple_fold_design  # noqa: F401  (re-exported: test material used to live here)
 from .folded_state import folded_state
+from .layers import FlatOrders, slots_of
 from .kinematics import closure_product, closure_residual, facet_walk, flat_to_world, rotations, tile_transforms
 from .motion import Motion
 from .rrt import sampling_plan
@@ -792,6 +793,41 @@ def _edge_point(sheet: Sheet, fc: np.ndarray, e: int) -> np.ndarray:
     return fc[f, k]
 
 
+#: Distinct unions of closures enumerated at most, per folded line and turning direction, when
+#: there are too many closures to try every union (then the widest are kept, see _widest_unions).
+MAX_UNION_SEARCH = 1 << 14
+#: Unions kept from that enumeration, besides each closure and the union of all.
+MAX_WIDE_UNIONS = 32
+
+
+def _widest_unions(closures, ncomp: int, cl: np.ndarray, cr: np.ndarray) -> list[np.ndarray]:
+    """Unions of ``closures`` (sets of components) to try as rigid releases when there are too
+    many to try them all: each closure, the union of all, and the unions whose boundary cuts the
+    most creases of the line (``cl``, ``cr``: the components left and right of each cut crease).
+
+    The last fold of a stack creases every layer that crossed its line, so its moving set is the
+    closed set cutting the most creases on that line; the others on the line are images of older
+    folds that happen to lie on it (docs/design.md §3.2 (c)). The distinct unions are enumerated
+    by doubling (with duplicates merged, far fewer than 2ⁿ when closures overlap) up to
+    :data:`MAX_UNION_SEARCH`; past that only each closure and the union of all are returned.
+    """
+    vec = np.zeros((len(closures), ncomp), bool)
+    for i, c in enumerate(closures):
+        vec[i, sorted(c)] = True
+    every = vec.any(axis=0)
+    rows = np.zeros((1, ncomp), bool)
+    for v in vec:
+        rows = np.unique(np.vstack([rows, rows | v]), axis=0)
+        if len(rows) > MAX_UNION_SEARCH:
+            rows = np.zeros((0, ncomp), bool)
+            break
+    rows = rows[rows.any(axis=1)]
+    cuts = (rows[:, cl] != rows[:, cr]).sum(axis=1)
+    wide = rows[np.lexsort((-rows.sum(axis=1), -cuts))[:MAX_WIDE_UNIONS]]
+    out = {r.tobytes(): np.flatnonzero(r) for r in [*vec, every, *wide]}
+    return list(out.values())
+
+
 @dataclass(frozen=True, eq=False)
 class Release:
     """One release decision at a stuck state (docs/design.md §3.2 (c)).
@@ -807,10 +843,30 @@ class Release:
     moving: np.ndarray | None = None
     supporting: bool = False  # the flat image lies on one side of the line
     largest: bool = False  # the largest set that can turn about the line
+    up: bool = False  # the moving tiles leave the plane along the root tile's normal (rigid releases)
+    turn: np.ndarray | None = None  # the layer test's assumption literals for this turn (_Layers)
 
     @property
     def rigid(self) -> bool:
         return self.delta is not None
+
+
+@dataclass(frozen=True)
+class _Layers:
+    """The layer test along a path of rigid releases from the flat state where it began: that
+    state's orders, the tiles that moved together since (``body``), which of them turned over an
+    odd number of times (``flipped``) and the assumption literals of the turns taken."""
+
+    orders: FlatOrders
+    body: np.ndarray
+    flipped: np.ndarray
+    assumed: np.ndarray
+
+    def after(self, cand: "Release") -> "_Layers":
+        body, flipped = self.body.copy(), self.flipped.copy()
+        body[cand.moving] += int(body.max()) + 1
+        flipped[cand.moving] ^= True
+        return _Layers(self.orders, body, flipped, np.concatenate([self.assumed, cand.turn]))
 
 
 @dataclass
@@ -828,6 +884,7 @@ class Decision:
     next: int = 0
     reasons: list = field(default_factory=list)
     key: bytes = b""
+    layers: "_Layers | None" = None  # the layer test's context at this (flat) state
 
 
 @dataclass
@@ -851,6 +908,9 @@ class _Planner:
     backtracks: int = 0
     rigid_releases: int = 0
     max_closure_unions: int = 8
+    # At flat states, try first the rigid releases a layer order of the state allows (planner.layers)
+    layered: bool = False
+    _solvers: list = field(default_factory=list)
     reached: tuple | None = None  # (rho, free) of the least-energy stuck state seen
     _best: float = 0.0
 
@@ -924,23 +984,36 @@ class _Planner:
         o = order.copy()
         k = min(self.lookahead_steps, n - 2)
         check = list(range(k)) + [n - 2, n - 1]
+        sheet = self.design.sheet
+        # Two rigid bodies: only pairs of a moving and a staying tile can start to cross or change
+        # their layer status (the same tests as _crossing and _layers, on those pairs alone).
+        body = np.zeros(sheet.num_faces, np.int64)
+        body[cand.moving] = 1
         for i in check:
             fc = _faces(self.design, states[i])
+            st = bodies_state(sheet, fc, body)
             if i in (k - 1, n - 2):
-                bad = self._crossing(fc)
-                if bad is not None:
-                    return None, bad
-            bad = self._layers(o, fc)
+                hit = st.pairs[st.crossing()]
+                if len(hit):
+                    a, b = (int(x) for x in hit[0])
+                    return None, f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
+            bad = o.update(fc, state=st, body=body)
             if bad is not None:
-                return None, bad
+                return None, f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
         f = np.union1d(free, cand.creases)
         return (list(states), f, o), "ok"
+
+    def close(self) -> None:
+        """Free the layer test's solvers."""
+        for orders in self._solvers:
+            orders.close()
+        self._solvers.clear()
 
     def _flat(self, rho) -> bool:
         a = np.abs(rho[self.flow.creases])
         return bool(((a <= ZERO_TOL) | (a >= _PI - FLAT_TOL)).all())
 
-    def rigid_candidates(self, rho, held) -> list[Release]:
+    def rigid_candidates(self, rho, held, layers: "_Layers | None" = None) -> list[Release]:
         """Rigid releases at a flat state: for each folded line of the held creases, the sets
         of tiles that can turn about it as one rigid body (docs/design.md §3.2 (c)).
 
@@ -951,10 +1024,12 @@ class _Planner:
         along when the other moves: the valid unions are the closed sets of these implications.
         Candidates are the whole line (every crease on it unfolds: the reverse of one simple
         fold of the whole stack, when that is a valid cut) and the unions of the closures of
-        single components (all of them up to ``max_closure_unions`` closures, else each closure
-        and their union). The stack's last fold is among them: its line has the whole flat image
-        on one side (a *supporting* line) and its moving layers are a closed set. Order:
-        supporting lines first, the whole line before part of it, more creases, more tiles.
+        single components (all of them up to ``max_closure_unions`` closures, else each closure,
+        their union and the unions cutting the most creases, :func:`_widest_unions`). The stack's
+        last fold is among them: its line has the whole flat image on one side (a *supporting*
+        line) and its moving layers are a closed set. Order: supporting lines first, the whole
+        line before part of it, more creases, more tiles; with a layer test (``layers``), the
+        releases some layer order allows before all others (planner.layers).
         """
         if len(held) == 0 or not self._flat(rho):
             return []
@@ -965,6 +1040,8 @@ class _Planner:
         fc = _faces(self.design, rho)
         normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
         normal /= np.linalg.norm(normal)
+        nrm = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0])
+        facing = nrm @ normal > 0  # the tile's front faces along the root's normal
         for g in folded_line_groups(self.design, rho, held):
             ncomp, comp = _pieces(self.design, g)
             cl, cr = comp[ef[g, 0]], comp[ef[g, 1]]
@@ -1008,9 +1085,9 @@ class _Planner:
                     for c in closures:
                         unions |= {u | c for u in unions}
                     unions.discard(frozenset())
+                    sets.extend(np.array(sorted(u)) for u in unions)
                 else:
-                    unions = set(closures) | {frozenset().union(*closures)}
-                sets.extend(np.array(sorted(u)) for u in unions)
+                    sets.extend(_widest_unions(closures, ncomp, cl, cr))
                 for s in sets:
                     inb = np.isin(cl, s) != np.isin(cr, s)
                     bound = g[inb]
@@ -1023,14 +1100,54 @@ class _Planner:
                     delta = np.zeros_like(rho)
                     delta[bound] = -np.sign(rho[bound]) * _PI
                     moving = np.flatnonzero(np.isin(comp, s))
-                    out.append(Release(bound, delta, moving, supporting=supporting, largest=bool(inb.all())))
+                    # which way the moving tiles leave the plane: a crease folded flat lies its
+                    # right tile on its left tile's front when valley (planner.layers)
+                    e = int(bound[0])
+                    f0, f1 = int(ef[e, 0]), int(ef[e, 1])
+                    right_above = (rho[e] > 0) == bool(facing[f0])
+                    up = right_above if comp[f1] in s else not right_above
+                    out.append(Release(
+                        bound, delta, moving, supporting=supporting, largest=bool(inb.all()), up=bool(up),
+                    ))
         # Lines with the whole image on one side first (a stack's last fold is one), the whole
         # line before part of it (the outermost fold creases every layer on its line), then
         # more creases, then more tiles.
-        out.sort(key=lambda c: (not c.supporting, not c.largest, -len(c.creases), -len(c.moving), int(c.creases.min())))
+        out.sort(key=lambda c: (
+            not c.supporting, not c.largest, -len(c.creases), -len(c.moving), int(c.creases.min()),
+        ))
+        if layers is not None and layers.orders.feasible:
+            # The layer test: first the releases that some layer order of the state where the flat
+            # search began allows together with every turn taken since (each moving tile above —
+            # or below — every staying one of its slot); the others lift a tile through one lying
+            # over it in every order the creases allow.
+            slot_now = slots_of(fc)
+            ok, rest = [], []
+            for c in out:
+                lits = layers.orders.turn_literals(slot_now, layers.body, layers.flipped, c.moving, c.up)
+                c = replace(c, turn=lits)
+                (ok if layers.orders.consistent(np.concatenate([layers.assumed, lits])) else rest).append(c)
+            out = ok + rest
         return out
 
-    def candidates(self, rho, held) -> list[Release]:
+    def _layers_here(self, rho, order: LayerOrder) -> "_Layers":
+        """A fresh layer test at the flat state ``rho``, keeping the sides the motion so far has
+        fixed (``order``'s pairs that became coplanar with a known side)."""
+        fc = _faces(self.design, rho)
+        root = self.design.root_tile
+        normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
+        normal /= np.linalg.norm(normal)
+        facing = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0]) @ normal > 0
+        known = order.pairs[order.required != 0]
+        side = order.required[order.required != 0]
+        # required: b on a's front (+1) or back; along the root's normal: b above a or below
+        b_above = (side > 0) == facing[known[:, 0]] if len(known) else np.zeros(0, bool)
+        known = np.where(b_above[:, None], known, known[:, ::-1]) if len(known) else known
+        orders = FlatOrders(self.design.sheet, fc, rho, normal, known)
+        self._solvers.append(orders)
+        F = self.design.sheet.num_faces
+        return _Layers(orders, np.zeros(F, np.int64), np.zeros(F, bool), np.zeros(0, np.int64))
+
+    def candidates(self, rho, held, layers: "_Layers | None" = None) -> list[Release]:
         """Held creases to try releasing: rigid releases first (at a flat state), then folded
         lines given back to the flow, simplest cut first, then all of them.
 
@@ -1038,7 +1155,7 @@ class _Planner:
         before one that cuts more pieces (images of several folds that happen to coincide);
         ties go to the larger group (the outer fold creases every layer).
         """
-        out = self.rigid_candidates(rho, held) if self.rigid else []
+        out = self.rigid_candidates(rho, held, layers) if self.rigid else []
         if out:
             # At a flat state the rigid releases are all the motions that unfold one folded
             # line: giving creases back to the flow there only adds curved detours.
@@ -1104,6 +1221,7 @@ class _Planner:
         stalls, stall_free = 0, free
         seg_wait = 0
         t_start = time.perf_counter()
+        carried = None  # (state, the layer test there) after a rigid release
         self.reached = (rho.copy(), free)
         while True:
             if np.abs(rho[creases]).max(initial=0.0) <= ZERO_TOL:
@@ -1154,8 +1272,14 @@ class _Planner:
             key = np.sort(held).tobytes()
             # a state whose held creases were all tried from before (by another release order)
             # is not searched again
-            cands = self.candidates(rho, held) if self.release and len(held) and key not in dead else []
-            stack.append(Decision(len(path), rho, free, order, cands, key=key))
+            layers = None
+            if self.layered and self._flat(rho):
+                if carried is not None and carried[0] == rho.tobytes():
+                    layers = carried[1]
+                else:
+                    layers = self._layers_here(rho, order)
+            cands = self.candidates(rho, held, layers) if self.release and len(held) and key not in dead else []
+            stack.append(Decision(len(path), rho, free, order, cands, key=key, layers=layers))
             while True:
                 dec = stack[-1]
                 done = False
@@ -1178,6 +1302,9 @@ class _Planner:
                         tracked = len(path) - 1
                         rho, seg_wait = path[-1], 0
                         self.releases.append(len(cand.creases))
+                        carried = None
+                        if cand.rigid and dec.layers is not None and cand.turn is not None:
+                            carried = (rho.tobytes(), dec.layers.after(cand))
                         if cand.rigid:
                             self.rigid_releases += 1
                             flow.steps += len(states)
@@ -1400,7 +1527,7 @@ def _continuous_plan(
             left = limit - (time.perf_counter() - t_pass)
             planner = _Planner(
                 design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
-                rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k,
+                rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k, layered=flat_rigid_only,
                 # the rigid pass is bounded by its time; backtracking is how it searches
                 **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}),
             )
@@ -1411,6 +1538,8 @@ def _continuous_plan(
             except PlanningError:
                 if j == len(budgets) - 1 or left <= 0:
                     raise
+            finally:
+                planner.close()
         info = {
             "method": "unfolding",
             "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
@@ -1429,7 +1558,9 @@ def _continuous_plan(
     # motion it had); the second runs only when the first finds nothing or its motion crosses
     # tiles, and the error reported is the full search's.
     a0 = np.abs(rho0[creases])
-    flat_start = bool(len(creases)) and bool((a0 >= _PI - FLAT_TOL).all())
+    bent = creases[a0 < _PI - FLAT_TOL]
+    # flat, or one fold away from flat: every crease short of ±180° on one folded line
+    flat_start = bool(len(creases)) and len(folded_line_groups(design, rho0, bent)) <= 1
     passes = [True, False] if flat_start else [False, True]
     if not (rigid and release and rigid_pass):
         passes = [False]

@@ -54,6 +54,12 @@ LONG_SEQUENCES = {
                             ("y", 1, 180), ("x", -4, -180), ("a", -4, 180), ("x", -5, -180)]),
     "8x12, 7 folds": (8, 12, [("y", 4, -180), ("y", -2, -180), ("x", 3, 180), ("a", -4, 180), ("y", -6, -180),
                               ("a", -8, -180), ("x", -1, -180)]),
+    # the last fold's moving set is a union of closures that only the widest-union search names
+    "4x6, 9 folds": (4, 6, [("x", 3, -180), ("a", 4, -180), ("x", 0, 180), ("x", -1, 180), ("y", 1, 180),
+                            ("x", -2, -180), ("a", -2, -180), ("d", -2, -180), ("x", -3, 180)]),
+    # the last fold is the 13th release tried without a layer order (the search ran out of time)
+    "16x16, 9 folds": (16, 16, [("d", 6, 180), ("x", 6, 180), ("y", 4, -180), ("x", 3, 180), ("x", 0, -180),
+                                ("x", -1, -180), ("x", -2, -180), ("d", -4, -180), ("y", 2, 180)]),
 }
 
 
