@@ -30,7 +30,7 @@ from fastapi_offline import FastAPIOffline
 
 from planner.errors import FormatError, SelffoldError
 
-from planner.limits import MAX_UPLOAD_BYTES, MAX_WEB_SIDE
+from planner.limits import MAX_MOTION_BYTES, MAX_UPLOAD_BYTES, MAX_WEB_SIDE
 
 from .deps import AnimationCache, refuse_writes_when_read_only
 from .jobs import DEFAULT_PLAN_FN, JobRunner
@@ -86,11 +86,13 @@ async def _validation_error(request: Request, exc: RequestValidationError):
 
 async def _limit_upload(request: Request, call_next):
     """Refuse an oversize body before multipart parsing spools it to disk."""
-    if request.method == "POST" and (request.url.path == "/api/designs" or request.url.path.endswith("/motion")):
+    path = request.url.path
+    if request.method == "POST" and (path == "/api/designs" or path.endswith("/motion")):
+        cap = MAX_MOTION_BYTES if path.endswith("/motion") else MAX_UPLOAD_BYTES
         n = request.headers.get("content-length")
-        if n is not None and n.isdigit() and int(n) > MAX_UPLOAD_BYTES + 64 * 1024:
+        if n is not None and n.isdigit() and int(n) > cap + 64 * 1024:
             return JSONResponse(
-                {"detail": f"upload of {int(n)} bytes is larger than the limit of {MAX_UPLOAD_BYTES} bytes"},
+                {"detail": f"upload of {int(n)} bytes is larger than the limit of {cap} bytes"},
                 status_code=413,
             )
     return await call_next(request)

@@ -865,6 +865,7 @@ class _Layers:
     def after(self, cand: "Release") -> "_Layers":
         body, flipped = self.body.copy(), self.flipped.copy()
         body[cand.moving] += int(body.max()) + 1
+        body = np.unique(body, return_inverse=True)[1].ravel()  # labels stay below the tile count
         flipped[cand.moving] ^= True
         return _Layers(self.orders, body, flipped, np.concatenate([self.assumed, cand.turn]))
 

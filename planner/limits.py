@@ -45,6 +45,10 @@ MAX_EPSILON = 45.0
 # ------------------------------------------------------------------ the formats
 #: Largest design file read (bytes), by the command line and by uploads alike.
 MAX_UPLOAD_BYTES = 5 * 1024 * 1024
+#: Largest motion file read (bytes, ``SELFFOLD_MAX_MOTION_BYTES``): larger than a design file, since
+#: a FOLD animation carries every frame's coordinates (``selffold motion`` writes about 10 MB for a
+#: thousand frames of a 16 × 16 sheet, and a motion it writes must read back).
+MAX_MOTION_BYTES = _env_int("MAX_MOTION_BYTES", 64 * 1024 * 1024)
 #: Longest design name (characters); file names of outputs are built from it.
 MAX_NAME_CHARS = 200
 #: Longest uploaded file name (characters).
@@ -78,6 +82,7 @@ def as_dict() -> dict:
     return {
         "max_epsilon": MAX_EPSILON,
         "max_upload_bytes": MAX_UPLOAD_BYTES,
+        "max_motion_bytes": MAX_MOTION_BYTES,
         "max_name_chars": MAX_NAME_CHARS,
         "max_filename_chars": MAX_FILENAME_CHARS,
         "max_sheet_side": MAX_WEB_SIDE,

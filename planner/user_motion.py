@@ -47,7 +47,7 @@ frame (file frame index, or CSV line) and the vertex, hinge or tiles:
 The same :func:`validate_motion` checks a motion file (:func:`read_motion`, :func:`load_motion`:
 the command line and the web app) and a :class:`Motion` handed to
 :func:`planner.pipeline.plan` (docs/design.md §3.2, §5). A motion file is bounded like a design
-file (``planner.limits.MAX_UPLOAD_BYTES``). :func:`motion_bytes` / :func:`motion_arrays` store an
+file's bound, raised for the frames a FOLD animation carries (``planner.limits.MAX_MOTION_BYTES``). :func:`motion_bytes` / :func:`motion_arrays` store an
 accepted motion's samples compactly (the web app keeps them with the design).
 """
 
@@ -401,9 +401,9 @@ MOTION_SUFFIXES = (".fold", ".csv")
 def read_motion(design: Design, data: bytes | str, filename: str = "motion", **options) -> Motion:
     """A validated :class:`Motion` from a motion file's contents: FOLD (``.fold``, also
     ``.json``) or CSV (``.csv``, also ``.txt``) by the file's extension, else by its first
-    character (``{`` is FOLD). At most ``planner.limits.MAX_UPLOAD_BYTES``, like a design file.
+    character (``{`` is FOLD). At most ``planner.limits.MAX_MOTION_BYTES``.
     ``options`` go to :func:`validate_motion`."""
-    cap = limits.MAX_UPLOAD_BYTES
+    cap = limits.MAX_MOTION_BYTES
     if len(data) > cap:
         raise FormatError(f"the motion file is {len(data)} bytes, larger than the limit of {cap} bytes", filename)
     if isinstance(data, (bytes, bytearray, memoryview)):
@@ -427,10 +427,10 @@ def read_motion(design: Design, data: bytes | str, filename: str = "motion", **o
 
 def load_motion(design: Design, path: str | os.PathLike, **options) -> Motion:
     """:func:`read_motion` of a file on disk: a regular file's size is checked before it is read,
-    and at most ``MAX_UPLOAD_BYTES + 1`` bytes are ever read, so a device or pipe (``/dev/zero``,
+    and at most ``MAX_MOTION_BYTES + 1`` bytes are ever read, so a device or pipe (``/dev/zero``,
     whose size reads as 0) is refused as oversized, not read without bound."""
     p = Path(path)
-    cap = limits.MAX_UPLOAD_BYTES
+    cap = limits.MAX_MOTION_BYTES
     try:
         st = p.stat()
         if stat.S_ISREG(st.st_mode) and st.st_size > cap:

@@ -158,11 +158,18 @@ def test_motion_of_another_sheet_is_refused(client):
     assert "4×4 sheet" in r.json()["detail"] and "4×2" in r.json()["detail"]
 
 
-def test_motion_upload_size_limit_and_file_name(client):
+def test_motion_upload_size_limit_and_file_name(client, monkeypatch):
     did = add_design(client)
-    big = b"time,(1,0)-(1,4)\n" + b"0,0\n" * (limits.MAX_UPLOAD_BYTES // 4 + 1)
+    # a motion may be larger than a design file (every frame's coordinates): 5 MB + 1 is stored
+    text = write_motion_fold(motion_from_csv(WALLS, LEFT_FIRST, "walls.csv"))
+    padded = (text[:-1] + " " * limits.MAX_UPLOAD_BYTES + text[-1]).encode()
+    r = post_motion(client, did, padded, "walls.fold")
+    assert r.status_code == 201, r.text[:300]
+    assert client.get("/api/health").json()["limits"]["max_motion_bytes"] == limits.MAX_MOTION_BYTES
+    monkeypatch.setattr(limits, "MAX_MOTION_BYTES", 100_000)
+    big = b"time,(1,0)-(1,4)\n" + b"0,0\n" * (100_000 // 4 + 1)
     r = post_motion(client, did, big, "big.csv")
-    assert r.status_code == 413 and str(limits.MAX_UPLOAD_BYTES) in r.json()["detail"]
+    assert r.status_code == 413 and "100000" in r.json()["detail"]
     r = client.post(f"/api/designs/{did}/motion", files={"file": ("", LEFT_FIRST.encode(), "text/csv")})
     assert r.status_code == 422 and "motion" in r.json()["detail"]
 

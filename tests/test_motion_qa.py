@@ -54,7 +54,7 @@ def _walls_fold_over_180() -> tuple[str, int]:
 # ------------------------------------------------------------------ 1. devices are read with a bound
 @pytest.mark.skipif(not os.path.exists("/dev/zero"), reason="no /dev/zero")
 def test_dev_zero_is_refused_as_oversized_without_an_unbounded_read(monkeypatch):
-    monkeypatch.setattr(limits, "MAX_UPLOAD_BYTES", 1000)
+    monkeypatch.setattr(limits, "MAX_MOTION_BYTES", 1000)
 
     def unbounded(self):
         raise AssertionError(f"{self} read without a bound")
@@ -69,9 +69,20 @@ def test_a_regular_file_is_still_read_and_an_oversized_one_named_by_its_size(tmp
     p = tmp_path / "walls.csv"
     p.write_text(LEFT_FIRST)
     assert load_motion(WALLS, p).num_samples > 3
-    monkeypatch.setattr(limits, "MAX_UPLOAD_BYTES", 10)
+    monkeypatch.setattr(limits, "MAX_MOTION_BYTES", 10)
     with pytest.raises(FormatError, match=rf"walls.csv: the motion file is {len(LEFT_FIRST)} bytes, larger"):
         load_motion(WALLS, p)
+
+
+def test_a_motion_larger_than_a_design_file_reads_back(tmp_path):
+    """A FOLD animation carries every frame's coordinates: selffold writes motions past the design
+    file limit (about 10 MB for a thousand frames of 16 × 16), and what it writes must read back."""
+    assert limits.MAX_MOTION_BYTES > limits.MAX_UPLOAD_BYTES
+    text = write_motion_fold(motion_from_csv(WALLS, LEFT_FIRST, "walls.csv"))
+    p = tmp_path / "walls.fold"
+    p.write_text(text[:-1] + " " * limits.MAX_UPLOAD_BYTES + text[-1])  # JSON allows the padding
+    assert p.stat().st_size > limits.MAX_UPLOAD_BYTES
+    assert load_motion(WALLS, p).num_samples > 3
 
 
 # ------------------------------------------------------------------ 2. huge finite times

@@ -153,7 +153,7 @@ def test_read_motion_by_extension_and_size_limit(monkeypatch, tmp_path):
         load_motion(WALLS, tmp_path / "m.csv")
     p = tmp_path / "big.csv"
     p.write_text(LEFT_FIRST)
-    monkeypatch.setattr(limits, "MAX_UPLOAD_BYTES", 10)
+    monkeypatch.setattr(limits, "MAX_MOTION_BYTES", 10)
     with pytest.raises(FormatError, match=r"big.csv: the motion file is \d+ bytes, larger than the limit of 10 bytes"):
         load_motion(WALLS, p)
 

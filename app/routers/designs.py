@@ -60,9 +60,10 @@ def design_out(rec, include_design: bool = False, motion=None) -> dict:
     return out
 
 
-async def _read_upload(file: UploadFile, name: str) -> bytes:
-    """The uploaded bytes, or a 413 over the size limit / a 400 for an empty file."""
-    cap = limits.MAX_UPLOAD_BYTES
+async def _read_upload(file: UploadFile, name: str, cap: int | None = None) -> bytes:
+    """The uploaded bytes, or a 413 over the size limit (``cap``, a design file's by default) /
+    a 400 for an empty file."""
+    cap = limits.MAX_UPLOAD_BYTES if cap is None else cap
     data = await file.read(cap + 1)
     if len(data) > cap:
         raise HTTPException(413, f"{name}: upload is larger than the limit of {cap} bytes")
@@ -145,7 +146,7 @@ async def upload_motion(rec: DesignDep, store: StoreDep, uploads: Annotated[Uplo
     crossing tiles) in a worker process; a refused motion is a 4xx naming the frame and the
     vertex or tiles, and nothing is stored. Plans of this design then use it instead of planning."""
     name = upload_name(file.filename, "the motion", "motion.fold or motion.csv")
-    data = await _read_upload(file, name)
+    data = await _read_upload(file, name, limits.MAX_MOTION_BYTES)
     checked = await _checked_in_worker(
         name, "motion",
         lambda seconds: uploads.run(check_motion_upload, data, name, rec.design_json, rec.name, seconds=seconds))
