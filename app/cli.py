@@ -197,9 +197,14 @@ def cmd_motion(args) -> int:
     finally:
         bar.close()
     out = Path(args.output)
-    _write(out, write_motion_fold(motion, full_grid=_grid(args)))
+    text = write_motion_fold(motion, full_grid=_grid(args))
+    _write(out, text)
     info = motion.info
-    print(f"{out}: {motion.num_samples} frames by {motion.method}, max closure {motion.closure.max():.1e}"
+    # every written frame carries its time once (a user's string cannot spell the quoted key: JSON
+    # escapes its quotes), so this is the frame count a reader of the file sees
+    frames = text.count('"selffold:time"')
+    print(f"{out}: {frames} frames ({motion.num_samples} samples) by {motion.method}, "
+          f"max closure {motion.closure.max():.1e}"
           + (f", {info['steps']} steps" if "steps" in info else "")
           + (f", {info['wall_time_s']:.2f} s" if "wall_time_s" in info else ""))
     return 0

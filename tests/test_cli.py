@@ -218,6 +218,10 @@ def test_motion_writes_an_animation_from_flat_to_the_design(capsys, tmp_path):
     assert np.abs(np.diff(angles, axis=0)).max() <= 5.0
     coords = np.array(frames[-1]["vertices_coords"], float)
     assert coords.shape[1] == 3
+    # the frame count printed is the file's (samples are decimated into frames)
+    code, stdout, err = run(capsys, "motion", "boat", "-o", str(out))
+    frames = json.loads(out.read_text())["file_frames"]
+    assert code == 0 and f": {len(frames)} frames (" in stdout, stdout
 
 
 def test_fold_of_every_sample_matches_its_angles(capsys, tmp_path):
