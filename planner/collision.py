@@ -40,6 +40,11 @@ from .sheet import Sheet
 
 #: Geometric tolerance (sheet units) for "on the plane" and for overlap lengths.
 TOL = 1e-7
+#: The layer order judges which side of a stacked tile another one lies on only beyond this
+#: distance: two tiles drifting a hair apart (rounding noise in a motion's angles, 1e-7 from
+#: angles written with five decimals) have no side yet, so they cannot be caught "passing" each
+#: other by noise; a real pass is 2° of rotation between samples, far above it.
+SIDE_TOL = 1e-6
 
 
 def _any3(m: np.ndarray) -> np.ndarray:
@@ -186,9 +191,10 @@ class _Pairs:
         return out
 
     def sides(self, mask: np.ndarray) -> np.ndarray:
-        """Layer side of b relative to a's oriented plane for the masked pairs (see layer_side)."""
-        s = _side(self.dB[mask], self.tol)
-        t = -_side(self.dA[mask], self.tol) * np.sign(np.einsum("ki,ki->k", self.nA[mask], self.nB[mask])).astype(np.int64)
+        """Layer side of b relative to a's oriented plane for the masked pairs (see layer_side),
+        decided beyond :data:`SIDE_TOL`."""
+        s = _side(self.dB[mask], SIDE_TOL)
+        t = -_side(self.dA[mask], SIDE_TOL) * np.sign(np.einsum("ki,ki->k", self.nA[mask], self.nB[mask])).astype(np.int64)
         return np.where(s != 0, s, t)
 
 
@@ -296,7 +302,7 @@ class LayerOrder:
         bad = None
         left = ~stay & (self.required != 0)
         if left.any():
-            s = layer_side(faces_coords, self.pairs[left], self.tol)
+            s = layer_side(faces_coords, self.pairs[left], max(self.tol, SIDE_TOL))
             wrong = (s != 0) & (s != self.required[left])
             if wrong.any():
                 a, b = self.pairs[left][np.argmax(wrong)]
@@ -307,7 +313,7 @@ class LayerOrder:
         pos = np.searchsorted(key_old[order], key_now[~new])
         req[~new] = self.required[order[pos]]
         if new.any() and self.prev is not None:
-            req[new] = layer_side(self.prev, now[new], self.tol)
+            req[new] = layer_side(self.prev, now[new], max(self.tol, SIDE_TOL))
         self.prev, self.pairs, self.required = faces_coords, now, req
         return bad
 

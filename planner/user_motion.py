@@ -27,12 +27,12 @@ frame (file frame index, or CSV line) and the vertex, hinge or tiles:
 
 1. every angle lies in [−180°, 180°];
 2. every frame is on the constraint manifold: its largest vertex closure ``‖Π Rot − I‖_F`` is at
-   most ``closure_tol`` (default 1e-6, what angles written with six decimals reach). Each frame
-   is then *polished* by Newton steps on its folded hinges to ≤ 1e-10 (moving no angle by more
-   than 1e-3°), so the resulting :class:`Motion` closes as tightly as a computed one. A FOLD frame
-   whose angles are measured from its 3-D coordinates (no ``edges_foldAngle``) is allowed
-   :data:`COORD_CLOSURE_TOL` = 1e-4 instead, what coordinates rounded to 1e-6 reach, and its
-   angles within :data:`COORD_SNAP_DEG` of 0 or ±180° are snapped there before polishing;
+   most ``closure_tol`` (default :data:`USER_CLOSURE_TOL` = 1e-4: what angles written with three
+   decimals reach, and coordinates rounded to 1e-6). Each frame is then *polished* by Newton
+   steps on its folded hinges to ≤ 1e-10 (moving no angle by more than 1e-3°), so the resulting
+   :class:`Motion` closes as tightly as a computed one; angles within :data:`SNAP_DEG` of 0 or
+   ±180° are first taken as exactly there (rounding noise on a flat or folded-flat hinge would
+   otherwise leave stacked layers a hair apart, in either order);
 3. it starts flat (every angle within ``end_tol`` = 0.01° of 0) and ends at the design (every
    angle within 0.01°); both end frames are then set exactly;
 4. consecutive frames further apart than ``max_gap`` degrees on some hinge are joined by
@@ -72,8 +72,10 @@ from .formats.fold import read_fold_frames
 from .motion import Motion
 
 
-#: Default largest closure residual accepted in a user frame before polishing.
-USER_CLOSURE_TOL = 1e-6
+#: Default largest closure residual accepted in a user frame before polishing: angles rounded to
+#: 1e-3° (three decimals, 1.7e-5 rad) leave a vertex of up to 8 hinges off by about 1e-4 at most;
+#: a 5° error is off by about 1e-1. Polishing then moves no angle by more than 1e-3°.
+USER_CLOSURE_TOL = 1e-4
 #: How close (degrees) the first frame must be to flat and the last to the design.
 END_TOL = 0.01
 #: Largest per-hinge change (degrees) between consecutive frames before frames are inserted.
@@ -87,11 +89,12 @@ MAX_STEP = MAX_FRAME_DEG
 #: (``planner.formats.fold.COORD_DECIMALS``), which fixes each angle to about 1e-4° (2e-6 rad), so
 #: a vertex of up to 8 hinges is off by at most about 3e-5; a 5° error is off by about 1e-1.
 COORD_CLOSURE_TOL = 1e-4
-#: Angles measured from coordinates within this many degrees of 0 or ±180 are taken as exactly
-#: there before polishing (ten times the 1e-4° the rounded coordinates fix an angle to): polishing
+#: Angles within this many degrees of 0 or ±180 are taken as exactly there before polishing (the
+#: rounding of three decimals; ten times the 1e-4° rounded coordinates fix an angle to): polishing
 #: the rounding noise of a flat hinge at a near-flat vertex is ill-conditioned and would move the
-#: folded hinges by far more than the coordinates are off. Refused snaps fall back to the raw angles.
-COORD_SNAP_DEG = 1e-3
+#: folded hinges by far more than the input is off, and left unsnapped it leaves stacked layers a
+#: hair apart in either order. Refused snaps fall back to the raw angles.
+SNAP_DEG = 1e-3
 
 
 def _deg(v: float) -> str:
@@ -251,7 +254,7 @@ def validate_motion(
     See the module docstring for the checks and the tolerances. ``from_coordinates`` (T,) bools
     marks frames whose angles were measured from rounded 3-D coordinates (a FOLD frame without
     ``edges_foldAngle``): they are allowed :data:`COORD_CLOSURE_TOL` before polishing, and their
-    angles within :data:`COORD_SNAP_DEG` of 0 or ±180 are snapped there first. Raises
+    angles within :data:`SNAP_DEG` of 0 or ±180 are snapped there first. Raises
     :class:`FormatError` for malformed data and :class:`PlanningError` for a motion that is
     not a valid rigid folding motion to ``design``.
     """
@@ -308,11 +311,10 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
                 names[k],
             )
         if len(err) and err.max() > CORRECTOR_TOL:
-            starts = [A[k]]
-            if coord[k]:  # rounding noise on flat and folded-flat hinges: snapped first, else as read
-                a = np.where(np.abs(A[k]) < COORD_SNAP_DEG, 0.0, A[k])
-                a = np.where(np.abs(np.abs(a) - 180.0) < COORD_SNAP_DEG, np.copysign(180.0, a), a)
-                starts.insert(0, a)
+            # rounding noise on flat and folded-flat hinges: snapped first, else as read
+            a = np.where(np.abs(A[k]) < SNAP_DEG, 0.0, A[k])
+            a = np.where(np.abs(np.abs(a) - 180.0) < SNAP_DEG, np.copysign(180.0, a), a)
+            starts = [a, A[k]]
             for a in starts:
                 free = np.flatnonzero((np.abs(a) > 0) & (np.abs(a) < 180.0))
                 fixed = flow.correct(np.deg2rad(a), free)

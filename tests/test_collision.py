@@ -182,6 +182,31 @@ def test_layer_order_is_time_symmetric():
     assert any(x is not None for x in found)
 
 
+def test_a_hair_of_drift_between_stacked_tiles_is_no_pass_but_a_real_one_is():
+    """Two tiles stacked in one plane: drifting 5e-7 above and then below each other (rounding
+    noise, under SIDE_TOL) is not a layer passing through another; lifting 1e-3 above, landing and
+    leaving 1e-3 below is."""
+    from planner.collision import SIDE_TOL, TOL
+
+    sheet = sheet_for(1, 1)
+    base = np.array([[0.0, 0, 0], [1, 0, 0], [1, 1, 0]])
+
+    def state(lift):
+        fc = np.zeros((sheet.num_faces, 3, 3))
+        fc[:] = [[5.0, 5, 5], [6, 5, 5], [6, 6, 5]]  # the other tiles far away
+        fc[0] = base
+        fc[1] = base + [0, 0, lift]
+        return fc
+
+    def passes(lifts):
+        order = LayerOrder(sheet)
+        return [order.update(state(z)) for z in lifts]
+
+    assert TOL < 5e-7 < SIDE_TOL
+    assert all(x is None for x in passes([1e-2, 0.0, 5e-7, 0.0, -5e-7, 0.0, 1e-2]))
+    assert any(x is not None for x in passes([1e-3, 0.0, -1e-3]))
+
+
 def test_large_stack():
     d = simple_fold_design("s", 16, 16, [("x", 8, 180), ("y", 8, 180), ("x", 4, 180)])
     fc = folded_state(d).faces_coords

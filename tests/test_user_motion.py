@@ -44,6 +44,21 @@ def test_csv_long_crease_names_and_spaced_names():
     assert m2.num_samples >= 46
 
 
+@pytest.mark.parametrize("decimals", [5, 4, 3])
+def test_a_planned_motion_written_with_few_decimals_reads_back(decimals):
+    """Angles rounded to 1e-3° … 1e-5° (what other tools write): every frame closes within
+    USER_CLOSURE_TOL, flat and folded-flat hinges snap back exactly, the stacked layers of the
+    folded strips do not read as passing through each other, and the accepted motion is the
+    planned one to within the rounding."""
+    from planner.samples import load_sample
+
+    d = load_sample("cup" if decimals == 3 else "boat")  # the boat's 5-decimal copy was refused
+    m = continuous_plan(d)
+    got = motion_from_csv(d, _csv(d, m, decimals=decimals), "rounded.csv")
+    assert got.closure.max() <= 1e-9 and got.num_samples == m.num_samples
+    assert np.abs(got.fold_angles - m.fold_angles).max() <= 10 ** -decimals
+
+
 def test_off_manifold_frame_is_refused_with_its_line_and_vertex():
     d = tray4()
     m = continuous_plan(d, check_penetration=False)
