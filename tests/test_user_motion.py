@@ -44,15 +44,19 @@ def test_csv_long_crease_names_and_spaced_names():
     assert m2.num_samples >= 46
 
 
-@pytest.mark.parametrize("decimals", [5, 4, 3])
-def test_a_planned_motion_written_with_few_decimals_reads_back(decimals):
+ROUNDED = [(n, 4) for n in ("airplane", "bench", "boat", "cup", "elephant", "table", "tray", "tray8")] + [
+    ("boat", 5), ("cup", 3), ("table", 3), ("airplane", 3)]
+
+
+@pytest.mark.parametrize("name,decimals", ROUNDED, ids=[f"{n}-{k}" for n, k in ROUNDED])
+def test_a_planned_motion_written_with_few_decimals_reads_back(name, decimals):
     """Angles rounded to 1e-3° … 1e-5° (what other tools write): every frame closes within
     USER_CLOSURE_TOL, flat and folded-flat hinges snap back exactly, the stacked layers of the
     folded strips do not read as passing through each other, and the accepted motion is the
     planned one to within the rounding."""
     from planner.samples import load_sample
 
-    d = load_sample("cup" if decimals == 3 else "boat")  # the boat's 5-decimal copy was refused
+    d = load_sample(name)  # the boat's 5-decimal copy was refused before
     m = continuous_plan(d)
     got = motion_from_csv(d, _csv(d, m, decimals=decimals), "rounded.csv")
     assert got.closure.max() <= 1e-9 and got.num_samples == m.num_samples
