@@ -870,6 +870,39 @@ class _Layers:
         return _Layers(self.orders, body, flipped, np.concatenate([self.assumed, cand.turn]))
 
 
+class _LayerFirst:
+    """Rigid releases in their order, those the layer test allows first — tested lazily, in
+    order, as the search asks for them (a search that takes an early one never pays for the
+    rest; a dead end tests them all)."""
+
+    def __init__(self, cands: list, layers: _Layers, slot_now: np.ndarray):
+        self._todo, self._pos = cands, 0
+        self._layers, self._slot = layers, slot_now
+        self.allowed: list = []
+        self.refused: list = []
+
+    def __len__(self) -> int:
+        return len(self._todo)
+
+    def _classify_next(self) -> None:
+        lay = self._layers
+        c = self._todo[self._pos]
+        self._pos += 1
+        lits = lay.orders.turn_literals(self._slot, lay.body, lay.flipped, c.moving, c.up)
+        c = replace(c, turn=lits)
+        (self.allowed if lay.orders.consistent(np.concatenate([lay.assumed, lits])) else self.refused).append(c)
+
+    def __getitem__(self, i: int):
+        if not 0 <= i < len(self._todo):
+            raise IndexError(i)
+        while i >= len(self.allowed) and self._pos < len(self._todo):
+            self._classify_next()
+        return self.allowed[i] if i < len(self.allowed) else self.refused[i - len(self.allowed)]
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
 @dataclass
 class Decision:
     """A stuck state of the unfolding where a release is chosen (one level of the depth-first
@@ -1116,18 +1149,12 @@ class _Planner:
         out.sort(key=lambda c: (
             not c.supporting, not c.largest, -len(c.creases), -len(c.moving), int(c.creases.min()),
         ))
-        if layers is not None and layers.orders.feasible:
+        if out and layers is not None and layers.orders.feasible:
             # The layer test: first the releases that some layer order of the state where the flat
             # search began allows together with every turn taken since (each moving tile above —
             # or below — every staying one of its slot); the others lift a tile through one lying
             # over it in every order the creases allow.
-            slot_now = slots_of(fc)
-            ok, rest = [], []
-            for c in out:
-                lits = layers.orders.turn_literals(slot_now, layers.body, layers.flipped, c.moving, c.up)
-                c = replace(c, turn=lits)
-                (ok if layers.orders.consistent(np.concatenate([layers.assumed, lits])) else rest).append(c)
-            out = ok + rest
+            return _LayerFirst(out, layers, slots_of(fc))
         return out
 
     def _layers_here(self, rho, order: LayerOrder) -> "_Layers":
