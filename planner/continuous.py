@@ -861,13 +861,32 @@ class _Layers:
     body: np.ndarray
     flipped: np.ndarray
     assumed: np.ndarray
+    memo: dict | None = None  # answers already given: (orders, assumptions) -> allowed
+
+    def allows(self, lits: np.ndarray) -> bool:
+        """Whether the turn with assumption literals ``lits`` is consistent with the turns so far."""
+        both = np.concatenate([self.assumed, lits])
+        if self.memo is None:
+            return self.orders.consistent(both)
+        key = (id(self.orders), len(both), hash(both.tobytes()))
+        if key not in self.memo:
+            self.memo[key] = self.orders.consistent(both)
+        return self.memo[key]
 
     def after(self, cand: "Release") -> "_Layers":
         body, flipped = self.body.copy(), self.flipped.copy()
         body[cand.moving] += int(body.max()) + 1
         body = np.unique(body, return_inverse=True)[1].ravel()  # labels stay below the tile count
         flipped[cand.moving] ^= True
-        return _Layers(self.orders, body, flipped, np.concatenate([self.assumed, cand.turn]))
+        return _Layers(self.orders, body, flipped, np.concatenate([self.assumed, cand.turn]), self.memo)
+
+
+def _close_solvers(memo: dict) -> None:
+    """Free the layer test's solvers kept in ``memo``."""
+    for v in memo.values():
+        if isinstance(v, FlatOrders):
+            v.close()
+    memo.clear()
 
 
 class _LayerFirst:
@@ -890,7 +909,7 @@ class _LayerFirst:
         self._pos += 1
         lits = lay.orders.turn_literals(self._slot, lay.body, lay.flipped, c.moving, c.up)
         c = replace(c, turn=lits)
-        (self.allowed if lay.orders.consistent(np.concatenate([lay.assumed, lits])) else self.refused).append(c)
+        (self.allowed if lay.allows(lits) else self.refused).append(c)
 
     def __getitem__(self, i: int):
         if not 0 <= i < len(self._todo):
@@ -944,7 +963,8 @@ class _Planner:
     max_closure_unions: int = 8
     # At flat states, try first the rigid releases a layer order of the state allows (planner.layers)
     layered: bool = False
-    _solvers: list = field(default_factory=list)
+    # the layer test's solvers per state and its answers, shared by the passes of one search
+    layer_memo: dict = field(default_factory=dict)
     reached: tuple | None = None  # (rho, free) of the least-energy stuck state seen
     _best: float = 0.0
 
@@ -1037,11 +1057,6 @@ class _Planner:
         f = np.union1d(free, cand.creases)
         return (list(states), f, o), "ok"
 
-    def close(self) -> None:
-        """Free the layer test's solvers."""
-        for orders in self._solvers:
-            orders.close()
-        self._solvers.clear()
 
     def _flat(self, rho) -> bool:
         a = np.abs(rho[self.flow.creases])
@@ -1170,10 +1185,13 @@ class _Planner:
         # required: b on a's front (+1) or back; along the root's normal: b above a or below
         b_above = (side > 0) == facing[known[:, 0]] if len(known) else np.zeros(0, bool)
         known = np.where(b_above[:, None], known, known[:, ::-1]) if len(known) else known
-        orders = FlatOrders(self.design.sheet, fc, rho, normal, known)
-        self._solvers.append(orders)
+        # the passes of one limited-discrepancy search meet the same states: one solver per state
+        key = (rho.tobytes(), np.ascontiguousarray(known, np.int64).tobytes())
+        orders = self.layer_memo.get(key)
+        if orders is None:
+            orders = self.layer_memo[key] = FlatOrders(self.design.sheet, fc, rho, normal, known)
         F = self.design.sheet.num_faces
-        return _Layers(orders, np.zeros(F, np.int64), np.zeros(F, bool), np.zeros(0, np.int64))
+        return _Layers(orders, np.zeros(F, np.int64), np.zeros(F, bool), np.zeros(0, np.int64), self.layer_memo)
 
     def candidates(self, rho, held, layers: "_Layers | None" = None) -> list[Release]:
         """Held creases to try releasing: rigid releases first (at a flat state), then folded
@@ -1551,13 +1569,14 @@ def _continuous_plan(
         # 4, … — so a wrong early choice costs a few more tries instead of a whole subtree.
         budgets = RIGID_DISCREPANCIES if flat_rigid_only else (None,)
         t_pass = time.perf_counter()
+        memo: dict = {}  # the layer test's solvers and answers, shared by the budgets' searches
         for j, k in enumerate(budgets):
             left = limit - (time.perf_counter() - t_pass)
             planner = _Planner(
                 design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
                 rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k, layered=flat_rigid_only,
                 # the rigid pass is bounded by its time; backtracking is how it searches
-                **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}),
+                **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}), layer_memo=memo,
             )
             made.append(planner)
             try:
@@ -1565,9 +1584,9 @@ def _continuous_plan(
                 break
             except PlanningError:
                 if j == len(budgets) - 1 or left <= 0:
+                    _close_solvers(memo)
                     raise
-            finally:
-                planner.close()
+        _close_solvers(memo)
         info = {
             "method": "unfolding",
             "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
