@@ -17,7 +17,7 @@ import numpy as np
 from tqdm import tqdm
 
 from planner.collision import folded_state_penetration
-from planner.continuous import continuous_plan
+from planner.continuous import UNFOLD_SECONDS, continuous_plan
 from planner.design import ACTUATOR_ANGLES
 from planner.errors import SelffoldError
 from planner.execution import simulate_execution
@@ -197,8 +197,14 @@ def cmd_motion(args) -> int:
     finally:
         bar.close()
     out = Path(args.output)
-    text = write_motion_fold(motion, full_grid=_grid(args))
+    # a motion file is meant to be read back (--motion): every frame a reader would otherwise have
+    # to join across a gap (≤ 2° apart), however many numbers that takes, not an animation budget
+    text = write_motion_fold(motion, full_grid=_grid(args), budget=1 << 62)
     _write(out, text)
+    if len(text.encode()) > limits.MAX_MOTION_BYTES:
+        print(f"selffold: warning: {out} is {len(text.encode())} bytes, more than the {limits.MAX_MOTION_BYTES} "
+              "a motion file may have (SELFFOLD_MAX_MOTION_BYTES): it cannot be supplied back as it is"
+              + (" (with --compact it is smaller)" if getattr(args, "grid", None) != "compact" else ""), file=sys.stderr)
     info = motion.info
     # every written frame carries its time once (a user's string cannot spell the quoted key: JSON
     # escapes its quotes), so this is the frame count a reader of the file sees
@@ -395,7 +401,8 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("--time-limit", type=float, default=limits.SAMPLING_SECONDS, metavar="SECONDS",
                    help=f"seconds for the sampling fallback when the unfolding finds no motion "
-                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design)")
+                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design; "
+                        f"the unfolding before it searches for up to {UNFOLD_SECONDS:g} s)")
     _grid_options(s)
     s.set_defaults(func=cmd_motion)
 
@@ -425,7 +432,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "'selffold motion' writes it, or CSV of time and angles); repeatable")
     s.add_argument("--time-limit", type=float, default=limits.SAMPLING_SECONDS, metavar="SECONDS",
                    help=f"seconds for the sampling fallback when the unfolding finds no motion "
-                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design)")
+                        f"(default {limits.SAMPLING_SECONDS:g}, at most {limits.MAX_SAMPLING_SECONDS:g}; per design; "
+                        f"the unfolding before it searches for up to {UNFOLD_SECONDS:g} s)")
     s.set_defaults(func=cmd_plan)
 
     s = sub.add_parser("simulate", help="simulate a plan's phases as the actuators would run them")

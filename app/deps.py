@@ -12,6 +12,8 @@ from typing import Annotated
 
 from fastapi import Depends, HTTPException, Path, Request
 
+from planner.samples import sample_names
+
 from .jobs import JobRunner
 from .store import DesignRecord, PlanRecord, Store
 
@@ -81,7 +83,9 @@ def design_or_404(design_id: Annotated[str, Path(description="a design id from P
                   store: StoreDep) -> DesignRecord:
     rec = store.get_design(design_id)
     if rec is None:
-        raise HTTPException(404, f"design {design_id!r} not found")
+        hint = (f": {design_id!r} is a bundled sample, which plans by name but is not stored — upload it "
+                "(POST /api/designs) to give it a motion" if design_id in sample_names() else "")
+        raise HTTPException(404, f"design {design_id!r} not found{hint}")
     return rec
 
 

@@ -226,6 +226,7 @@ class Limits(BaseModel):
     max_epsilon: float = Field(description="ε must be below this (degrees)")
     max_upload_bytes: int
     max_motion_bytes: int = Field(description="largest motion file (FOLD animation or CSV)")
+    max_motion_values: int = Field(description="most fold angles a motion may hold: frames × sheet edges")
     max_name_chars: int
     max_filename_chars: int
     max_sheet_side: int = Field(description="largest sheet side of an uploaded design")

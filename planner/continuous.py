@@ -84,6 +84,8 @@ MAX_FRAME_DEG = 3.0
 LOOKAHEAD_STEP_DEG = 1.0
 #: Seconds the rigid-release pass of the unfolding search (see _continuous_plan) may take.
 FIRST_PASS_TIME_S = 30.0
+#: Seconds the unfolding searches per design before the sampling fallback (``unfold_time_limit``).
+UNFOLD_SECONDS = 120.0
 #: Discrepancy budgets of the rigid pass in turn (None: every release order).
 RIGID_DISCREPANCIES = (0, 1, 2, 4, 8, 16, None)
 #: Backtracks the rigid pass may take per budget (its time limit bounds it first).
@@ -963,6 +965,7 @@ class _Planner:
     max_closure_unions: int = 8
     # At flat states, try first the rigid releases a layer order of the state allows (planner.layers)
     layered: bool = False
+    budget_s: float | None = None  # the whole unfolding's budget, for messages
     # the layer test's solvers per state and its answers, shared by the passes of one search
     layer_memo: dict = field(default_factory=dict)
     reached: tuple | None = None  # (rho, free) of the least-energy stuck state seen
@@ -1280,7 +1283,9 @@ class _Planner:
             if len(path) > self.max_steps:
                 self.fail(rho, free, f"no flat state after {self.max_steps} steps")
             if time.perf_counter() - t_start > self.time_limit:
-                self.fail(rho, free, f"no flat state within the time limit of {self.time_limit:g} s")
+                budget = "" if self.budget_s is None else (
+                    f" of the unfolding's {self.budget_s:g} s per design (the sampling fallback's time limit is separate)")
+                self.fail(rho, free, f"no flat state within the {self.time_limit:.3g} s this search had{budget}")
             seg = None
             if self.segments and seg_wait <= 0:
                 seg = flow.segment(rho, free)
@@ -1424,7 +1429,7 @@ def continuous_plan(
     check_penetration: bool = True,
     segments: bool = True,
     time_limit: float = 30.0,
-    unfold_time_limit: float = 120.0,
+    unfold_time_limit: float = UNFOLD_SECONDS,
     release: bool = True,
     rigid: bool = True,
     fallback: bool = True,
@@ -1577,6 +1582,7 @@ def _continuous_plan(
                 rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k, layered=flat_rigid_only,
                 # the rigid pass is bounded by its time; backtracking is how it searches
                 **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}), layer_memo=memo,
+                budget_s=unfold_time_limit,
             )
             made.append(planner)
             try:

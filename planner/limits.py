@@ -49,6 +49,11 @@ MAX_UPLOAD_BYTES = 5 * 1024 * 1024
 #: a FOLD animation carries every frame's coordinates (``selffold motion`` writes about 10 MB for a
 #: thousand frames of a 16 × 16 sheet, and a motion it writes must read back).
 MAX_MOTION_BYTES = _env_int("MAX_MOTION_BYTES", 64 * 1024 * 1024)
+#: Most fold angles a motion may hold: frames (with those inserted between frames far apart) ×
+#: the sheet's edges (``SELFFOLD_MAX_MOTION_VALUES``; 25 M are 200 MB as float64). A few megabytes
+#: of CSV can name a million frames of a long crease on a large sheet; this bounds what they
+#: expand to. ``selffold motion`` writes about 0.9 M for a thousand frames of a 16 × 16 sheet.
+MAX_MOTION_VALUES = _env_int("MAX_MOTION_VALUES", 25_000_000)
 #: Longest design name (characters); file names of outputs are built from it.
 MAX_NAME_CHARS = 200
 #: Longest uploaded file name (characters).
@@ -83,6 +88,7 @@ def as_dict() -> dict:
         "max_epsilon": MAX_EPSILON,
         "max_upload_bytes": MAX_UPLOAD_BYTES,
         "max_motion_bytes": MAX_MOTION_BYTES,
+        "max_motion_values": MAX_MOTION_VALUES,
         "max_name_chars": MAX_NAME_CHARS,
         "max_filename_chars": MAX_FILENAME_CHARS,
         "max_sheet_side": MAX_WEB_SIDE,

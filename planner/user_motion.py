@@ -154,6 +154,19 @@ def _hinge_column(design: Design, name: str, where: str) -> list[int]:
         raise FormatError(e.message, f"{where}: {e.where}") from None
 
 
+def _check_motion_size(frames: int, edges: int, where: str, inserted: int = 0) -> None:
+    """Refuse a motion of more than ``planner.limits.MAX_MOTION_VALUES`` fold angles, before they
+    are allocated."""
+    cap = limits.MAX_MOTION_VALUES
+    if (frames + inserted) * edges > cap:
+        more = f" (with {inserted} frames inserted where frames are far apart)" if inserted else ""
+        raise FormatError(
+            f"the motion has {frames + inserted} frames{more} × {edges} sheet edges = {(frames + inserted) * edges} "
+            f"fold angles, more than the limit of {cap} (SELFFOLD_MAX_MOTION_VALUES): use fewer frames",
+            where,
+        )
+
+
 def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **options) -> Motion:
     """A validated :class:`Motion` from a CSV time × hinge table (format in the module doc)."""
     rows, header, header_line = [], None, 0
@@ -183,6 +196,7 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
     if not rows:
         raise FormatError("the CSV has a header but no frames", filename)
     E = design.sheet.num_edges
+    _check_motion_size(len(rows), E, filename)
     times = np.zeros(len(rows))
     angles = np.zeros((len(rows), E))
     for r, (n, cells) in enumerate(rows):
@@ -194,7 +208,9 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
             bad = next(c for c in cells if not _is_float(c))
             raise FormatError(f"cell {bad!r} is not a number", f"{filename}: line {n}") from None
         if not all(math.isfinite(v) for v in vals):
-            raise FormatError("cells must be finite numbers", f"{filename}: line {n}")
+            j = next(i for i, v in enumerate(vals) if not math.isfinite(v))
+            raise FormatError(f"cells must be finite numbers: column {header[j]!r} is {cells[j]!r}",
+                              f"{filename}: line {n}")
         times[r] = vals[0]
         for hs, v in zip(cols, vals[1:]):
             angles[r, hs] = v
@@ -224,6 +240,7 @@ def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **opti
             raise FormatError(
                 f"the motion is on a {src.nx}×{src.ny} sheet, the design on {dst.nx}×{dst.ny}", filename
             )
+        _check_motion_size(len(angles), dst.num_edges, filename)
         fine = np.zeros((len(angles), dst.num_edges))
         fine[:, src.refinement_edges(s)] = angles[:, :, None]
         angles = fine
@@ -342,16 +359,20 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
     A[0] = 0.0
     A[-1] = design.fold_angles
     # Join frames that are far apart with interpolated frames projected onto the manifold.
+    steps = np.ceil(np.abs(np.diff(A, axis=0)).max(axis=1, initial=0.0) / max_gap).astype(np.int64)
+    _check_motion_size(T, sheet.num_edges, where, inserted=int(np.maximum(steps - 1, 0).sum()))
     out_A, out_t, out_src = [A[0]], [t[0]], [0]
     for k in range(1, T):
-        n = int(math.ceil(np.abs(A[k] - A[k - 1]).max() / max_gap))
+        n = int(steps[k - 1])
         for s in range(1, n):
             a = A[k - 1] + (A[k] - A[k - 1]) * (s / n)
             free = np.flatnonzero((np.abs(a) > 0) & (np.abs(a) < 180.0))
             fixed = flow.correct(np.deg2rad(a), free)
             if fixed is None or np.degrees(np.abs(fixed - np.deg2rad(a))).max() > max_gap:
+                e = int(np.argmax(np.abs(A[k] - A[k - 1])))
                 raise PlanningError(
-                    f"frames {names[k - 1]!r} and {names[k]!r} are too far apart to join on the constraint manifold",
+                    f"frames {names[k - 1]!r} and {names[k]!r} are too far apart to join on the constraint manifold "
+                    f"({sheet.edge_label(e)} moves {abs(A[k, e] - A[k - 1, e]):g}° between them)",
                     where,
                 )
             out_A.append(np.degrees(fixed))
@@ -418,6 +439,9 @@ def read_motion(design: Design, data: bytes | str, filename: str = "motion", **o
         text = data
     if not text.strip():
         raise FormatError("the motion file is empty", filename)
+    if re.match(r'\s*\{\s*"schema"\s*:\s*"selffold\.design/', text):
+        raise FormatError("this is a design file (selffold.design/1), not a motion: a motion is a FOLD animation "
+                          "(as 'selffold motion' writes it) or a CSV of time and angles", filename)
     ext = os.path.splitext(filename)[1].lower()
     if ext in (".fold", ".json") or (ext not in (".csv", ".txt") and text.lstrip().startswith("{")):
         return motion_from_fold(design, text, filename, **options)

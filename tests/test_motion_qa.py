@@ -178,3 +178,62 @@ def test_coordinates_only_frame_that_is_really_off_is_still_refused():
     doc["file_frames"][j]["vertices_coords"] = X.tolist()
     with pytest.raises(PlanningError, match=rf"tray.fold: frame {j + 1}: frame is off the constraint manifold"):
         read_motion(d, json.dumps(doc), "tray.fold", check_penetration=False)
+
+
+# ------------------------------------------------------------------ a few MB must not ask for gigabytes
+def test_a_motion_of_too_many_values_is_refused_before_it_is_allocated(monkeypatch, tmp_path):
+    """Frames × sheet edges are bounded (planner.limits.MAX_MOTION_VALUES): a small CSV of many
+    frames, a FOLD file of many frames and two frames far apart (the frames inserted between them
+    count) are refused with the numbers, not expanded."""
+    E = WALLS.sheet.num_edges
+    fold = write_motion_fold(motion_from_csv(WALLS, LEFT_FIRST, "walls.csv"))  # 91 frames
+    monkeypatch.setattr(limits, "MAX_MOTION_VALUES", 100 * E)
+    rows = "".join(f"{k},0,0\n" for k in range(101))
+    with pytest.raises(FormatError, match=rf"101 frames × {E} sheet edges = {101 * E} fold angles, more than "
+                                          rf"the limit of {100 * E}"):
+        read_motion(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n" + rows, "many.csv")
+    ok = "".join(f"{k},{90 * k / 99!r},{90 * k / 99!r}\n" for k in range(100))  # both walls rise together
+    assert read_motion(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n" + ok, "ok.csv").num_samples == 100
+    far = "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1,90,90\n"  # 45 steps of 2° on the way: fine
+    assert read_motion(WALLS, far, "far.csv").num_samples == 46
+    monkeypatch.setattr(limits, "MAX_MOTION_VALUES", 40 * E)
+    with pytest.raises(FormatError, match=r"46 frames \(with 44 frames inserted where frames are far apart\)"):
+        read_motion(WALLS, far, "far.csv")
+    monkeypatch.setattr(limits, "MAX_MOTION_VALUES", 50 * E)
+    with pytest.raises(FormatError, match=r"frames × \d+ sheet edges = \d+ fold angles, more than the limit"):
+        read_motion(WALLS, fold, "walls.fold")
+
+
+def test_a_non_finite_cell_names_its_column():
+    with pytest.raises(FormatError, match=r"line 3: cells must be finite numbers: column '\(3,0\)-\(3,4\)' is 'nan'"):
+        read_motion(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1,90,nan\n", "m.csv")
+
+
+def test_a_design_file_given_as_a_motion_is_named_as_one(tmp_path):
+    with pytest.raises(FormatError, match=r"walls.json: this is a design file \(selffold.design/1\), not a motion"):
+        read_motion(WALLS, write_design_json(WALLS), "walls.json")
+
+
+def test_a_sample_name_as_a_design_id_says_how_to_attach_a_motion(client):
+    r = client.post("/api/designs/boat/motion", files={"file": ("m.csv", LEFT_FIRST.encode(), "text/csv")})
+    assert r.status_code == 404 and "bundled sample" in r.json()["detail"] and "POST /api/designs" in r.json()["detail"]
+    r = client.get("/api/designs/nosuchdesign")
+    assert r.status_code == 404 and "sample" not in r.json()["detail"]
+
+
+def test_selffold_motion_writes_every_frame_a_reader_needs(tmp_path, capsys):
+    """The animation budget thins frames evenly (steps past the reader's 2° gap, which it would
+    join by projection); the motion command writes the file to be read back, so it keeps them."""
+    from app.cli import main
+    from planner.formats.fold import write_motion_fold as wmf
+    from planner.samples import load_sample
+
+    out = tmp_path / "boat.fold"
+    assert main(["motion", "boat", "-o", str(out), "-q", "--full-grid"]) == 0
+    written = json.loads(out.read_text())["file_frames"]
+    m = continuous_plan(load_sample("boat"))
+    thinned = json.loads(wmf(m, full_grid=True, budget=100_000))["file_frames"]
+    assert len(thinned) < len(written)
+    angles = np.array([f["edges_foldAngle"] for f in written], float)
+    assert np.abs(np.diff(angles, axis=0)).max() <= 2.0 + 1e-9
+    assert load_motion(load_sample("boat"), out).num_samples == len(written)

@@ -41,6 +41,7 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components as sp_connected_components
 
+from .. import limits
 from ..design import Design, tile_containing
 from ..errors import DesignError, FormatError
 from ..folded_state import folded_state, vertex_closure
@@ -639,6 +640,12 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     cp = imp.frames[imp.frame]
     sheet = imp.design.sheet
     faces = cp.get("faces_vertices")
+    carrying = sum(1 for i, f in enumerate(imp.frames) if i != imp.frame and isinstance(f, dict)
+                   and any(k in f and f[k] is not cp.get(k) for k in ("vertices_coords", "edges_foldAngle", "edges_foldAngles")))
+    if carrying * sheet.num_edges > limits.MAX_MOTION_VALUES:
+        raise FormatError(
+            f"the motion has {carrying} frames × {sheet.num_edges} sheet edges = {carrying * sheet.num_edges} fold angles, "
+            f"more than the limit of {limits.MAX_MOTION_VALUES} (SELFFOLD_MAX_MOTION_VALUES): use fewer frames", filename)
     out = []
     for i, f in enumerate(imp.frames):
         if i == imp.frame:
