@@ -1607,7 +1607,7 @@ def _continuous_plan(
     # simple folds every flat state reached by undoing last folds has its own last fold as a
     # rigid release, so the rigid pass is the search that finds them when an earlier release
     # order strays (docs/design.md §3.2 (c)). A design that starts flat (every crease at ±180°)
-    # tries the rigid pass first, any other the full pass first (so every such design keeps the
+    # or one fold from flat tries the rigid pass first, any other the full pass first (so every such design keeps the
     # motion it had); the second runs only when the first finds nothing or its motion crosses
     # tiles, and the error reported is the full search's.
     a0 = np.abs(rho0[creases])
