@@ -24,7 +24,7 @@ from planner.execution import simulate_execution
 from planner.folded_state import CLOSURE_TOL, folded_state, validate_closure
 from planner.formats import load_design
 from planner.formats.design_json import write_design_json
-from planner.formats.fold import write_fold, write_motion_fold
+from planner.formats.fold import animation_frames, write_fold, write_motion_fold
 from planner.formats.oripa import write_cp
 from planner.formats.plan import read_plan
 from planner.formats.svg import write_svg
@@ -199,16 +199,14 @@ def cmd_motion(args) -> int:
     out = Path(args.output)
     # a motion file is meant to be read back (--motion): every frame a reader would otherwise have
     # to join across a gap (≤ 2° apart), however many numbers that takes, not an animation budget
-    text = write_motion_fold(motion, full_grid=_grid(args), budget=1 << 62)
+    text = write_motion_fold(motion, full_grid=_grid(args), budget=None)
     _write(out, text)
     if len(text.encode()) > limits.MAX_MOTION_BYTES:
         print(f"selffold: warning: {out} is {len(text.encode())} bytes, more than the {limits.MAX_MOTION_BYTES} "
               "a motion file may have (SELFFOLD_MAX_MOTION_BYTES): it cannot be supplied back as it is"
               + (" (with --compact it is smaller)" if getattr(args, "grid", None) != "compact" else ""), file=sys.stderr)
     info = motion.info
-    # every written frame carries its time once (a user's string cannot spell the quoted key: JSON
-    # escapes its quotes), so this is the frame count a reader of the file sees
-    frames = text.count('"selffold:time"')
+    frames = len(animation_frames(motion.fold_angles, 1, budget=None))  # the frames written
     print(f"{out}: {frames} frames ({motion.num_samples} samples) by {motion.method}, "
           f"max closure {motion.closure.max():.1e}"
           + (f", {info['steps']} steps" if "steps" in info else "")

@@ -63,7 +63,7 @@ from .errors import PlanningError
 from .collision import LayerOrder, bodies_state, describe_penetration, motion_penetration, penetrating_pairs, tile_label
 from .families import simple_fold_design  # noqa: F401  (re-exported: test material used to live here)
 from .folded_state import folded_state
-from .layers import FlatOrders, slots_of
+from .layers import FlatOrders, facing_up, plane_up, right_above, slots_of
 from .kinematics import closure_product, closure_residual, facet_walk, flat_to_world, rotations, tile_transforms
 from .motion import Motion
 from .rrt import sampling_plan
@@ -1008,16 +1008,19 @@ class _Planner:
             return None, bad
         return (states, f, o), "ok"
 
-    def _crossing(self, fc):
+    def _crossing(self, fc, state=None):
+        """The first crossing pair at ``fc`` as a reason, or None; with ``state``
+        (:func:`planner.collision.bodies_state`) only its pairs are tested."""
         sheet = self.design.sheet
-        hit = penetrating_pairs(sheet, fc, facets=_walk(self.design).label)
+        hit = penetrating_pairs(sheet, fc, facets=_walk(self.design).label) if state is None else (
+            state.pairs[state.crossing()])
         if len(hit):
             a, b = (int(x) for x in hit[0])
             return f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
         return None
 
-    def _layers(self, order, fc):
-        bad = order.update(fc)
+    def _layers(self, order, fc, state=None, body=None):
+        bad = order.update(fc, state=state, body=body)
         if bad is not None:
             sheet = self.design.sheet
             return f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
@@ -1050,16 +1053,14 @@ class _Planner:
             fc = _faces(self.design, states[i])
             st = bodies_state(sheet, fc, body)
             if i in (k - 1, n - 2):
-                hit = st.pairs[st.crossing()]
-                if len(hit):
-                    a, b = (int(x) for x in hit[0])
-                    return None, f"{tile_label(sheet, a)} would cross {tile_label(sheet, b)}"
-            bad = o.update(fc, state=st, body=body)
+                bad = self._crossing(fc, st)
+                if bad is not None:
+                    return None, bad
+            bad = self._layers(o, fc, st, body)
             if bad is not None:
-                return None, f"layer {tile_label(sheet, bad[0])} would pass through {tile_label(sheet, bad[1])}"
+                return None, bad
         f = np.union1d(free, cand.creases)
         return (list(states), f, o), "ok"
-
 
     def _flat(self, rho) -> bool:
         a = np.abs(rho[self.flow.creases])
@@ -1090,10 +1091,8 @@ class _Planner:
         root = self.design.root_tile
         out, seen = [], set()
         fc = _faces(self.design, rho)
-        normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
-        normal /= np.linalg.norm(normal)
-        nrm = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0])
-        facing = nrm @ normal > 0  # the tile's front faces along the root's normal
+        normal = plane_up(fc, root)
+        facing = facing_up(fc, normal)
         for g in folded_line_groups(self.design, rho, held):
             ncomp, comp = _pieces(self.design, g)
             cl, cr = comp[ef[g, 0]], comp[ef[g, 1]]
@@ -1152,12 +1151,10 @@ class _Planner:
                     delta = np.zeros_like(rho)
                     delta[bound] = -np.sign(rho[bound]) * _PI
                     moving = np.flatnonzero(np.isin(comp, s))
-                    # which way the moving tiles leave the plane: a crease folded flat lies its
-                    # right tile on its left tile's front when valley (planner.layers)
-                    e = int(bound[0])
-                    f0, f1 = int(ef[e, 0]), int(ef[e, 1])
-                    right_above = (rho[e] > 0) == bool(facing[f0])
-                    up = right_above if comp[f1] in s else not right_above
+                    # which way the moving tiles leave the plane: away from the tile they lie on
+                    e = bound[:1]
+                    upper_right = bool(right_above(rho, e, facing[ef[e, 0]])[0])
+                    up = upper_right if comp[ef[e[0], 1]] in s else not upper_right
                     out.append(Release(
                         bound, delta, moving, supporting=supporting, largest=bool(inb.all()), up=bool(up),
                     ))
@@ -1179,10 +1176,8 @@ class _Planner:
         """A fresh layer test at the flat state ``rho``, keeping the sides the motion so far has
         fixed (``order``'s pairs that became coplanar with a known side)."""
         fc = _faces(self.design, rho)
-        root = self.design.root_tile
-        normal = np.cross(fc[root, 1] - fc[root, 0], fc[root, 2] - fc[root, 0])
-        normal /= np.linalg.norm(normal)
-        facing = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0]) @ normal > 0
+        normal = plane_up(fc, self.design.root_tile)
+        facing = facing_up(fc, normal)
         known = order.pairs[order.required != 0]
         side = order.required[order.required != 0]
         # required: b on a's front (+1) or back; along the root's normal: b above a or below
@@ -1575,24 +1570,25 @@ def _continuous_plan(
         budgets = RIGID_DISCREPANCIES if flat_rigid_only else (None,)
         t_pass = time.perf_counter()
         memo: dict = {}  # the layer test's solvers and answers, shared by the budgets' searches
-        for j, k in enumerate(budgets):
-            left = limit - (time.perf_counter() - t_pass)
-            planner = _Planner(
-                design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
-                rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k, layered=flat_rigid_only,
-                # the rigid pass is bounded by its time; backtracking is how it searches
-                **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}), layer_memo=memo,
-                budget_s=unfold_time_limit,
-            )
-            made.append(planner)
-            try:
-                path = planner.run(rho0)
-                break
-            except PlanningError:
-                if j == len(budgets) - 1 or left <= 0:
-                    _close_solvers(memo)
-                    raise
-        _close_solvers(memo)
+        try:
+            for j, k in enumerate(budgets):
+                left = limit - (time.perf_counter() - t_pass)
+                planner = _Planner(
+                    design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
+                    rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k,
+                    layered=flat_rigid_only, layer_memo=memo, budget_s=unfold_time_limit,
+                    # the rigid pass is bounded by its time; backtracking is how it searches
+                    **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}),
+                )
+                made.append(planner)
+                try:
+                    path = planner.run(rho0)
+                    break
+                except PlanningError:
+                    if j == len(budgets) - 1 or left <= 0:
+                        raise
+        finally:
+            _close_solvers(memo)
         info = {
             "method": "unfolding",
             "strategy": "projected-gradient unfolding (Tachi), ±180° hold, rigid and flow releases by folded line with look-ahead",
@@ -1607,9 +1603,9 @@ def _continuous_plan(
     # simple folds every flat state reached by undoing last folds has its own last fold as a
     # rigid release, so the rigid pass is the search that finds them when an earlier release
     # order strays (docs/design.md §3.2 (c)). A design that starts flat (every crease at ±180°)
-    # or one fold from flat tries the rigid pass first, any other the full pass first (so every such design keeps the
-    # motion it had); the second runs only when the first finds nothing or its motion crosses
-    # tiles, and the error reported is the full search's.
+    # or one fold from flat tries the rigid pass first, any other the full pass first (so every
+    # such design keeps the motion it had); the second runs only when the first finds nothing or
+    # its motion crosses tiles, and the error reported is the full search's.
     a0 = np.abs(rho0[creases])
     bent = creases[a0 < _PI - FLAT_TOL]
     # flat, or one fold away from flat: every crease short of ±180° on one folded line

@@ -37,6 +37,26 @@ ROUND = 1e6
 MAX_TRIPLES = 2_000_000
 
 
+def plane_up(faces_coords: np.ndarray, tile: int) -> np.ndarray:
+    """The unit normal of ``tile`` (corners in ``faces_coords`` order): the "up" a layer order of
+    a flat state is measured along."""
+    c = faces_coords[tile]
+    n = np.cross(c[1] - c[0], c[2] - c[0])
+    return n / np.linalg.norm(n)
+
+
+def facing_up(faces_coords: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """(F,) whether each tile's front (corner order) faces along ``up``."""
+    return np.cross(faces_coords[:, 1] - faces_coords[:, 0], faces_coords[:, 2] - faces_coords[:, 0]) @ up > 0
+
+
+def right_above(fold_angles_rad: np.ndarray, edges: np.ndarray, left_facing_up: np.ndarray) -> np.ndarray:
+    """(n,) for creases ``edges`` folded flat: whether the right tile lies above the left one along
+    "up" — a valley (> 0) lays the right tile on the left tile's front. ``left_facing_up`` (n,) says
+    whether each left tile's front faces up (:func:`facing_up`)."""
+    return (fold_angles_rad[edges] > 0) == np.asarray(left_facing_up, bool)
+
+
 def slots_of(faces_coords: np.ndarray) -> np.ndarray:
     """(F,) slot labels of a flat state: tiles whose images coincide share a label."""
     key = np.round(faces_coords.mean(axis=1) * ROUND).astype(np.int64)
@@ -102,17 +122,16 @@ class _Encoding:
     def clauses(self) -> list[np.ndarray]:
         sheet, fc, rho, lit, slot = self.sheet, self.fc, self.rho, self.lit, self.slot
         out: list[np.ndarray] = []
-        nrm = np.cross(fc[:, 1] - fc[:, 0], fc[:, 2] - fc[:, 0])
-        facing = nrm @ self.up > 0  # the tile's front faces up
+        facing = facing_up(fc, self.up)
         hinge = np.flatnonzero(sheet.edges_is_hinge)
         ef = sheet.edges_faces[hinge]
         folded = np.abs(rho[hinge]) > np.pi / 2
         # a crease folded flat: its right tile on its left tile's front when valley (> 0)
         e = hinge[folded]
         f0, f1 = ef[folded, 0], ef[folded, 1]
-        right_above = (rho[e] > 0) == facing[f0]
-        lows = np.where(right_above, f0, f1)
-        highs = np.where(right_above, f1, f0)
+        upper_right = right_above(rho, e, facing[f0])
+        lows = np.where(upper_right, f0, f1)
+        highs = np.where(upper_right, f1, f0)
         out.append(lit(lows, highs)[:, None])
         seg = _edge_segments(sheet, fc, hinge)
         order = np.argsort(seg, kind="stable")

@@ -46,9 +46,11 @@ frame (file frame index, or CSV line) and the vertex, hinge or tiles:
 
 The same :func:`validate_motion` checks a motion file (:func:`read_motion`, :func:`load_motion`:
 the command line and the web app) and a :class:`Motion` handed to
-:func:`planner.pipeline.plan` (docs/design.md §3.2, §5). A motion file is bounded like a design
-file's bound, raised for the frames a FOLD animation carries (``planner.limits.MAX_MOTION_BYTES``). :func:`motion_bytes` / :func:`motion_arrays` store an
-accepted motion's samples compactly (the web app keeps them with the design).
+:func:`planner.pipeline.plan` (docs/design.md §3.2, §5). A motion file is bounded in bytes
+(``planner.limits.MAX_MOTION_BYTES``, above a design file's: a FOLD animation carries every
+frame's coordinates) and in fold angles (``MAX_MOTION_VALUES``,
+:func:`planner.formats.fold.check_motion_size`). :func:`motion_bytes` / :func:`motion_arrays`
+store an accepted motion's samples compactly (the web app keeps them with the design).
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ from .collision import motion_penetration, tile_label
 from .continuous import CORRECTOR_TOL, MAX_FRAME_DEG, _Flow, closure_error, sheet_linkage
 from .design import Design, unit_hinges
 from .errors import DesignError, FormatError, PlanningError
-from .formats.fold import read_fold_frames
+from .formats.fold import check_motion_size, read_fold_frames
 from .motion import Motion
 
 
@@ -154,19 +156,6 @@ def _hinge_column(design: Design, name: str, where: str) -> list[int]:
         raise FormatError(e.message, f"{where}: {e.where}") from None
 
 
-def _check_motion_size(frames: int, edges: int, where: str, inserted: int = 0) -> None:
-    """Refuse a motion of more than ``planner.limits.MAX_MOTION_VALUES`` fold angles, before they
-    are allocated."""
-    cap = limits.MAX_MOTION_VALUES
-    if (frames + inserted) * edges > cap:
-        more = f" (with {inserted} frames inserted where frames are far apart)" if inserted else ""
-        raise FormatError(
-            f"the motion has {frames + inserted} frames{more} × {edges} sheet edges = {(frames + inserted) * edges} "
-            f"fold angles, more than the limit of {cap} (SELFFOLD_MAX_MOTION_VALUES): use fewer frames",
-            where,
-        )
-
-
 def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **options) -> Motion:
     """A validated :class:`Motion` from a CSV time × hinge table (format in the module doc)."""
     rows, header, header_line = [], None, 0
@@ -196,7 +185,7 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
     if not rows:
         raise FormatError("the CSV has a header but no frames", filename)
     E = design.sheet.num_edges
-    _check_motion_size(len(rows), E, filename)
+    check_motion_size(len(rows), E, filename)
     times = np.zeros(len(rows))
     angles = np.zeros((len(rows), E))
     for r, (n, cells) in enumerate(rows):
@@ -240,7 +229,7 @@ def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **opti
             raise FormatError(
                 f"the motion is on a {src.nx}×{src.ny} sheet, the design on {dst.nx}×{dst.ny}", filename
             )
-        _check_motion_size(len(angles), dst.num_edges, filename)
+        check_motion_size(len(angles), dst.num_edges, filename)
         fine = np.zeros((len(angles), dst.num_edges))
         fine[:, src.refinement_edges(s)] = angles[:, :, None]
         angles = fine
@@ -360,7 +349,7 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
     A[-1] = design.fold_angles
     # Join frames that are far apart with interpolated frames projected onto the manifold.
     steps = np.ceil(np.abs(np.diff(A, axis=0)).max(axis=1, initial=0.0) / max_gap).astype(np.int64)
-    _check_motion_size(T, sheet.num_edges, where, inserted=int(np.maximum(steps - 1, 0).sum()))
+    check_motion_size(T, sheet.num_edges, where, inserted=int(np.maximum(steps - 1, 0).sum()))
     out_A, out_t, out_src = [A[0]], [t[0]], [0]
     for k in range(1, T):
         n = int(steps[k - 1])

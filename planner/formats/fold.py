@@ -626,6 +626,19 @@ def _in_polygon(pts: np.ndarray, poly: np.ndarray, eps: float = 1e-9) -> np.ndar
     return inside | on_edge
 
 
+def check_motion_size(frames: int, edges: int, where: str, inserted: int = 0) -> None:
+    """Refuse a motion of more than ``planner.limits.MAX_MOTION_VALUES`` fold angles, before they
+    are allocated."""
+    cap = limits.MAX_MOTION_VALUES
+    if (frames + inserted) * edges > cap:
+        more = f" (with {inserted} frames inserted where frames are far apart)" if inserted else ""
+        raise FormatError(
+            f"the motion has {frames + inserted} frames{more} × {edges} sheet edges = {(frames + inserted) * edges} "
+            f"fold angles, more than the limit of {cap} (SELFFOLD_MAX_MOTION_VALUES): use fewer frames",
+            where,
+        )
+
+
 def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     """The imported design plus every other frame as fold angles (and 3-D coordinates) on its sheet.
 
@@ -642,10 +655,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     faces = cp.get("faces_vertices")
     carrying = sum(1 for i, f in enumerate(imp.frames) if i != imp.frame and isinstance(f, dict)
                    and any(k in f and f[k] is not cp.get(k) for k in ("vertices_coords", "edges_foldAngle", "edges_foldAngles")))
-    if carrying * sheet.num_edges > limits.MAX_MOTION_VALUES:
-        raise FormatError(
-            f"the motion has {carrying} frames × {sheet.num_edges} sheet edges = {carrying * sheet.num_edges} fold angles, "
-            f"more than the limit of {limits.MAX_MOTION_VALUES} (SELFFOLD_MAX_MOTION_VALUES): use fewer frames", filename)
+    check_motion_size(carrying, sheet.num_edges, filename)
     out = []
     for i, f in enumerate(imp.frames):
         if i == imp.frame:
@@ -1031,14 +1041,15 @@ def write_fold(design: Design, state=None, full_grid: bool | None = None) -> str
 
 
 def animation_frames(fold_angles: np.ndarray, numbers_per_frame: int, keys: list | None = None,
-                     step: float = FRAME_STEP_DEG, budget: int = FRAME_BUDGET) -> np.ndarray:
+                     step: float = FRAME_STEP_DEG, budget: int | None = FRAME_BUDGET) -> np.ndarray:
     """Indices of the samples an animation keeps (docs/design.md §4).
 
     The first and last samples, every sample where a value of ``keys`` (per-sample lists, e.g.
     the phase) changes and the one before it, and otherwise a sample whenever some hinge has
     moved ``step`` degrees since the last kept one (the sample before that point is kept, so
     kept frames are at most ``step`` apart where the samples are). When that exceeds ``budget``
-    numbers, frames are taken evenly instead (first, last and key changes kept).
+    numbers, frames are taken evenly instead (first, last and key changes kept); ``budget=None``
+    keeps them all.
     """
     A = np.asarray(fold_angles, float)
     T = len(A)
@@ -1063,7 +1074,7 @@ def animation_frames(fold_angles: np.ndarray, numbers_per_frame: int, keys: list
             keep.append(k)
             last = A[k]
     keep = np.array(sorted(set(keep)), np.int64)
-    cap = max(2, budget // max(1, numbers_per_frame))
+    cap = len(keep) if budget is None else max(2, budget // max(1, numbers_per_frame))
     if len(keep) > cap:
         fixed = np.flatnonzero(must)
         even = np.unique(np.round(np.linspace(0, T - 1, max(2, cap - len(fixed)))).astype(np.int64))
@@ -1092,7 +1103,7 @@ def _frame_vertices(design: Design, A: np.ndarray, keep: np.ndarray, vertices: n
 
 
 def write_motion_fold(motion, frame_keys: dict | None = None, full_grid: bool | None = None,
-                      step: float = FRAME_STEP_DEG, budget: int = FRAME_BUDGET) -> str:
+                      step: float = FRAME_STEP_DEG, budget: int | None = FRAME_BUDGET) -> str:
     """FOLD animation of a :class:`~planner.motion.Motion`: the crease pattern, then one
     ``foldedForm`` frame per kept sample (``selffold:time`` holds its time in [0, 1]).
 
