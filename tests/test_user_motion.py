@@ -131,6 +131,29 @@ def test_fold_file_frames_with_angles_and_with_coordinates():
     assert np.abs(got2.fold_angles - got.fold_angles).max() < 1e-4
 
 
+def test_fold_frame_whose_angles_and_coordinates_disagree_is_refused():
+    """A frame carrying both edges_foldAngle and 3-D vertices_coords must describe one shape: the
+    coordinates of another frame (here the last) under a middle frame's angles are refused with the
+    frame (file_frames[k] is FOLD frame k + 1) and a hinge; coordinates rounded to three decimals
+    still agree."""
+    import json
+
+    from planner.formats.fold import write_motion_fold
+
+    d = simple_fold_design("stack", 4, 4, [("x", 2, 180), ("y", 2, -180), ("x", 1, 90)])
+    doc = json.loads(write_motion_fold(continuous_plan(d, check_penetration=False)))
+    folded = [i for i, f in enumerate(doc["file_frames"]) if "foldedForm" in f.get("frame_classes", [])]
+    mid = folded[len(folded) // 2]
+    rounded = json.loads(json.dumps(doc))
+    for f in rounded["file_frames"]:
+        if "vertices_coords" in f and "foldedForm" in f.get("frame_classes", []):
+            f["vertices_coords"] = [[round(c, 3) for c in p] for p in f["vertices_coords"]]
+    assert motion_from_fold(d, json.dumps(rounded), "stack.fold").closure.max() <= 1e-9
+    doc["file_frames"][mid]["vertices_coords"] = doc["file_frames"][folded[-1]]["vertices_coords"]
+    with pytest.raises(FormatError, match=rf"stack.fold: frame {mid + 1}.*disagree: hinge \(\d+,\d+\)-\(\d+,\d+\) is at"):
+        motion_from_fold(d, json.dumps(doc), "stack.fold")
+
+
 def test_validate_motion_refuses_wrong_shapes():
     d = simple_fold_design("half", 4, 4, [("x", 2, 90)])
     with pytest.raises(FormatError):

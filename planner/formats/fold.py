@@ -678,6 +678,8 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             a, _ = _edge_angles(f, imp.num_file_edges, fw, bounded=False)  # ±180° checked per hinge later
             angles = _on_sheet(sheet, imp, a)
             source = "file"
+            if coords is not None and np.asarray(f["vertices_coords"], dtype=object).shape[-1:] == (3,):
+                _check_coords_agree(sheet, angles, coords, fw)
         elif coords is not None:
             signs = None
             if isinstance(f.get("edges_assignment"), list):  # own or inherited: the direction at ±180°
@@ -691,6 +693,33 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             FoldFrame(i, tuple(f.get("frame_classes") or ()), angles, coords, float(t) if _is_num(t) else None, source)
         )
     return FoldFrames(imp.design, out)
+
+
+#: A frame that carries both fold angles and 3-D coordinates is refused when they disagree by more
+#: than this (degrees) on some hinge: coordinates rounded to 1e-3 of a cell move an angle ~0.1°.
+COORDS_AGREE_DEG = 0.5
+
+
+def _check_coords_agree(sheet: Sheet, angles: np.ndarray, coords: np.ndarray, where: str) -> None:
+    """Refuse a frame whose ``edges_foldAngle`` and 3-D ``vertices_coords`` describe different
+    shapes (the angles are what the motion uses; silently dropping a disagreeing shape would lose
+    what the author meant). At ±180° the coordinates take the angles' sign; hinges whose corners
+    the coordinates do not place, and hinges beyond ±180° (refused later, by name), are not
+    compared. A frame whose angles do not close describes no shape to compare with: the motion's
+    validation refuses it at its worst vertex."""
+    a = np.asarray(angles, float)
+    if not np.isfinite(a).all() or vertex_closure(sheet, np.deg2rad(np.clip(a, -180.0, 180.0))).max(initial=0.0) > 1e-3:
+        return
+    measured = edges_fold_angle_from_coords(sheet, coords, np.sign(angles))
+    diff = np.abs((a - measured + 180.0) % 360.0 - 180.0)
+    diff[~np.isfinite(diff) | (np.abs(a) > 180.0)] = 0.0
+    e = int(np.argmax(diff)) if len(diff) else 0
+    if len(diff) and diff[e] > COORDS_AGREE_DEG:
+        raise FormatError(
+            f"edges_foldAngle and vertices_coords disagree: {sheet.edge_label(e)} is at {angles[e]:g}° by its "
+            f"angle but {measured[e]:.3g}° by the coordinates (give one of them, or both for one shape)",
+            where,
+        )
 
 
 def read_motion_fold(text: str, filename: str = "<fold>"):
