@@ -399,6 +399,10 @@ def test_frames_with_only_coordinates_and_foreign_meshes():
     doc["file_frames"][0]["edges_vertices"] = doc["edges_vertices"][:-1]
     with pytest.raises(FormatError, match="frame 1: this frame's edges_vertices differ"):
         read_fold_frames(json.dumps(doc), "f.fold")
+    # a hand-written frame with angles only and no inheritance says how to inherit
+    doc["file_frames"] = [{"edges_foldAngle": doc["edges_foldAngle"]}]
+    with pytest.raises(FormatError, match='frame 1: this frame has no edges_vertices.*"frame_inherit": true'):
+        read_fold_frames(json.dumps(doc), "f.fold")
 
 
 def test_motion_given_by_coordinates_only():

@@ -661,6 +661,9 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
         if i == imp.frame:
             continue
         fw = f"{filename}: frame {i}"
+        if "edges_vertices" not in f:
+            raise FormatError('this frame has no edges_vertices and does not inherit the crease pattern\'s '
+                              '(give it "frame_inherit": true and "frame_parent": 0)', fw)
         if f.get("edges_vertices") != cp.get("edges_vertices"):
             raise FormatError("this frame's edges_vertices differ from the crease pattern's", fw)
         angles = coords = source = None
