@@ -78,6 +78,11 @@ from .motion import Motion
 #: 1e-3° (three decimals, 1.7e-5 rad) leave a vertex of up to 8 hinges off by about 1e-4 at most;
 #: a 5° error is off by about 1e-1. Polishing then moves no angle by more than 1e-3°.
 USER_CLOSURE_TOL = 1e-4
+#: Tiles of a user motion count as touching, not crossing, within this distance (sheet units): angles
+#: written with three decimals tilt layers folded together by different hinges ~1e-5 against each other
+#: (a stacked hull wall reads as two layers crossing at TOL = 1e-7); a crossing that shallow is far
+#: below any sheet's thickness. Computed motions keep planner.collision.TOL.
+USER_CONTACT_TOL = 1e-5
 #: How close (degrees) the first frame must be to flat and the last to the design.
 END_TOL = 0.01
 #: Largest per-hinge change (degrees) between consecutive frames before frames are inserted.
@@ -397,7 +402,7 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
             "max_closure": float(closure.max(initial=0.0)), "max_step_deg": float(step.max(initial=0.0))}
     motion = Motion(design, t2, A2, closure, info)
     if check_penetration:
-        pen = motion_penetration(motion)
+        pen = motion_penetration(motion, tol=USER_CONTACT_TOL)
         if pen is not None:
             a, b = pen.pair
             raise PlanningError(

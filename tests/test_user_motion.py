@@ -45,7 +45,7 @@ def test_csv_long_crease_names_and_spaced_names():
 
 
 ROUNDED = [(n, 4) for n in ("airplane", "bench", "boat", "cup", "elephant", "table", "tray", "tray8")] + [
-    ("boat", 5), ("cup", 3), ("table", 3), ("airplane", 3)]
+    ("boat", 5), ("boat", 3), ("cup", 3), ("table", 3), ("airplane", 3)]
 
 
 @pytest.mark.parametrize("name,decimals", ROUNDED, ids=[f"{n}-{k}" for n, k in ROUNDED])
@@ -56,7 +56,7 @@ def test_a_planned_motion_written_with_few_decimals_reads_back(name, decimals):
     planned one to within the rounding."""
     from planner.samples import load_sample
 
-    d = load_sample(name)  # the boat's 5-decimal copy was refused before
+    d = load_sample(name)  # the boat's 5- and 3-decimal copies were refused before
     m = continuous_plan(d)
     got = motion_from_csv(d, _csv(d, m, decimals=decimals), "rounded.csv")
     assert got.closure.max() <= 1e-9 and got.num_samples == m.num_samples
