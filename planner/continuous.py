@@ -83,11 +83,15 @@ MAX_FRAME_DEG = 3.0
 #: the boat takes a release order whose motion passes tiles through each other.
 LOOKAHEAD_STEP_DEG = 1.0
 #: Seconds the rigid-release pass of the unfolding search (see _continuous_plan) may take.
-FIRST_PASS_TIME_S = 30.0
+FIRST_PASS_TIME_S = 45.0
 #: Seconds the unfolding searches per design before the sampling fallback (``unfold_time_limit``).
 UNFOLD_SECONDS = 120.0
-#: Discrepancy budgets of the rigid pass in turn (None: every release order).
-RIGID_DISCREPANCIES = (0, 1, 2, 4, 8, 16, None)
+#: Budgets of the rigid pass in turn, ``(discrepancy, deviations)``: the candidate ranks a path
+#: may take in total, and how many of its choices may be other than the first (None: no bound).
+#: ``(None, 1)`` is every path that deviates once, at any rank, and takes first choices
+#: elsewhere: on a deep stack whose last fold's line carries older creases, the last fold can
+#: rank low among the releases the layer test allows there, and the path below it is all firsts.
+RIGID_BUDGETS = ((0, None), (1, None), (2, None), (None, 1), (4, None), (8, None), (16, None), (None, None))
 #: Backtracks the rigid pass may take per budget (its time limit bounds it first).
 RIGID_MAX_BACKTRACKS = 100_000
 #: When every crease is within this of 0 (radians) the state is snapped to exactly flat (the
@@ -798,18 +802,25 @@ def _edge_point(sheet: Sheet, fc: np.ndarray, e: int) -> np.ndarray:
 #: Distinct unions of closures enumerated at most, per folded line and turning direction, when
 #: there are too many closures to try every union (then the widest are kept, see _widest_unions).
 MAX_UNION_SEARCH = 1 << 14
-#: Unions kept from that enumeration, besides each closure and the union of all.
+#: Unions kept from that enumeration, besides each closure and the union of all: without the
+#: layer test (each is tried by turning it), and with it (the test sorts out the few some layer
+#: order allows; the last fold of a deep stack whose line carries many older creases can rank
+#: past a thousand by cut count).
 MAX_WIDE_UNIONS = 32
+MAX_LAYERED_UNIONS = 4096
 
 
-def _widest_unions(closures, ncomp: int, cl: np.ndarray, cr: np.ndarray) -> list[np.ndarray]:
+def _widest_unions(closures, ncomp: int, cl: np.ndarray, cr: np.ndarray, keep: int = MAX_WIDE_UNIONS) -> list[np.ndarray]:
     """Unions of ``closures`` (sets of components) to try as rigid releases when there are too
-    many to try them all: each closure, the union of all, and the unions whose boundary cuts the
-    most creases of the line (``cl``, ``cr``: the components left and right of each cut crease).
+    many to try them all: each closure, the union of all, and the ``keep`` unions whose boundary
+    cuts the most creases of the line (``cl``, ``cr``: the components left and right of each cut
+    crease).
 
-    The last fold of a stack creases every layer that crossed its line, so its moving set is the
-    closed set cutting the most creases on that line; the others on the line are images of older
-    folds that happen to lie on it (docs/design.md §3.2 (c)). The distinct unions are enumerated
+    The last fold of a stack creases every layer that crossed its line, so its moving set tends to
+    cut many creases on that line; but the others on the line are images of older folds that
+    happen to lie on it, and unions cutting those as well rank higher (on a 12-fold 10 × 10 stack
+    with 55 older creases on its last fold's line, that fold is 1,747th of 3,935 unions;
+    docs/design.md §3.2 (c)). The distinct unions are enumerated
     by doubling (with duplicates merged, far fewer than 2ⁿ when closures overlap) up to
     :data:`MAX_UNION_SEARCH`; past that only each closure and the union of all are returned.
     """
@@ -825,7 +836,7 @@ def _widest_unions(closures, ncomp: int, cl: np.ndarray, cr: np.ndarray) -> list
             break
     rows = rows[rows.any(axis=1)]
     cuts = (rows[:, cl] != rows[:, cr]).sum(axis=1)
-    wide = rows[np.lexsort((-rows.sum(axis=1), -cuts))[:MAX_WIDE_UNIONS]]
+    wide = rows[np.lexsort((-rows.sum(axis=1), -cuts))[:keep]]
     out = {r.tobytes(): np.flatnonzero(r) for r in [*vec, every, *wide]}
     return list(out.values())
 
@@ -913,6 +924,12 @@ class _LayerFirst:
         c = replace(c, turn=lits)
         (self.allowed if lay.allows(lits) else self.refused).append(c)
 
+    def allowed_at(self, i: int) -> bool:
+        """Whether the ``i``-th release in this order is one the layer test allows."""
+        while i >= len(self.allowed) and self._pos < len(self._todo):
+            self._classify_next()
+        return i < len(self.allowed)
+
     def __getitem__(self, i: int):
         if not 0 <= i < len(self._todo):
             raise IndexError(i)
@@ -959,6 +976,7 @@ class _Planner:
     # Limited discrepancy: a path may take candidates of total rank (0 = the first) at most this
     # many; None searches every order (depth first, as far as the budgets go).
     discrepancy: int | None = None
+    deviations: int | None = None  # and at most this many choices other than the first
     releases: list = field(default_factory=list)
     backtracks: int = 0
     rigid_releases: int = 0
@@ -1138,7 +1156,8 @@ class _Planner:
                     unions.discard(frozenset())
                     sets.extend(np.array(sorted(u)) for u in unions)
                 else:
-                    sets.extend(_widest_unions(closures, ncomp, cl, cr))
+                    keep = MAX_LAYERED_UNIONS if layers is not None and layers.orders.feasible else MAX_WIDE_UNIONS
+                    sets.extend(_widest_unions(closures, ncomp, cl, cr, keep))
                 for s in sets:
                     inb = np.isin(cl, s) != np.isin(cr, s)
                     bound = g[inb]
@@ -1330,10 +1349,18 @@ class _Planner:
                 dec = stack[-1]
                 done = False
                 spent = sum(d.next - 1 for d in stack[:-1]) if self.discrepancy is not None else 0
+                strayed = sum(d.next > 1 for d in stack[:-1]) if self.deviations is not None else 0
                 capped = False
                 while dec.next < len(dec.candidates):
-                    if self.discrepancy is not None and spent + dec.next > self.discrepancy:
+                    if (self.discrepancy is not None and spent + dec.next > self.discrepancy) or (
+                        self.deviations is not None and dec.next > 0 and strayed + 1 > self.deviations
+                    ):
                         capped = True  # the rest is for a larger budget: not a dead end
+                        break
+                    if (self.deviations is not None and isinstance(dec.candidates, _LayerFirst)
+                            and not dec.candidates.allowed_at(dec.next)):
+                        # a bounded-deviation path takes only releases some layer order allows
+                        capped = True
                         break
                     cand = dec.candidates[dec.next]
                     dec.next += 1
@@ -1566,16 +1593,17 @@ def _continuous_plan(
     def unfold(flat_rigid_only: bool, limit: float) -> Motion:
         # The rigid pass searches release orders by limited discrepancy — first the path of every
         # first choice, then paths that deviate from the candidate order by ranks totalling 1, 2,
-        # 4, … — so a wrong early choice costs a few more tries instead of a whole subtree.
-        budgets = RIGID_DISCREPANCIES if flat_rigid_only else (None,)
+        # then every path that deviates once (to any release the layer test allows), then ranks
+        # totalling 4, 8, … — so a wrong early choice costs a few more tries instead of a whole subtree.
+        budgets = RIGID_BUDGETS if flat_rigid_only else ((None, None),)
         t_pass = time.perf_counter()
         memo: dict = {}  # the layer test's solvers and answers, shared by the budgets' searches
         try:
-            for j, k in enumerate(budgets):
+            for j, (k, dev) in enumerate(budgets):
                 left = limit - (time.perf_counter() - t_pass)
                 planner = _Planner(
                     design, flow, lookahead_steps, max_steps, report, segments=segments, time_limit=max(left, 0.0),
-                    rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k,
+                    rigid=rigid, release=release, flat_rigid_only=flat_rigid_only, discrepancy=k, deviations=dev,
                     layered=flat_rigid_only, layer_memo=memo, budget_s=unfold_time_limit,
                     # the rigid pass is bounded by its time; backtracking is how it searches
                     **({"max_backtracks": RIGID_MAX_BACKTRACKS} if flat_rigid_only else {}),
