@@ -60,6 +60,12 @@ LONG_SEQUENCES = {
     # the last fold is the 13th release tried without a layer order (the search ran out of time)
     "16x16, 9 folds": (16, 16, [("d", 6, 180), ("x", 6, 180), ("y", 4, -180), ("x", 3, 180), ("x", 0, -180),
                                 ("x", -1, -180), ("x", -2, -180), ("d", -4, -180), ("y", 2, 180)]),
+    # 55 older creases lie on the last fold's line: it is the 1,747th union by cut count and the 15th
+    # of the 28 releases the layer test allows, the only one of them that leads to flat (the
+    # one-deviation budget of the rigid pass finds it)
+    "10x10, 12 folds": (10, 10, [("y", 4, 180), ("a", 10, 180), ("x", 5, 180), ("y", 3, 180), ("y", 2, 180),
+                                 ("x", 3, 180), ("y", 0, -180), ("x", 1, -180), ("d", 0, 180), ("a", -2, 180),
+                                 ("d", -2, 180), ("x", -3, -180)]),
 }
 
 
