@@ -32,7 +32,7 @@ from planner.margin import execution_margin
 from planner import limits
 from planner.pipeline import DEFAULT_EPSILON, checked_sampling_time_limit, execution_file, plan, write_outputs
 from planner.samples import load_sample, sample_names
-from planner.user_motion import load_motion
+from planner.user_motion import load_motion, write_motion_csv
 
 
 class CliError(Exception):
@@ -116,7 +116,9 @@ def cmd_validate(args) -> int:
             print("  penetration: ok (no two tiles cross in the folded state)")
     if not ok:
         raise SelffoldError("design is not a valid folded state", d.name)
-    if args.motion:
+    if args.motion is not None:
+        if not args.motion:
+            raise CliError("--motion: no motion file given")
         m = load_motion(d, args.motion)  # refused with the frame, vertex or tiles: exit 2
         print(f"  motion: ok ({_motion_summary(m)})")
     return 0
@@ -188,6 +190,9 @@ def cmd_fold(args) -> int:
 
 
 def cmd_motion(args) -> int:
+    out = Path(args.output)
+    if out.suffix.lower() not in (".fold", ".csv"):
+        raise CliError(f"{out}: a motion is written as a FOLD animation (.fold) or a CSV of time and angles (.csv)")
     d = _load(args.design)
     validate_closure(d)
     time_limit = checked_sampling_time_limit(args.time_limit)
@@ -196,17 +201,17 @@ def cmd_motion(args) -> int:
         motion = continuous_plan(d, progress=bar, time_limit=time_limit)
     finally:
         bar.close()
-    out = Path(args.output)
     # a motion file is meant to be read back (--motion): every frame a reader would otherwise have
     # to join across a gap (≤ 2° apart), however many numbers that takes, not an animation budget
-    text = write_motion_fold(motion, full_grid=_grid(args), budget=None)
+    csv = out.suffix.lower() == ".csv"
+    text = write_motion_csv(motion) if csv else write_motion_fold(motion, full_grid=_grid(args), budget=None)
     _write(out, text)
     if len(text.encode()) > limits.MAX_MOTION_BYTES:
         print(f"selffold: warning: {out} is {len(text.encode())} bytes, more than the {limits.MAX_MOTION_BYTES} "
               "a motion file may have (SELFFOLD_MAX_MOTION_BYTES): it cannot be supplied back as it is"
               + (" (with --compact it is smaller)" if getattr(args, "grid", None) != "compact" else ""), file=sys.stderr)
     info = motion.info
-    frames = len(animation_frames(motion.fold_angles, 1, budget=None))  # the frames written
+    frames = motion.num_samples if csv else len(animation_frames(motion.fold_angles, 1, budget=None))  # written
     print(f"{out}: {frames} frames ({motion.num_samples} samples) by {motion.method}, "
           f"max closure {motion.closure.max():.1e}"
           + (f", {info['steps']} steps" if "steps" in info else "")
@@ -393,9 +398,10 @@ def build_parser() -> argparse.ArgumentParser:
     _grid_options(s)
     s.set_defaults(func=cmd_fold)
 
-    s = sub.add_parser("motion", help="plan a rigid folding motion from flat and write it as a FOLD animation")
+    s = sub.add_parser("motion", help="plan a rigid folding motion from flat and write it as a FOLD animation or CSV")
     s.add_argument("design")
-    s.add_argument("-o", "--output", required=True, help="output .fold file")
+    s.add_argument("-o", "--output", required=True,
+                   help="output file: .fold (FOLD animation) or .csv (time and one column of degrees per hinge)")
     s.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     s.add_argument("--time-limit", type=float, default=limits.SAMPLING_SECONDS, metavar="SECONDS",
                    help=f"seconds for the sampling fallback when the unfolding finds no motion "

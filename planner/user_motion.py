@@ -87,6 +87,11 @@ USER_CONTACT_TOL = 1e-5
 END_TOL = 0.01
 #: Largest per-hinge change (degrees) between consecutive frames before frames are inserted.
 MAX_GAP = 2.0
+#: Largest per-hinge change (degrees) between consecutive frames that is joined at all. Keyframes
+#: may be far apart (flat, then 180°), but a jump beyond 180° changes sign between two folded
+#: states — a sign typo or a ±180° wrap (178° then −180°) — and joining it would invent a swing
+#: through flat that the file never describes.
+MAX_JOIN = 180.0
 #: Largest vertex closure residual of the accepted motion, recomputed (docs/design.md §2).
 MOTION_CLOSURE_TOL = 1e-9
 #: Step limit: largest per-hinge change (degrees) between consecutive samples of the accepted motion.
@@ -210,6 +215,17 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
             angles[r, hs] = v
     names = [f"{filename}: line {n}" for n, _ in rows]
     return validate_motion(design, times, angles, names=names, where=filename, **options)
+
+
+def write_motion_csv(motion: Motion) -> str:
+    """A motion as the CSV :func:`motion_from_csv` reads: ``time`` and one column of degrees per
+    creased hinge (``(i0,j0)-(i1,j1)``), one row per sample, full precision (``repr``)."""
+    sheet = motion.design.sheet
+    hinges = np.union1d(motion.design.creases, np.flatnonzero((np.asarray(motion.fold_angles) != 0).any(axis=0)))
+    head = ",".join(["time"] + [sheet.edge_label(int(e), prefix="") for e in hinges])
+    rows = (",".join([repr(float(t))] + [repr(float(a)) for a in row])
+            for t, row in zip(motion.times, np.asarray(motion.fold_angles)[:, hinges]))
+    return head + "\n" + "\n".join(rows) + "\n"
 
 
 def _is_float(s: str) -> bool:
@@ -353,7 +369,16 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
     A[0] = 0.0
     A[-1] = design.fold_angles
     # Join frames that are far apart with interpolated frames projected onto the manifold.
-    steps = np.ceil(np.abs(np.diff(A, axis=0)).max(axis=1, initial=0.0) / max_gap).astype(np.int64)
+    jump = np.abs(np.diff(A, axis=0))
+    if len(jump) and jump.max() > MAX_JOIN:
+        k = int(np.flatnonzero(jump.max(axis=1) > MAX_JOIN)[0])  # the first such jump in the file
+        e = int(np.argmax(jump[k]))
+        raise PlanningError(
+            f"{sheet.edge_label(e)} jumps {jump[k, e]:g}° from the frame before ({A[k, e]:g}° to {A[k + 1, e]:g}°); "
+            f"frames more than {MAX_JOIN:g}° apart on a hinge are not joined (a sign typo, or a wrap past ±180°?)",
+            names[k + 1],
+        )
+    steps = np.ceil(jump.max(axis=1, initial=0.0) / max_gap).astype(np.int64)
     check_motion_size(T, sheet.num_edges, where, inserted=int(np.maximum(steps - 1, 0).sum()))
     out_A, out_t, out_src = [A[0]], [t[0]], [0]
     for k in range(1, T):

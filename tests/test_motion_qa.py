@@ -174,10 +174,29 @@ def test_coordinates_only_frame_that_is_really_off_is_still_refused():
     X = np.array(doc["file_frames"][j]["vertices_coords"])
     centre = np.array([2.0, 2.0])
     k = int(np.argmax(np.linalg.norm(X[:, :2] - centre, axis=1)))  # a corner of the sheet
-    X[k, 2] += 0.1  # several degrees on the hinges around it
+    X[k, 2] += 0.1  # several degrees on the hinges around it, and its tiles stretched
     doc["file_frames"][j]["vertices_coords"] = X.tolist()
-    with pytest.raises(PlanningError, match=rf"tray.fold: frame {j + 1}: frame is off the constraint manifold"):
+    with pytest.raises(FormatError, match=rf"tray.fold: frame {j + 1}: vertices_coords do not place the tiles "
+                                          r"rigidly: tile \(\d+,\d+\)-\(\d+,\d+\)-\(\d+,\d+\) is stretched by"):
         read_motion(d, json.dumps(doc), "tray.fold", check_penetration=False)
+
+
+def test_coordinates_that_are_not_a_rigid_folded_state_are_refused():
+    """A folded frame written with its z dropped (2-D coordinates) squashes the tilted tiles: it is
+    refused naming the frame and a tile, not read as flat; one scale for the whole file is fine."""
+    d = load_design("tray")
+    doc = _coords_only(d)
+    scaled = json.loads(json.dumps(doc))
+    for f in scaled["file_frames"]:
+        if "vertices_coords" in f:
+            f["vertices_coords"] = (4 * np.array(f["vertices_coords"])).tolist()
+    scaled["vertices_coords"] = (4 * np.array(scaled["vertices_coords"])).tolist()
+    assert read_motion(d, json.dumps(scaled), "mm.fold", check_penetration=False).closure.max() <= 1e-9
+    j = len(doc["file_frames"]) // 2
+    X = np.array(doc["file_frames"][j]["vertices_coords"])
+    doc["file_frames"][j]["vertices_coords"] = X[:, :2].tolist()
+    with pytest.raises(FormatError, match=rf"frame {j + 1}: vertices_coords do not place the tiles rigidly.*2-D coordinates"):
+        read_motion(d, json.dumps(doc), "flat.fold", check_penetration=False)
 
 
 # ------------------------------------------------------------------ a few MB must not ask for gigabytes
@@ -237,3 +256,61 @@ def test_selffold_motion_writes_every_frame_a_reader_needs(tmp_path, capsys):
     angles = np.array([f["edges_foldAngle"] for f in written], float)
     assert np.abs(np.diff(angles, axis=0)).max() <= 2.0 + 1e-9
     assert load_motion(load_sample("boat"), out).num_samples == len(written)
+
+
+# ------------------------------------------------------------------ jumps, wraps and inheritance
+FLAP = Design.from_creases("flap", 4, 4, [Crease((0, 2), (4, 2), 180)])
+
+
+def test_a_sign_typo_or_a_wrap_past_180_is_refused_not_joined():
+    """Frames more than 180° apart on a hinge change sign between two folded states: joining them
+    would invent a swing through flat. Keyframes flat then 180° apart are still joined."""
+    col = "time,(0,2)-(4,2)\n"
+    rows = "".join(f"{k},{2 * k}\n" for k in range(90))  # 0 … 178
+    with pytest.raises(PlanningError, match=r"flap.csv: line 92: hinge \(0,2\)-\(1,2\) jumps 358° from the frame before "
+                                            r"\(178° to -180°\)"):
+        motion_from_csv(FLAP, col + rows + "90,-180\n91,180\n", "flap.csv")
+    typo = col + "".join(f"{k},{2 * k if k != 60 else -120}\n" for k in range(91))
+    with pytest.raises(PlanningError, match=r"line 62: .*jumps 238°"):
+        motion_from_csv(FLAP, typo, "flap.csv")
+    keyframes = motion_from_csv(FLAP, col + "0,0\n1,180\n", "flap.csv")
+    assert keyframes.num_samples > 90 and np.abs(np.diff(keyframes.fold_angles, axis=0)).max() <= 2.0 + 1e-9
+
+
+def test_coordinates_a_hair_past_flat_keep_the_side_of_the_frame_before():
+    """Coordinates alone cannot tell +180° from -180°: a frame whose flap lies 3e-6 past flat (what
+    rounding leaves) continues the motion's side instead of reading as -180° and swinging round."""
+    m = continuous_plan(FLAP, check_penetration=False)
+    doc = json.loads(write_motion_fold(m))
+    for f in doc["file_frames"]:
+        f.pop("edges_foldAngle", None)
+        f.pop("edges_assignment", None)
+    frames = doc["file_frames"]
+    hair = json.loads(json.dumps(frames[-1]))  # the folded state once more, just before the end
+    X = np.array(hair["vertices_coords"])
+    top = np.array(doc["vertices_coords"])[:, 1] < 2 - 1e-9  # the flap's vertices (sheet y < 2)
+    assert top.any() and np.abs(X[top, 2]).max() < 1e-9  # folded flat onto the base
+    X[top, 2] -= 3e-6  # a hair beyond the base plane
+    hair["vertices_coords"] = X.tolist()
+    hair["selffold:time"] = (frames[-2]["selffold:time"] + frames[-1]["selffold:time"]) / 2
+    frames.insert(len(frames) - 1, hair)
+    got = read_motion(FLAP, json.dumps(doc), "flap.fold", check_penetration=False)
+    assert got.num_samples == m.num_samples + 1  # no frames inserted: no swing through flat
+    assert np.all(got.fold_angles[:, FLAP.creases] >= 0)
+
+
+def test_a_frame_inherits_from_the_frame_it_names_not_only_from_the_crease_pattern():
+    """FOLD frames that each inherit from the one before and give only their coordinates (or only
+    their angles) are read as such: the stale inherited half is not taken for the frame's own."""
+    m = continuous_plan(WALLS, check_penetration=False)
+    base = json.loads(write_motion_fold(m))
+    for own, drop in (("vertices_coords", "edges_foldAngle"), ("edges_foldAngle", "vertices_coords")):
+        doc = json.loads(json.dumps(base))
+        frames = doc["file_frames"]
+        for i, f in enumerate(frames):
+            f["frame_parent"] = i  # the previous frame (frame 0 is the crease pattern)
+            if i > 0:
+                f.pop(drop, None)
+        got = read_motion(WALLS, json.dumps(doc), f"chain-{own}.fold", check_penetration=False)
+        assert np.abs(got.fold_angles[-1] - WALLS.fold_angles).max() == 0.0
+        assert got.num_samples == m.num_samples

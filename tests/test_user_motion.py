@@ -350,3 +350,21 @@ def test_cli_plan_with_motions(capsys, walls_files, tmp_path):
     ]:
         code, out, err = _cli(capsys, "plan", w, "tray", "-q", "-o", tmp_path / "refused", *flags)
         assert code == 2 and words in err and err.count("\n") == 1, (flags, err)
+
+
+def test_cli_motion_writes_csv_by_its_suffix_and_it_reads_back(capsys, tmp_path):
+    """`selffold motion -o x.csv` writes the CSV the motion reader takes (not FOLD JSON under a
+    .csv name); another suffix is refused before any planning; an empty --motion is an error."""
+    code, out, err = _cli(capsys, "motion", "tray", "-o", tmp_path / "t.csv", "-q")
+    assert code == 0 and (tmp_path / "t.csv").read_text().startswith("time,(")
+    code, out, err = _cli(capsys, "validate", "tray", "--motion", tmp_path / "t.csv")
+    assert code == 0 and "motion: ok" in out
+    from planner.samples import load_sample
+
+    got = motion_from_csv(load_sample("tray"), (tmp_path / "t.csv").read_text(), "t.csv")
+    planned = continuous_plan(load_sample("tray"))
+    assert got.num_samples == planned.num_samples and np.abs(got.fold_angles - planned.fold_angles).max() <= 1e-12
+    code, out, err = _cli(capsys, "motion", "tray", "-o", tmp_path / "t.txt")
+    assert code == 2 and "(.fold) or a CSV" in err and not (tmp_path / "t.txt").exists()
+    code, out, err = _cli(capsys, "validate", "tray", "--motion", "")
+    assert code == 2 and "--motion: no motion file given" in err

@@ -507,31 +507,42 @@ class FoldFrames:
         return t, np.stack([f.fold_angles for f in frames])
 
 
-def edges_fold_angle_from_coords(sheet: Sheet, vertices_coords: np.ndarray, signs: np.ndarray | None = None) -> np.ndarray:
+#: Coordinates rounded to 1e-6 fix an angle to ~1e-4°: within this of ±180° (degrees) the side
+#: of a folded-flat hinge is taken from its assignment or from the frame before.
+FLAT_SIGN_DEG = 1e-2
+
+
+def edges_fold_angle_from_coords(sheet: Sheet, vertices_coords: np.ndarray, signs: np.ndarray | None = None,
+                                 previous: np.ndarray | None = None) -> np.ndarray:
     """Fold angle (degrees) of every edge from 3-D vertex positions (FOLD's rule, docs/design.md §2).
 
     Crossing hinge u→v into the tile on its left rotates that tile by +ρ about u→v, so with
     n_L, n_R the tiles' normals and d the folded direction of u→v, ρ = atan2((n_R × n_L)·d,
-    n_R·n_L). At ±180° the coordinates cannot tell mountain from valley: ``signs`` (E,) (e.g.
-    from ``edges_assignment``) decides there; without it +180 is returned. NaN where a tile
-    corner is unknown; boundary edges 0.
+    n_R·n_L). Near ±180° (within :data:`FLAT_SIGN_DEG`) the coordinates cannot tell mountain
+    from valley: the sign of ``signs`` (E,) (e.g. from ``edges_assignment``) decides there, else
+    that of ``previous`` (E,) (the frame before: a hinge does not jump across ±180°), else +180
+    is returned. NaN where a tile corner is unknown; boundary edges 0.
     """
     X = np.asarray(vertices_coords, float)
     fv = sheet.faces_vertices
     p = X[fv]  # (F, 3, 3)
     n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a tile on a point: NaN, reported by the caller
+        n /= np.linalg.norm(n, axis=1, keepdims=True)
     ef, ev = sheet.edges_faces, sheet.edges_vertices
     out = np.zeros(sheet.num_edges)
     h = sheet.hinges
     nl, nr = n[ef[h, 0]], n[ef[h, 1]]
     d = X[ev[h, 1]] - X[ev[h, 0]]
-    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        d /= np.linalg.norm(d, axis=1, keepdims=True)
     rho = np.degrees(np.arctan2(np.einsum("ij,ij->i", np.cross(nr, nl), d), np.einsum("ij,ij->i", nr, nl)))
-    if signs is not None:
-        flat = np.abs(np.abs(rho) - 180.0) < 1e-6
-        sg = np.asarray(signs, float)[h]
-        rho = np.where(flat & (sg != 0), 180.0 * np.sign(sg), rho)
+    flat = np.abs(np.abs(rho) - 180.0) < FLAT_SIGN_DEG
+    sg = np.zeros(len(h)) if signs is None else np.sign(np.asarray(signs, float)[h])
+    if previous is not None:
+        prev = np.sign(np.nan_to_num(np.asarray(previous, float)[h]))
+        sg = np.where(sg != 0, sg, prev)
+    rho = np.where(flat & (sg != 0), 180.0 * sg, rho)
     out[h] = rho
     return out
 
@@ -657,6 +668,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
                    and any(k in f and f[k] is not cp.get(k) for k in ("vertices_coords", "edges_foldAngle", "edges_foldAngles")))
     check_motion_size(carrying, sheet.num_edges, filename)
     out = []
+    previous = None  # the last frame's angles: coordinates alone cannot tell +180° from -180°
     for i, f in enumerate(imp.frames):
         if i == imp.frame:
             continue
@@ -667,7 +679,8 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
         if f.get("edges_vertices") != cp.get("edges_vertices"):
             raise FormatError("this frame's edges_vertices differ from the crease pattern's", fw)
         angles = coords = source = None
-        own = lambda key: key in f and f[key] is not cp.get(key)  # noqa: E731
+        parent = _parent_of(f, imp.frames)
+        own = lambda key: key in f and (parent is None or f[key] is not parent.get(key))  # noqa: E731
         if own("vertices_coords"):
             c = _array(f, "vertices_coords", fw, width=(2, 3))
             if len(c) != len(imp.vertices_lattice):
@@ -689,13 +702,63 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
                 letters = f["edges_assignment"]
                 per_edge = np.array([{"M": -1.0, "V": 1.0}.get(x, 0.0) if isinstance(x, str) else 0.0 for x in letters])
                 signs = _on_sheet(sheet, imp, per_edge)
-            angles = edges_fold_angle_from_coords(sheet, coords, signs)
+            _check_rigid(sheet, coords, fw)  # the angles are read from the coordinates alone
+            angles = edges_fold_angle_from_coords(sheet, coords, signs, previous)
             source = "coordinates"
         t = f.get("selffold:time", f.get("frame_time"))
         out.append(
             FoldFrame(i, tuple(f.get("frame_classes") or ()), angles, coords, float(t) if _is_num(t) else None, source)
         )
+        if angles is not None:
+            previous = angles
     return FoldFrames(imp.design, out)
+
+
+def _tile_text(sheet: Sheet, f: int) -> str:
+    """``(i,j)-(i,j)-(i,j)``: a tile by its corners, as messages name tiles elsewhere."""
+    return "-".join(f"({i},{j})" for i, j in sheet.vertices_coords[sheet.faces_vertices[f]].tolist())
+
+
+def _parent_of(frame: dict, frames: list) -> dict | None:
+    """The resolved frame ``frame`` inherits from (its values are shared with it), or None."""
+    p = frame.get("frame_parent", 0 if frame.get("frame_inherit") else None)
+    if not frame.get("frame_inherit") or not isinstance(p, int) or isinstance(p, bool) or not 0 <= p < len(frames):
+        return None
+    return frames[p]
+
+
+#: A frame's 3-D coordinates must place every tile congruent to its lattice triangle (after one
+#: scale for the whole frame) within this relative error: rounding to 1e-6 is far inside it, a
+#: folded frame written with its z dropped (2-D coordinates) or a squashed tile far outside.
+RIGID_TOL = 1e-3
+
+
+def _check_rigid(sheet: Sheet, coords: np.ndarray, where: str) -> None:
+    """Refuse coordinates that do not place the tiles rigidly (the angles read from them would
+    describe no folded state): each tile's sides against its lattice sides, one scale per frame."""
+    fv = sheet.faces_vertices
+    X = np.asarray(coords, float)[fv]
+    L = sheet.vertices_coords.astype(float)[fv]
+    known = np.isfinite(X).all(axis=(1, 2))
+    if not known.any():
+        return
+    side = lambda P: np.linalg.norm(P - np.roll(P, 1, axis=1), axis=2)  # noqa: E731
+    got, want = side(X[known]), side(L[known])
+    scale = float(np.median(got / want))
+    if not scale > 0:
+        raise FormatError("vertices_coords put every tile on a point", where)
+    err = np.abs(got / (scale * want) - 1.0).max(axis=1)
+    k = int(np.argmax(err))
+    if err[k] > RIGID_TOL:
+        f = int(np.flatnonzero(known)[k])
+        flat = np.allclose(np.asarray(coords, float)[:, 2][np.isfinite(coords[:, 2])], 0.0)
+        hint = (" (2-D coordinates of a folded frame, or vertices in another order than the crease pattern's? give "
+                "3-D vertices_coords or edges_foldAngle)" if flat else " (vertices in another order than the crease pattern's?)")
+        raise FormatError(
+            f"vertices_coords do not place the tiles rigidly: tile {_tile_text(sheet, f)} is stretched by "
+            f"{100 * err[k]:.2g} %{hint}",
+            where,
+        )
 
 
 #: A frame that carries both fold angles and 3-D coordinates is refused when they disagree by more
