@@ -1512,8 +1512,8 @@ def continuous_plan(
 
 #: What a failed plan suggests to the user.
 SUPPLY_MOTION = (
-    "supply a folding motion instead (a FOLD animation or a CSV of time and angle per hinge, "
-    "e.g. selffold validate DESIGN --motion FILE)"
+    "supply a folding motion instead (a FOLD animation or a CSV of time and angle per hinge: "
+    "selffold plan … --motion DESIGN=FILE, or attach it to the design in the web app)"
 )
 
 

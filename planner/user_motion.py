@@ -72,6 +72,7 @@ from .design import Design, unit_hinges
 from .errors import DesignError, FormatError, PlanningError
 from .formats.fold import check_motion_size, read_fold_frames
 from .motion import Motion
+from .sheet import Sheet
 
 
 #: Default largest closure residual accepted in a user frame before polishing: angles rounded to
@@ -236,6 +237,28 @@ def _is_float(s: str) -> bool:
         return False
 
 
+def _coarsened(angles: np.ndarray, coarse: Sheet, s: int, where: str) -> np.ndarray:
+    """Fold angles (T, E_fine) of ``coarse.refine(s)`` as angles of ``coarse``: each coarse hinge's
+    ``s`` fine hinges must move together and every other fine hinge stay flat (a plan's motion is
+    the design's refined onto the plan's common sheet)."""
+    fine = coarse.refinement_edges(s)  # (E_coarse, s)
+    A = np.nan_to_num(np.asarray(angles, float), nan=0.0)
+    spread = np.abs(A[:, fine] - A[:, fine[:, :1]]).max(initial=0.0)
+    inside = np.ones(A.shape[1], bool)
+    inside[fine.ravel()] = False
+    bent = np.abs(A[:, inside]).max(initial=0.0)
+    if spread > 1e-6 or bent > 1e-6:
+        raise FormatError(
+            f"the motion is on the {coarse.nx * s}×{coarse.ny * s} grid, the design on {coarse.nx}×{coarse.ny}, and it "
+            "bends hinges of that grid that the design's hinges do not cover (a plan's motion of a rotated or "
+            "mirrored orientation? supply the design's own motion: selffold motion DESIGN -o FILE)",
+            where,
+        )
+    out = A[:, fine[:, 0]]
+    out[np.isnan(np.asarray(angles, float)[:, fine[:, 0]])] = np.nan
+    return out
+
+
 def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **options) -> Motion:
     """A validated :class:`Motion` from a FOLD file's ``file_frames`` (module doc)."""
     ff = read_fold_frames(text, filename)
@@ -246,14 +269,18 @@ def motion_from_fold(design: Design, text: str, filename: str = "<fold>", **opti
     src, dst = ff.design.sheet, design.sheet
     if src != dst:
         s = dst.nx // src.nx if src.nx else 0
-        if s < 1 or src.refine(s) != dst:
+        c = src.nx // dst.nx if dst.nx else 0
+        if s >= 1 and src.refine(s) == dst:  # a coarser motion: every fine hinge of a coarse one follows it
+            check_motion_size(len(angles), dst.num_edges, filename)
+            fine = np.zeros((len(angles), dst.num_edges))
+            fine[:, src.refinement_edges(s)] = angles[:, :, None]
+            angles = fine
+        elif c >= 2 and dst.refine(c) == src:  # a finer one (a plan's motion on its common sheet)
+            angles = _coarsened(angles, dst, c, filename)
+        else:
             raise FormatError(
                 f"the motion is on a {src.nx}×{src.ny} sheet, the design on {dst.nx}×{dst.ny}", filename
             )
-        check_motion_size(len(angles), dst.num_edges, filename)
-        fine = np.zeros((len(angles), dst.num_edges))
-        fine[:, src.refinement_edges(s)] = angles[:, :, None]
-        angles = fine
     names = [f"{filename}: frame {f.index}" for f in frames]
     bad = np.argwhere(np.isnan(angles))
     if len(bad):

@@ -368,3 +368,34 @@ def test_cli_motion_writes_csv_by_its_suffix_and_it_reads_back(capsys, tmp_path)
     assert code == 2 and "(.fold) or a CSV" in err and not (tmp_path / "t.txt").exists()
     code, out, err = _cli(capsys, "validate", "tray", "--motion", "")
     assert code == 2 and "--motion: no motion file given" in err
+
+
+def test_a_motion_on_a_refined_grid_is_read_back_onto_the_design():
+    """A plan's motion-*.fold is the design's motion refined onto the plan's common sheet: read for
+    the design itself it is coarsened (every fine hinge of a coarse one moves with it); a motion that
+    bends a hinge no coarse hinge covers is refused saying so."""
+    import json
+
+    from planner.formats.fold import write_motion_fold
+    from planner.samples import load_sample
+
+    d = load_sample("tray")
+    m = continuous_plan(d)
+    text = write_motion_fold(m.refined(2), budget=None)
+    got = motion_from_fold(d, text, "motion-tray.fold")
+    same = motion_from_fold(d, write_motion_fold(m, budget=None), "coarse.fold")  # the same frames, unrefined
+    assert got.num_samples == same.num_samples and np.abs(got.fold_angles - same.fold_angles).max() <= 1e-9
+    assert np.array_equal(got.fold_angles[-1], d.fold_angles)
+    doc = json.loads(text)
+    fine = m.refined(2).design.sheet
+    inside = np.setdiff1d(np.flatnonzero(fine.edges_is_hinge), d.sheet.refinement_edges(2).ravel())
+    assert len(inside)
+    # the file's full grid names every fine hinge; bend one inside a coarse cell in the middle frame
+    A = m.refined(2).fold_angles.copy()
+    A[len(A) // 2 - 3 : len(A) // 2 + 3, inside[0]] = 10.0  # kept by the animation (more than 2° from its neighbours)
+    from planner.motion import Motion
+
+    bent = write_motion_fold(Motion(m.refined(2).design, m.times, A, m.closure), full_grid=True, budget=None)
+    with pytest.raises(FormatError, match=r"on the 8×8 grid, the design on 4×4, and it bends hinges"):
+        motion_from_fold(d, bent, "bent.fold")
+    assert doc["file_frames"]
