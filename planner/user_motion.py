@@ -100,14 +100,19 @@ MAX_STEP = MAX_FRAME_DEG
 #: Largest closure residual accepted before polishing in a FOLD frame whose angles are measured
 #: from its 3-D coordinates. ``selffold motion`` writes coordinates rounded to 1e-6 lattice units
 #: (``planner.formats.fold.COORD_DECIMALS``), which fixes each angle to about 1e-4° (2e-6 rad), so
-#: a vertex of up to 8 hinges is off by at most about 3e-5; a 5° error is off by about 1e-1.
-COORD_CLOSURE_TOL = 1e-4
+#: a vertex of up to 8 hinges is off by at most about 3e-5; coordinates other tools round to 1e-4
+#: leave it off by up to ~3e-4; a 5° error is off by about 1e-1.
+COORD_CLOSURE_TOL = 1e-3
 #: Angles within this many degrees of 0 or ±180 are taken as exactly there before polishing (the
 #: rounding of three decimals; ten times the 1e-4° rounded coordinates fix an angle to): polishing
 #: the rounding noise of a flat hinge at a near-flat vertex is ill-conditioned and would move the
 #: folded hinges by far more than the input is off, and left unsnapped it leaves stacked layers a
 #: hair apart in either order. Refused snaps fall back to the raw angles.
 SNAP_DEG = 1e-3
+#: The same two limits (snap, and the most polishing may move a hinge, degrees) for a frame read
+#: from coordinates alone: coordinates rounded to 1e-4 (four decimals) fix an angle only to ~0.01°.
+COORD_SNAP_DEG = 0.02
+COORD_POLISH_DEG = 0.05
 
 
 def _deg(v: float) -> str:
@@ -366,20 +371,22 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
             )
         if len(err) and err.max() > CORRECTOR_TOL:
             # rounding noise on flat and folded-flat hinges: snapped first, else as read
-            a = np.where(np.abs(A[k]) < SNAP_DEG, 0.0, A[k])
-            a = np.where(np.abs(np.abs(a) - 180.0) < SNAP_DEG, np.copysign(180.0, a), a)
+            snap, limit = (COORD_SNAP_DEG, COORD_POLISH_DEG) if coord[k] else (SNAP_DEG, 1e-3)
+            a = np.where(np.abs(A[k]) < snap, 0.0, A[k])
+            a = np.where(np.abs(np.abs(a) - 180.0) < snap, np.copysign(180.0, a), a)
             starts = [a, A[k]]
             for a in starts:
                 free = np.flatnonzero((np.abs(a) > 0) & (np.abs(a) < 180.0))
                 fixed = flow.correct(np.deg2rad(a), free)
-                if fixed is not None and np.degrees(np.abs(fixed - rad)).max() <= 1e-3:
+                if fixed is not None and np.degrees(np.abs(fixed - rad)).max() <= limit:
                     A[k] = np.degrees(fixed)
                     break
             else:
                 v = int(np.argmax(err))
                 raise PlanningError(
-                    f"frame is close to closing (vertex {link.vertex_names[v]} off by {err.max():.3g}) but cannot "
-                    "be polished onto the manifold without moving a hinge by more than 1e-3°",
+                    f"vertex {link.vertex_names[v]} is off by {err.max():.3g}, and no frame on the constraint manifold "
+                    f"is within {limit:g}° of this one on every hinge (the precision its "
+                    f"{'coordinates' if coord[k] else 'angles'} are read to)",
                     names[k],
                 )
     if np.abs(A[0]).max() > end_tol:

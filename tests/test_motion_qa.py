@@ -159,6 +159,19 @@ def _coords_only(design: Design) -> dict:
     return doc
 
 
+@pytest.mark.parametrize("name", ["airplane", "bench", "boat", "cup", "elephant", "table", "tray", "tray8"])
+def test_coordinates_only_frames_rounded_to_four_decimals_are_accepted(name):
+    """Other tools round coordinates (here to 1e-4): the angles read from them are ~0.01° off, and
+    every sample's motion still reads back onto the manifold, ending at the design."""
+    d = load_design(name)
+    doc = _coords_only(d)
+    for f in doc["file_frames"]:
+        if "vertices_coords" in f:
+            f["vertices_coords"] = np.round(np.array(f["vertices_coords"]), 4).tolist()
+    m = read_motion(d, json.dumps(doc), f"{name}.fold", check_penetration=False)
+    assert m.closure.max() <= 1e-9 and np.array_equal(m.fold_angles[-1], d.fold_angles)
+
+
 @pytest.mark.parametrize("name", ["tray", "cup"])
 def test_coordinates_only_frames_at_selffolds_precision_are_accepted(name):
     d = load_design(name)
