@@ -187,7 +187,10 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
     if header is None:
         raise FormatError("empty CSV: expected a header 'time,<hinge>,…'", filename)
     if header[0].lower() != "time":
-        raise FormatError(f"the first column must be 'time', got {header[0]!r}", f"{filename}: line {header_line}")
+        sep = next((c for c in ";\t" if c in header[0]), None)
+        hint = f" (columns must be separated by commas, not {'semicolons' if sep == ';' else 'tabs'})" if sep else ""
+        raise FormatError(f"the first column must be 'time', got {header[0][:40]!r}{hint}",
+                          f"{filename}: line {header_line}")
     cols = [_hinge_column(design, h, f"{filename}: line {header_line}") for h in header[1:]]
     seen: dict[int, str] = {}
     for name, hs in zip(header[1:], cols):
@@ -207,11 +210,10 @@ def motion_from_csv(design: Design, text: str, filename: str = "<csv>", **option
     for r, (n, cells) in enumerate(rows):
         if len(cells) != len(header):
             raise FormatError(f"expected {len(header)} cells, got {len(cells)}", f"{filename}: line {n}")
-        try:
-            vals = [float(c) for c in cells]
-        except ValueError:
-            bad = next(c for c in cells if not _is_float(c))
-            raise FormatError(f"cell {bad!r} is not a number", f"{filename}: line {n}") from None
+        j = next((i for i, c in enumerate(cells) if not _is_float(c)), None)
+        if j is not None:
+            raise FormatError(f"column {header[j]!r}: cell {cells[j]!r} is not a number", f"{filename}: line {n}")
+        vals = [float(c) for c in cells]
         if not all(math.isfinite(v) for v in vals):
             j = next(i for i, v in enumerate(vals) if not math.isfinite(v))
             raise FormatError(f"cells must be finite numbers: column {header[j]!r} is {cells[j]!r}",
@@ -235,6 +237,9 @@ def write_motion_csv(motion: Motion) -> str:
 
 
 def _is_float(s: str) -> bool:
+    """A decimal number as CSV files write them (Python's float() also takes '1_0' for 10)."""
+    if "_" in s:
+        return False
     try:
         float(s)
         return True
@@ -349,10 +354,11 @@ def _validate_motion(design: Design, times, fold_angles, *, names, where, closur
     if not np.isfinite(t).all() or (t[1:] <= t[:-1]).any():
         raise FormatError("the frame times cannot be scaled onto [0, 1]: two become equal (times too close "
                           "together for their span)", where)
-    over = np.abs(A) > 180.0 + 1e-9
+    over = np.abs(A) > 180.0 + SNAP_DEG  # beyond by rounding noise is at ±180° (as is short of it)
     if over.any():
         k, e = np.argwhere(over)[0]
         raise PlanningError(f"{sheet.edge_label(e)} is at {_deg(A[k, e])}°, beyond ±180°", names[k])
+    A = np.clip(A, -180.0, 180.0)
     coord = np.zeros(T, bool) if from_coordinates is None else np.asarray(from_coordinates, bool).reshape(T)
     tols = np.where(coord, max(closure_tol, COORD_CLOSURE_TOL), closure_tol)
     A[:, ~sheet.edges_is_hinge] = 0.0

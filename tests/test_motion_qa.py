@@ -100,12 +100,17 @@ def test_huge_finite_times_are_normalised_without_overflow():
 
 # ------------------------------------------------------------------ 3. the ±180° message
 def test_an_angle_just_beyond_180_shows_its_excess():
-    text = "time,(1,0)-(1,1),(2,0)-(2,1)\n0,0,0\n1,180.0000001,0\n2,180,180\n"
-    with pytest.raises(PlanningError, match=r"strip.csv: line 3: hinge \(1,0\)-\(1,1\) is at 180\.0000001°, "
+    """Beyond ±180° by more than rounding noise is refused showing the excess; within SNAP_DEG of it
+    (as short of it) the hinge is at ±180°, on either side alike."""
+    text = "time,(1,0)-(1,1),(2,0)-(2,1)\n0,0,0\n1,180.01,0\n2,180,180\n"
+    with pytest.raises(PlanningError, match=r"strip.csv: line 3: hinge \(1,0\)-\(1,1\) is at 180\.01°, "
                                             r"beyond ±180°"):
         motion_from_csv(STRIP, text, "strip.csv")
     with pytest.raises(PlanningError, match=r"is at 181°, beyond"):  # ordinary values keep the short form
-        motion_from_csv(STRIP, text.replace("180.0000001", "181"), "strip.csv")
+        motion_from_csv(STRIP, text.replace("180.01", "181"), "strip.csv")
+    for noisy in ("180.00001", "179.99999"):
+        m = motion_from_csv(STRIP, text.replace("180.01", noisy), "strip.csv")
+        assert np.abs(m.fold_angles).max() == 180.0
 
 
 # ------------------------------------------------------------------ 4. FOLD angles beyond ±180°
@@ -327,3 +332,14 @@ def test_a_frame_inherits_from_the_frame_it_names_not_only_from_the_crease_patte
         got = read_motion(WALLS, json.dumps(doc), f"chain-{own}.fold", check_penetration=False)
         assert np.abs(got.fold_angles[-1] - WALLS.fold_angles).max() == 0.0
         assert got.num_samples == m.num_samples
+
+
+def test_csv_cells_and_separators_are_named_in_the_message():
+    with pytest.raises(FormatError, match=r"line 1: the first column must be 'time'.*separated by commas, not semicolons"):
+        motion_from_csv(WALLS, "time;(1,0)-(1,4);(3,0)-(3,4)\n0;0;0\n", "m.csv")
+    with pytest.raises(FormatError, match=r"separated by commas, not tabs"):
+        motion_from_csv(WALLS, "time\t(1,0)-(1,4)\n0\t0\n", "m.csv")
+    with pytest.raises(FormatError, match=r"m.csv: line 3: column '\(3,0\)-\(3,4\)': cell '' is not a number"):
+        motion_from_csv(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1,90,\n", "m.csv")
+    with pytest.raises(FormatError, match=r"line 3: column 'time': cell '1_0' is not a number"):
+        motion_from_csv(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1_0,90,90\n", "m.csv")
