@@ -343,3 +343,16 @@ def test_csv_cells_and_separators_are_named_in_the_message():
         motion_from_csv(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1,90,\n", "m.csv")
     with pytest.raises(FormatError, match=r"line 3: column 'time': cell '1_0' is not a number"):
         motion_from_csv(WALLS, "time,(1,0)-(1,4),(3,0)-(3,4)\n0,0,0\n1_0,90,90\n", "m.csv")
+
+
+def test_frames_giving_their_angles_as_the_plural_key_are_read():
+    """FOLD's older plural edges_foldAngles in a frame wins over the singular it only inherits
+    from the crease pattern (the design's angles, which would read as a motion ending at once)."""
+    m = continuous_plan(WALLS, check_penetration=False)
+    doc = json.loads(write_motion_fold(m))
+    for f in doc["file_frames"]:
+        if "edges_foldAngle" in f:
+            f["edges_foldAngles"] = f.pop("edges_foldAngle")
+        f.pop("vertices_coords", None)
+    got = read_motion(WALLS, json.dumps(doc), "plural.fold", check_penetration=False)
+    assert got.num_samples == m.num_samples and np.abs(got.fold_angles - m.fold_angles).max() <= 1e-9

@@ -690,8 +690,10 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             c3 = np.zeros((len(c), 3))
             c3[:, : c.shape[1]] = c
             coords = _lattice_coords(imp, c3, faces)
-        if own("edges_foldAngle") or (own("edges_foldAngles") and "edges_foldAngle" not in f):
-            a, _ = _edge_angles(f, imp.num_file_edges, fw, bounded=False)  # ±180° checked per hinge later
+        if own("edges_foldAngle") or own("edges_foldAngles"):
+            # a frame's own plural edges_foldAngles over a singular it only inherits
+            g = f if own("edges_foldAngle") else {k: v for k, v in f.items() if k != "edges_foldAngle"}
+            a, _ = _edge_angles(g, imp.num_file_edges, fw, bounded=False)  # ±180° checked per hinge later
             angles = _on_sheet(sheet, imp, a)
             source = "file"
             if coords is not None and np.asarray(f["vertices_coords"], dtype=object).shape[-1:] == (3,):
