@@ -32,7 +32,7 @@ from planner.margin import execution_margin
 from planner import limits
 from planner.pipeline import DEFAULT_EPSILON, checked_sampling_time_limit, execution_file, plan, write_outputs
 from planner.samples import load_sample, sample_names
-from planner.user_motion import load_motion, write_motion_csv
+from planner.user_motion import MOTION_SUFFIXES, load_motion, write_motion_csv
 
 
 class CliError(Exception):
@@ -191,7 +191,7 @@ def cmd_fold(args) -> int:
 
 def cmd_motion(args) -> int:
     out = Path(args.output)
-    if out.suffix.lower() not in (".fold", ".csv"):
+    if out.suffix.lower() not in MOTION_SUFFIXES:
         raise CliError(f"{out}: a motion is written as a FOLD animation (.fold) or a CSV of time and angles (.csv)")
     d = _load(args.design)
     validate_closure(d)

@@ -44,6 +44,7 @@ from scipy.sparse.csgraph import connected_components as sp_connected_components
 from .. import limits
 from ..design import Design, tile_containing
 from ..errors import DesignError, FormatError
+from ..collision import tile_label
 from ..folded_state import folded_state, vertex_closure
 from ..kinematics import facet_walk
 from ..motion import Motion
@@ -74,8 +75,8 @@ def _resolve_frame(raw: list, resolved: dict, i: int, seen: tuple, where: str) -
     if i in resolved:
         return resolved[i]
     f = raw[i]
-    parent = f.get("frame_parent", 0 if f.get("frame_inherit") else None)
-    if f.get("frame_inherit") and parent is not None:
+    parent = _parent_index(f)
+    if parent is not None:
         if not isinstance(parent, int) or isinstance(parent, bool) or not 0 <= parent < len(raw):
             raise FormatError(f"frame {i}: frame_parent {parent!r} is not a frame of this file", where)
         if parent in seen:
@@ -86,6 +87,23 @@ def _resolve_frame(raw: list, resolved: dict, i: int, seen: tuple, where: str) -
         merged = dict(f)
     resolved[i] = merged
     return merged
+
+
+def _parent_index(frame: dict):
+    """The ``frame_parent`` a frame inherits from (FOLD: only with ``frame_inherit``; 0 when it
+    names none), or None; not checked to be a frame of the file."""
+    if not frame.get("frame_inherit"):
+        return None
+    return frame.get("frame_parent", 0)
+
+
+def _own(frame: dict, key: str, frames: list) -> bool:
+    """Whether ``frame`` (resolved) gives ``key`` itself rather than inheriting it: inherited
+    values are the very objects of the frame it inherits from (:func:`fold_frames`)."""
+    if key not in frame:
+        return False
+    p = _parent_index(frame)
+    return not (isinstance(p, int) and 0 <= p < len(frames) and frame[key] is frames[p].get(key))
 
 
 def _array(frame: dict, key: str, where: str, dtype=float, width=None, required=True):
@@ -665,7 +683,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
     sheet = imp.design.sheet
     faces = cp.get("faces_vertices")
     carrying = sum(1 for i, f in enumerate(imp.frames) if i != imp.frame and isinstance(f, dict)
-                   and any(k in f and f[k] is not cp.get(k) for k in ("vertices_coords", "edges_foldAngle", "edges_foldAngles")))
+                   and any(_own(f, k, imp.frames) for k in ("vertices_coords", "edges_foldAngle", "edges_foldAngles")))
     check_motion_size(carrying, sheet.num_edges, filename)
     out = []
     previous = None  # the last frame's angles: coordinates alone cannot tell +180° from -180°
@@ -679,8 +697,7 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
         if f.get("edges_vertices") != cp.get("edges_vertices"):
             raise FormatError("this frame's edges_vertices differ from the crease pattern's", fw)
         angles = coords = source = None
-        parent = _parent_of(f, imp.frames)
-        own = lambda key: key in f and (parent is None or f[key] is not parent.get(key))  # noqa: E731
+        own = lambda key: _own(f, key, imp.frames)  # noqa: E731
         if own("vertices_coords"):
             c = _array(f, "vertices_coords", fw, width=(2, 3))
             if len(c) != len(imp.vertices_lattice):
@@ -690,13 +707,14 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
             c3 = np.zeros((len(c), 3))
             c3[:, : c.shape[1]] = c
             coords = _lattice_coords(imp, c3, faces)
+            spatial = c.shape[1] == 3
         if own("edges_foldAngle") or own("edges_foldAngles"):
             # a frame's own plural edges_foldAngles over a singular it only inherits
             g = f if own("edges_foldAngle") else {k: v for k, v in f.items() if k != "edges_foldAngle"}
             a, _ = _edge_angles(g, imp.num_file_edges, fw, bounded=False)  # ±180° checked per hinge later
             angles = _on_sheet(sheet, imp, a)
             source = "file"
-            if coords is not None and np.asarray(f["vertices_coords"], dtype=object).shape[-1:] == (3,):
+            if coords is not None and spatial:
                 _check_coords_agree(sheet, angles, coords, fw)
         elif coords is not None:
             signs = None
@@ -714,19 +732,6 @@ def read_fold_frames(text: str, filename: str = "<fold>") -> FoldFrames:
         if angles is not None:
             previous = angles
     return FoldFrames(imp.design, out)
-
-
-def _tile_text(sheet: Sheet, f: int) -> str:
-    """``(i,j)-(i,j)-(i,j)``: a tile by its corners, as messages name tiles elsewhere."""
-    return "-".join(f"({i},{j})" for i, j in sheet.vertices_coords[sheet.faces_vertices[f]].tolist())
-
-
-def _parent_of(frame: dict, frames: list) -> dict | None:
-    """The resolved frame ``frame`` inherits from (its values are shared with it), or None."""
-    p = frame.get("frame_parent", 0 if frame.get("frame_inherit") else None)
-    if not frame.get("frame_inherit") or not isinstance(p, int) or isinstance(p, bool) or not 0 <= p < len(frames):
-        return None
-    return frames[p]
 
 
 #: A frame's 3-D coordinates must place every tile congruent to its lattice triangle (after one
@@ -757,7 +762,7 @@ def _check_rigid(sheet: Sheet, coords: np.ndarray, where: str) -> None:
         hint = (" (2-D coordinates of a folded frame, or vertices in another order than the crease pattern's? give "
                 "3-D vertices_coords or edges_foldAngle)" if flat else " (vertices in another order than the crease pattern's?)")
         raise FormatError(
-            f"vertices_coords do not place the tiles rigidly: tile {_tile_text(sheet, f)} is stretched by "
+            f"vertices_coords do not place the tiles rigidly: {tile_label(sheet, f)} is stretched by "
             f"{100 * err[k]:.2g} %{hint}",
             where,
         )
